@@ -1,0 +1,94 @@
+#include "datasets/Image.hpp"
+
+#include <cmath>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+
+namespace keyshape {
+namespace {
+
+cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame, int flags) {
+  std::string bytes;
+  try {
+    bytes = ReadFileBytes(path);
+  } catch (const InputError& error) {
+    throw InputError(path, frame, error.reason());
+  }
+  if (bytes.empty()) throw InputError(path, frame, "empty image file");
+  cv::Mat image;
+  try {
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), flags);
+  } catch (const cv::Exception& error) {
+    throw InputError(path, frame, "corrupt image: " + error.msg);
+  }
+  if (image.empty()) throw InputError(path, frame, "corrupt or unsupported image file");
+  return image;
+}
+
+std::string Encode(const cv::Mat& image) {
+  std::vector<uint8_t> buffer;
+  // Compression level 1: several times faster than the default 3 and only a few percent larger.
+  if (!cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
+    throw std::runtime_error("PNG encoding failed");
+  }
+  return std::string(buffer.begin(), buffer.end());
+}
+
+}  // namespace
+
+cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t> frame) {
+  cv::Mat image = Decode(path, frame, cv::IMREAD_UNCHANGED);
+  if (image.depth() != CV_8U) {
+    throw InputError(path, frame, "colour image must be 8-bit, got " + std::to_string(8 * image.elemSize1()) + "-bit");
+  }
+  if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+  if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+  if (image.channels() != 3) {
+    throw InputError(path, frame, "colour image has " + std::to_string(image.channels()) + " channels");
+  }
+  return image;
+}
+
+cv::Mat ReadDepthImage(const std::filesystem::path& path, double depth_scale, std::optional<int64_t> frame) {
+  if (!(std::isfinite(depth_scale) && depth_scale > 0)) {
+    throw InputError(path, frame, "depth scale must be positive, got " + std::to_string(depth_scale));
+  }
+  const cv::Mat raw = Decode(path, frame, cv::IMREAD_UNCHANGED);
+  if (raw.channels() != 1) {
+    throw InputError(path, frame, "depth image must have 1 channel, got " + std::to_string(raw.channels()));
+  }
+  if (raw.depth() != CV_16U) {
+    throw InputError(path, frame,
+                     std::to_string(8 * raw.elemSize1()) + "-bit depth image, a 16-bit PNG is required");
+  }
+  cv::Mat depth_m;
+  raw.convertTo(depth_m, CV_32F, 1.0 / depth_scale);
+  return depth_m;
+}
+
+std::string EncodeColorPng(const cv::Mat& color_bgr) {
+  KS_THROW_UNLESS(color_bgr.type() == CV_8UC3, color_bgr.type());
+  return Encode(color_bgr);
+}
+
+std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale) {
+  KS_THROW_UNLESS(depth_m.type() == CV_32FC1, depth_m.type());
+  KS_THROW_UNLESS(std::isfinite(depth_scale) && depth_scale > 0, depth_scale);
+  cv::Mat raw(depth_m.size(), CV_16UC1);
+  for (int v = 0; v < depth_m.rows; ++v) {
+    const float* in = depth_m.ptr<float>(v);
+    uint16_t* out = raw.ptr<uint16_t>(v);
+    for (int u = 0; u < depth_m.cols; ++u) {
+      const double value = std::round(static_cast<double>(in[u]) * depth_scale);
+      out[u] = (std::isfinite(value) && value > 0 && value <= 65535) ? static_cast<uint16_t>(value) : 0;
+    }
+  }
+  return Encode(raw);
+}
+
+}  // namespace keyshape

@@ -1,0 +1,163 @@
+#include "datasets/Import.hpp"
+
+#include <cmath>
+#include <fstream>
+
+#include <Eigen/SVD>
+
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Text.hpp"
+#include "datasets/internal/ImportFormats.hpp"
+
+namespace keyshape {
+namespace fs = std::filesystem;
+
+void ImportConfig::Validate() const {
+  KS_THROW_UNLESS(format == "tum" || format == "7scenes" || format == "redwood", format);
+  KS_THROW_UNLESS(associate == "timestamp" || associate == "index", associate);
+  KS_THROW_UNLESS(max_time_difference_s > 0, max_time_difference_s);
+  if (depth_scale) KS_THROW_UNLESS(std::isfinite(*depth_scale) && *depth_scale > 0, *depth_scale);
+  if (intrinsics) {
+    for (double v : *intrinsics) KS_THROW_UNLESS(std::isfinite(v), v);
+    KS_THROW_UNLESS((*intrinsics)[0] > 0 && (*intrinsics)[1] > 0, (*intrinsics)[0], (*intrinsics)[1]);
+  }
+}
+
+ImportPlan PlanImport(const ImportConfig& config) {
+  config.Validate();
+  std::error_code error;
+  if (!fs::is_directory(config.input, error)) throw InputError(config.input, "input folder not found");
+  ImportPlan plan = config.format == "tum"       ? internal::PlanTumImport(config)
+                    : config.format == "7scenes" ? internal::PlanSevenScenesImport(config)
+                                                 : internal::PlanRedwoodImport(config);
+  plan.info.category = config.category;
+  plan.info.frames = static_cast<int>(plan.frames.size());
+  if (plan.frames.empty()) throw InputError(config.input, "the sequence has no frames with poses");
+  return plan;
+}
+
+namespace {
+
+RgbdFrame ReadSourceFrame(const ImportPlan& plan, int index) {
+  const ImportedFrame& source = plan.frames[index];
+  RgbdFrame frame{ReadColorImage(source.color, index), ReadDepthImage(source.depth, plan.info.depth_scale, index)};
+  const cv::Size expected(plan.info.camera.width, plan.info.camera.height);
+  auto size_text = [](cv::Size s) { return std::to_string(s.width) + "x" + std::to_string(s.height); };
+  if (frame.depth_m.size() != expected) {
+    throw InputError(source.depth, index, "depth image is " + size_text(frame.depth_m.size()) +
+                                              ", the sequence's camera is " + size_text(expected));
+  }
+  if (frame.color_bgr.size() != frame.depth_m.size()) {
+    throw InputError(source.color, index, "colour image is " + size_text(frame.color_bgr.size()) +
+                                              " but its depth image is " + size_text(frame.depth_m.size()));
+  }
+  return frame;
+}
+
+bool AlreadyImported(const ImportPlan& plan, const fs::path& out) {
+  try {
+    const ScanReader existing(out);
+    return existing.info() == plan.info;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+}  // namespace
+
+ImportResult ImportScan(const ImportPlan& plan, const fs::path& out, bool overwrite, const ProgressCallback& progress) {
+  ImportResult result;
+  std::error_code error;
+  if (!overwrite && fs::exists(out, error)) {
+    if (!AlreadyImported(plan, out)) {
+      throw InputError(out, "output exists and holds something else (remove it or pass --overwrite)");
+    }
+    result.up_to_date = true;
+    return result;
+  }
+  std::vector<Eigen::Isometry3d> poses;
+  for (const auto& frame : plan.frames) poses.push_back(frame.T_world_camera);
+  ScanWriter writer(out, plan.info, poses, overwrite);
+  const int total = static_cast<int>(plan.frames.size());
+  try {
+    for (int i = 0; i < total; ++i) {
+      if (writer.HasFrame(i)) {
+        ++result.frames_resumed;
+      } else {
+        writer.WriteFrame(i, ReadSourceFrame(plan, i));
+        ++result.frames_written;
+      }
+      if (progress) progress(i + 1, total);
+    }
+  } catch (const InputError&) {
+    writer.Abandon();
+    throw;
+  }
+  writer.Finish();
+  return result;
+}
+
+namespace internal {
+
+fs::path Resolve(const fs::path& folder, const fs::path& file) { return file.is_absolute() ? file : folder / file; }
+
+Eigen::Isometry3d RigidFromRowMajor(const std::vector<double>& values) {
+  if (values.size() != 16) {
+    throw std::invalid_argument("expected 16 numbers of a 4x4 matrix, got " + std::to_string(values.size()));
+  }
+  Eigen::Matrix4d m;
+  for (int i = 0; i < 16; ++i) {
+    if (!std::isfinite(values[i])) throw std::invalid_argument("non-finite matrix entry " + FormatDouble(values[i]));
+    m(i / 4, i % 4) = values[i];
+  }
+  if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-6) {
+    throw std::invalid_argument("last row of the 4x4 matrix is not 0 0 0 1");
+  }
+  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 || r.determinant() < 0) {
+    throw std::invalid_argument("the 3x3 block of the 4x4 matrix is not a rotation");
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = svd.matrixU() * svd.matrixV().transpose();
+  pose.translation() = m.topRightCorner<3, 1>();
+  return pose;
+}
+
+std::vector<double> ReadNumbers(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, fs::exists(path) ? "cannot open" : "file not found");
+  std::vector<double> numbers;
+  std::string token;
+  while (in >> token) {
+    const auto value = ParseDouble(token);
+    if (!value) throw InputError(path, "cannot parse number '" + token + "'");
+    numbers.push_back(*value);
+  }
+  return numbers;
+}
+
+void FinishCamera(const ImportConfig& config, ImportPlan& plan) {
+  if (plan.frames.empty()) return;
+  const cv::Mat depth = ReadDepthImage(plan.frames.front().depth, plan.info.depth_scale, 0);
+  plan.info.camera.width = depth.cols;
+  plan.info.camera.height = depth.rows;
+  if (config.intrinsics) {
+    const auto [fx, fy, cx, cy] = *config.intrinsics;
+    plan.info.camera.fx_px = fx;
+    plan.info.camera.fy_px = fy;
+    plan.info.camera.cx_px = cx;
+    plan.info.camera.cy_px = cy;
+  }
+  plan.info.camera.Validate();
+}
+
+std::string DescribeSource(const ImportConfig& config, const std::string& details) {
+  std::error_code error;
+  const fs::path input = fs::weakly_canonical(fs::absolute(config.input), error);
+  return config.format + " import of " + input.string() + (details.empty() ? "" : " (" + details + ")");
+}
+
+}  // namespace internal
+}  // namespace keyshape

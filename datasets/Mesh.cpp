@@ -1,0 +1,158 @@
+#include "datasets/Mesh.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+
+namespace keyshape {
+namespace {
+
+std::string LowerExtension(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+  return extension;
+}
+
+void AppendMesh(const aiMesh& in, const aiMatrix4x4& transform, double scale, TriangleMesh& out) {
+  const int base = static_cast<int>(out.vertices.size());
+  const aiMatrix3x3 rotation(transform);
+  for (unsigned i = 0; i < in.mNumVertices; ++i) {
+    const aiVector3D p = transform * in.mVertices[i];
+    out.vertices.emplace_back(Eigen::Vector3d(p.x, p.y, p.z).cast<float>() * static_cast<float>(scale));
+    if (in.HasNormals()) {
+      aiVector3D n = rotation * in.mNormals[i];
+      n.NormalizeSafe();
+      out.vertex_normals.emplace_back(n.x, n.y, n.z);
+    }
+    if (in.HasVertexColors(0)) {
+      const aiColor4D& c = in.mColors[0][i];
+      auto byte = [](float v) { return static_cast<uint8_t>(std::clamp(std::lround(v * 255.f), 0l, 255l)); };
+      out.vertex_colors.push_back({byte(c.r), byte(c.g), byte(c.b)});
+    }
+  }
+  for (unsigned f = 0; f < in.mNumFaces; ++f) {
+    const aiFace& face = in.mFaces[f];
+    if (face.mNumIndices != 3) continue;  // points and lines left by a point-cloud file
+    out.triangles.emplace_back(base + static_cast<int>(face.mIndices[0]), base + static_cast<int>(face.mIndices[1]),
+                               base + static_cast<int>(face.mIndices[2]));
+  }
+}
+
+void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, double scale, TriangleMesh& out) {
+  const aiMatrix4x4 transform = parent * node.mTransformation;
+  for (unsigned m = 0; m < node.mNumMeshes; ++m) AppendMesh(*scene.mMeshes[node.mMeshes[m]], transform, scale, out);
+  for (unsigned c = 0; c < node.mNumChildren; ++c) AppendNode(scene, *node.mChildren[c], transform, scale, out);
+}
+
+/// Drops attributes that only some sub-meshes carried, so every attribute is per vertex or absent.
+void DropPartialAttributes(TriangleMesh& mesh) {
+  if (mesh.vertex_normals.size() != mesh.vertices.size()) mesh.vertex_normals.clear();
+  if (mesh.vertex_colors.size() != mesh.vertices.size()) mesh.vertex_colors.clear();
+}
+
+std::unique_ptr<aiScene> ToScene(const TriangleMesh& mesh) {
+  auto scene = std::make_unique<aiScene>();
+  scene->mRootNode = new aiNode();
+  scene->mNumMaterials = 1;
+  scene->mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene->mNumMeshes = 1;
+  scene->mMeshes = new aiMesh*[1]{new aiMesh()};
+  scene->mRootNode->mNumMeshes = 1;
+  scene->mRootNode->mMeshes = new unsigned[1]{0};
+  aiMesh& out = *scene->mMeshes[0];
+  out.mMaterialIndex = 0;
+  out.mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+  out.mNumVertices = static_cast<unsigned>(mesh.vertices.size());
+  out.mVertices = new aiVector3D[out.mNumVertices];
+  for (unsigned i = 0; i < out.mNumVertices; ++i) {
+    out.mVertices[i] = aiVector3D(mesh.vertices[i].x(), mesh.vertices[i].y(), mesh.vertices[i].z());
+  }
+  if (!mesh.vertex_normals.empty()) {
+    out.mNormals = new aiVector3D[out.mNumVertices];
+    for (unsigned i = 0; i < out.mNumVertices; ++i) {
+      out.mNormals[i] = aiVector3D(mesh.vertex_normals[i].x(), mesh.vertex_normals[i].y(), mesh.vertex_normals[i].z());
+    }
+  }
+  if (!mesh.vertex_colors.empty()) {
+    out.mColors[0] = new aiColor4D[out.mNumVertices];
+    for (unsigned i = 0; i < out.mNumVertices; ++i) {
+      const auto& c = mesh.vertex_colors[i];
+      out.mColors[0][i] = aiColor4D(c[0] / 255.f, c[1] / 255.f, c[2] / 255.f, 1.f);
+    }
+  }
+  out.mNumFaces = static_cast<unsigned>(mesh.triangles.size());
+  out.mFaces = new aiFace[out.mNumFaces];
+  for (unsigned f = 0; f < out.mNumFaces; ++f) {
+    out.mFaces[f].mNumIndices = 3;
+    out.mFaces[f].mIndices = new unsigned[3];
+    for (int k = 0; k < 3; ++k) out.mFaces[f].mIndices[k] = static_cast<unsigned>(mesh.triangles[f][k]);
+  }
+  return scene;
+}
+
+}  // namespace
+
+void TriangleMesh::Validate() const {
+  const int n = static_cast<int>(vertices.size());
+  for (const auto& v : vertices) KS_THROW_UNLESS(v.allFinite(), v.transpose());
+  for (const auto& t : triangles) KS_THROW_UNLESS(t.minCoeff() >= 0 && t.maxCoeff() < n, t.transpose(), n);
+  KS_THROW_UNLESS(vertex_colors.empty() || vertex_colors.size() == vertices.size(), vertex_colors.size(), n);
+  KS_THROW_UNLESS(vertex_normals.empty() || vertex_normals.size() == vertices.size(), vertex_normals.size(), n);
+}
+
+Eigen::AlignedBox3f TriangleMesh::Bounds() const {
+  Eigen::AlignedBox3f box;
+  for (const auto& v : vertices) box.extend(v);
+  return box;
+}
+
+void TriangleMesh::Transform(const Eigen::Isometry3f& T) {
+  for (auto& v : vertices) v = T * v;
+  for (auto& n : vertex_normals) n = T.linear() * n;
+}
+
+TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& options) {
+  KS_THROW_UNLESS(std::isfinite(options.scale) && options.scale > 0, options.scale);
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, "mesh file not found");
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = importer.ReadFile(
+      path.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  if (scene == nullptr || scene->mRootNode == nullptr) {
+    throw InputError(path, std::string("not a readable mesh: ") + importer.GetErrorString());
+  }
+  TriangleMesh mesh;
+  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), options.scale, mesh);
+  if (mesh.triangles.empty()) throw InputError(path, "not a mesh: the file holds no triangles");
+  DropPartialAttributes(mesh);
+  try {
+    mesh.Validate();
+  } catch (const std::invalid_argument& invalid) {
+    throw InputError(path, std::string("invalid mesh: ") + invalid.what());
+  }
+  return mesh;
+}
+
+void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh) {
+  mesh.Validate();
+  const std::string extension = LowerExtension(path);
+  const char* format = extension == ".ply" ? "plyb" : extension == ".obj" ? "objnomtl" : extension == ".stl" ? "stlb" : nullptr;
+  if (format == nullptr) throw InputError(path, "unknown mesh extension '" + extension + "' (use .ply, .obj or .stl)");
+  const auto scene = ToScene(mesh);
+  Assimp::Exporter exporter;
+  const aiExportDataBlob* blob = exporter.ExportToBlob(scene.get(), format);
+  if (blob == nullptr) throw InputError(path, std::string("mesh export failed: ") + exporter.GetErrorString());
+  WriteFileAtomic(path, std::string_view(static_cast<const char*>(blob->data), blob->size));
+}
+
+}  // namespace keyshape

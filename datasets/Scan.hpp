@@ -1,0 +1,101 @@
+#pragma once
+/// The keyshape scan folder (DESIGN.md "Formats"): scan.json, rgb/NNNNNN.png, depth/NNNNNN.png, poses.txt.
+/// ScanReader streams frames one at a time; ScanWriter stages a scan in "<SCAN>.partial" and renames it
+/// into place when complete, resuming a staged scan an interrupted run left behind.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+
+namespace keyshape {
+
+inline constexpr const char* kScanFormat = "keyshape-scan";
+inline constexpr int kScanVersion = 1;
+
+/// One RGBD frame: colour CV_8UC3 (BGR) registered to depth CV_32FC1 (metres, 0 = no reading).
+struct RgbdFrame {
+  cv::Mat color_bgr;
+  cv::Mat depth_m;
+};
+
+/// The contents of scan.json.
+struct ScanInfo {
+  CameraIntrinsics camera;
+  double depth_scale = 1000;         ///< depth PNG value per metre
+  int frames = 0;
+  std::string pose_source = "truth";  ///< kinematics | mocap | odometry | truth
+  std::string category;               ///< object category, empty when unknown
+  std::string source;                 ///< where the frames came from (importer and input), free text
+
+  /// Throws std::invalid_argument when a field is out of range.
+  void Validate() const;
+  bool operator==(const ScanInfo&) const = default;
+};
+
+/// scan.json text of `info`.
+std::string FormatScanJson(const ScanInfo& info);
+/// Parses scan.json text; throws InputError naming `path` on bad JSON, missing fields, wrong format or version.
+ScanInfo ParseScanJson(const std::string& text, const std::filesystem::path& path);
+
+/// Paths of frame `index` inside a scan folder.
+std::filesystem::path ColorPath(const std::filesystem::path& scan, int index);
+std::filesystem::path DepthPath(const std::filesystem::path& scan, int index);
+
+/// Reads a scan folder. Opening reads scan.json and poses.txt and checks that every frame's files exist;
+/// frames are decoded only when asked for, so a long scan is never held in memory.
+class ScanReader {
+ public:
+  /// Throws InputError naming the file (and frame) that is missing or invalid.
+  explicit ScanReader(const std::filesystem::path& scan);
+
+  const std::filesystem::path& path() const { return path_; }
+  const ScanInfo& info() const { return info_; }
+  int size() const { return info_.frames; }
+  /// T_world_camera of every frame, in frame order.
+  const std::vector<Eigen::Isometry3d>& poses() const { return poses_; }
+  /// Decodes frame `index`; throws InputError when an image is corrupt or does not match the camera.
+  RgbdFrame ReadFrame(int index) const;
+
+ private:
+  std::filesystem::path path_;
+  ScanInfo info_;
+  std::vector<Eigen::Isometry3d> poses_;
+};
+
+/// Writes a scan folder atomically: frames go to "<SCAN>.partial", and Finish() renames it to SCAN.
+class ScanWriter {
+ public:
+  /// Starts (or resumes) staging a scan of `poses.size()` frames. A staged folder whose scan.json differs from
+  /// `info` is discarded. Throws InputError when SCAN exists and `overwrite` is false.
+  ScanWriter(const std::filesystem::path& scan, ScanInfo info, std::vector<Eigen::Isometry3d> poses,
+             bool overwrite = false);
+  ~ScanWriter();
+  ScanWriter(const ScanWriter&) = delete;
+  ScanWriter& operator=(const ScanWriter&) = delete;
+
+  /// True when an earlier, interrupted run already staged frame `index`.
+  bool HasFrame(int index) const;
+  /// Writes frame `index` (each file atomically). Throws std::invalid_argument when it does not match the camera.
+  void WriteFrame(int index, const RgbdFrame& frame);
+  /// Writes poses.txt and scan.json and renames the staged folder to SCAN (replacing it when `overwrite`).
+  void Finish();
+  /// Removes the staged folder; a later run starts afresh.
+  void Abandon();
+
+  const std::filesystem::path& staging_path() const { return staging_; }
+
+ private:
+  std::filesystem::path scan_;
+  std::filesystem::path staging_;
+  ScanInfo info_;
+  std::vector<Eigen::Isometry3d> poses_;
+  bool overwrite_ = false;
+  bool done_ = false;
+};
+
+}  // namespace keyshape

@@ -1,0 +1,32 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests that read ../shared/data skip (GTEST_SKIP) when it is absent, as in a user's fresh clone.
+set(KEYSHAPE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real test material (optional)")
+
+# keyshape_add_test(name sources... LIBS libs...)
+function(keyshape_add_test name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  keyshape_target_defaults(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    KEYSHAPE_SHARED_DATA="${KEYSHAPE_SHARED_DATA}"
+    KEYSHAPE_BINARY="$<TARGET_FILE:keyshape>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+keyshape_add_test(test_datasets
+  datasets/test_camera.cpp
+  datasets/test_pose.cpp
+  datasets/test_mesh.cpp
+  datasets/test_scan.cpp
+  datasets/test_import.cpp
+  LIBS keyshape::datasets)
+add_dependencies(test_datasets keyshape)
+
+keyshape_add_test(test_cli
+  tools/test_cli.cpp
+  LIBS keyshape::datasets)
+add_dependencies(test_cli keyshape)

@@ -1,0 +1,45 @@
+#pragma once
+/// Shared glue of the subcommands: usage errors, progress display, the registration functions.
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace keyshape::cli {
+
+/// A flag value the library rejected: reported as bad usage (exit 2), not bad input.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Runs `validate` and turns its std::invalid_argument into a UsageError.
+template <typename Config>
+void ValidateFlags(const Config& config) {
+  try {
+    config.Validate();
+  } catch (const std::invalid_argument& error) {
+    throw UsageError(error.what());
+  }
+}
+
+/// Progress of a long job on stderr: a redrawn bar on a terminal, a plain line every 10% otherwise.
+class Progress {
+ public:
+  explicit Progress(std::string label);
+  ~Progress();
+  void operator()(int done, int total);
+
+ private:
+  std::string label_;
+  bool terminal_;
+  int last_tenth_ = -1;
+  bool drawn_ = false;
+  std::chrono::steady_clock::time_point last_draw_{};
+};
+
+void AddScanCommands(CLI::App& app);
+
+}  // namespace keyshape::cli

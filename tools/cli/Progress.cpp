@@ -1,0 +1,35 @@
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "tools/cli/Cli.hpp"
+
+namespace keyshape::cli {
+
+Progress::Progress(std::string label) : label_(std::move(label)), terminal_(::isatty(STDERR_FILENO) == 1) {}
+
+Progress::~Progress() {
+  if (terminal_ && drawn_) std::fputc('\n', stderr);
+}
+
+void Progress::operator()(int done, int total) {
+  if (total <= 0) return;
+  if (terminal_) {
+    const auto now = std::chrono::steady_clock::now();
+    if (done < total && now - last_draw_ < std::chrono::milliseconds(100)) return;
+    last_draw_ = now;
+    constexpr int kWidth = 30;
+    const int filled = static_cast<int>(static_cast<long>(kWidth) * done / total);
+    std::fprintf(stderr, "\r%s [%s%s] %d/%d", label_.c_str(), std::string(filled, '#').c_str(),
+                 std::string(kWidth - filled, '.').c_str(), done, total);
+    drawn_ = true;
+  } else {
+    const int tenth = static_cast<int>(10L * done / total);
+    if (tenth == last_tenth_) return;
+    last_tenth_ = tenth;
+    std::fprintf(stderr, "%s: %d/%d (%d%%)\n", label_.c_str(), done, total, 10 * tenth);
+  }
+  std::fflush(stderr);
+}
+
+}  // namespace keyshape::cli

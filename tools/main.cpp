@@ -1,0 +1,32 @@
+// The keyshape command line: one binary, one thin file per subcommand under cli/.
+#include <exception>
+#include <iostream>
+
+#include "datasets/Error.hpp"
+#include "tools/cli/Cli.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"keyshape: self-supervised scans to shape completion and keypoints for manipulation", "keyshape"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "keyshape 0.1.0");
+  app.failure_message([](const CLI::App* command, const CLI::Error& error) {
+    return command->get_name() + ": " + error.what() + " (see --help)\n";
+  });
+  keyshape::cli::AddScanCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& error) {
+    const int code = app.exit(error);
+    return code == 0 ? 0 : 2;
+  } catch (const keyshape::cli::UsageError& error) {
+    std::cerr << "keyshape: usage error: " << error.what() << " (see --help)\n";
+    return 2;
+  } catch (const keyshape::InputError& error) {
+    std::cerr << "keyshape: error: " << error.what() << "\n";
+    return 1;
+  } catch (const std::exception& error) {
+    std::cerr << "keyshape: error: " << error.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
