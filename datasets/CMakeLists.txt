@@ -2,6 +2,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(assimp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
 
 add_library(keyshape_datasets
   AtomicFile.cpp
@@ -15,6 +16,7 @@ add_library(keyshape_datasets
   Scan.cpp
   ScanSummary.cpp
   Text.cpp
+  internal/PngDecode.cpp
   internal/RedwoodImport.cpp
   internal/SevenScenesImport.cpp
   internal/TumImport.cpp
@@ -26,5 +28,5 @@ target_include_directories(keyshape_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/keyshape>)
 target_link_libraries(keyshape_datasets
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE assimp::assimp nlohmann_json::nlohmann_json)
+  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG)
 target_include_directories(keyshape_datasets SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

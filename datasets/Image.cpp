@@ -8,11 +8,20 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/internal/PngDecode.hpp"
 
 namespace keyshape {
 namespace {
 
-cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame, int flags) {
+bool HasJpegEnd(std::string_view bytes) {
+  // A JPEG ends with the EOI marker FF D9, possibly followed by padding; without it the file was cut off and
+  // libjpeg would fill the missing rows with grey.
+  const size_t end = bytes.find_last_not_of('\0');
+  return end != std::string_view::npos && end >= 1 && static_cast<uint8_t>(bytes[end - 1]) == 0xFF &&
+         static_cast<uint8_t>(bytes[end]) == 0xD9;
+}
+
+cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) {
   std::string bytes;
   try {
     bytes = ReadFileBytes(path);
@@ -20,9 +29,17 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame, 
     throw InputError(path, frame, error.reason());
   }
   if (bytes.empty()) throw InputError(path, frame, "empty image file");
+  if (internal::IsPng(bytes)) {
+    std::string error;
+    auto image = internal::DecodePng(bytes, error);
+    if (!image) throw InputError(path, frame, "corrupt PNG: " + error);
+    return *image;
+  }
+  const bool jpeg = bytes.size() > 2 && static_cast<uint8_t>(bytes[0]) == 0xFF && static_cast<uint8_t>(bytes[1]) == 0xD8;
+  if (jpeg && !HasJpegEnd(bytes)) throw InputError(path, frame, "truncated JPEG (no end-of-image marker)");
   cv::Mat image;
   try {
-    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), flags);
+    image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& error) {
     throw InputError(path, frame, "corrupt image: " + error.msg);
   }
@@ -42,7 +59,7 @@ std::string Encode(const cv::Mat& image) {
 }  // namespace
 
 cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t> frame) {
-  cv::Mat image = Decode(path, frame, cv::IMREAD_UNCHANGED);
+  cv::Mat image = Decode(path, frame);
   if (image.depth() != CV_8U) {
     throw InputError(path, frame, "colour image must be 8-bit, got " + std::to_string(8 * image.elemSize1()) + "-bit");
   }
@@ -58,7 +75,7 @@ cv::Mat ReadDepthImage(const std::filesystem::path& path, double depth_scale, st
   if (!(std::isfinite(depth_scale) && depth_scale > 0)) {
     throw InputError(path, frame, "depth scale must be positive, got " + std::to_string(depth_scale));
   }
-  const cv::Mat raw = Decode(path, frame, cv::IMREAD_UNCHANGED);
+  const cv::Mat raw = Decode(path, frame);
   if (raw.channels() != 1) {
     throw InputError(path, frame, "depth image must have 1 channel, got " + std::to_string(raw.channels()));
   }

@@ -1,6 +1,9 @@
 #include "datasets/Mesh.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <map>
+#include <numeric>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -99,7 +102,87 @@ std::unique_ptr<aiScene> ToScene(const TriangleMesh& mesh) {
   return scene;
 }
 
+/// Binary little-endian PLY, written here because assimp 5.2's PLY exporter declares colours as uchar but
+/// writes them as floats, giving files no reader parses.
+std::string EncodePly(const TriangleMesh& mesh) {
+  static_assert(std::endian::native == std::endian::little, "EncodePly writes the host's byte order");
+  const bool normals = !mesh.vertex_normals.empty(), colors = !mesh.vertex_colors.empty();
+  std::string out = "ply\nformat binary_little_endian 1.0\ncomment keyshape\nelement vertex " +
+                    std::to_string(mesh.vertices.size()) + "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (normals) out += "property float nx\nproperty float ny\nproperty float nz\n";
+  if (colors) out += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  out += "element face " + std::to_string(mesh.triangles.size()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  auto append = [&out](const auto& value) { out.append(reinterpret_cast<const char*>(&value), sizeof(value)); };
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    for (int k = 0; k < 3; ++k) append(mesh.vertices[i][k]);
+    if (normals) for (int k = 0; k < 3; ++k) append(mesh.vertex_normals[i][k]);
+    if (colors) out.append(reinterpret_cast<const char*>(mesh.vertex_colors[i].data()), 3);
+  }
+  for (const auto& t : mesh.triangles) {
+    append(uint8_t{3});
+    for (int k = 0; k < 3; ++k) append(int32_t{t[k]});
+  }
+  return out;
+}
+
+/// Union-find root with path halving.
+int Root(std::vector<int>& parent, int i) {
+  while (parent[i] != i) i = parent[i] = parent[parent[i]];
+  return i;
+}
+
 }  // namespace
+
+MeshStats ComputeMeshStats(const TriangleMesh& mesh) {
+  mesh.Validate();
+  MeshStats stats;
+  std::map<std::pair<int, int>, int> edge_uses;
+  std::vector<int> parent(mesh.vertices.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      ++edge_uses[std::minmax(a, b)];
+      parent[Root(parent, a)] = Root(parent, b);
+    }
+    stats.signed_volume_m3 += mesh.vertices[t[0]].cast<double>().dot(
+                                  mesh.vertices[t[1]].cast<double>().cross(mesh.vertices[t[2]].cast<double>())) / 6.0;
+  }
+  for (const auto& [edge, uses] : edge_uses) {
+    if (uses == 1) ++stats.boundary_edges;
+    if (uses > 2) ++stats.non_manifold_edges;
+  }
+  std::vector<bool> used(mesh.vertices.size(), false);
+  for (const auto& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (used[i] && Root(parent, static_cast<int>(i)) == static_cast<int>(i)) ++stats.components;
+  }
+  return stats;
+}
+
+TriangleMesh WeldVertices(const TriangleMesh& mesh, float tolerance_m) {
+  KS_THROW_UNLESS(tolerance_m > 0, tolerance_m);
+  // Vertices are keyed by their cell on a grid of the tolerance: positions that round to the same cell merge.
+  std::map<std::array<int64_t, 3>, int> cell_to_vertex;
+  std::vector<int> remap(mesh.vertices.size());
+  TriangleMesh welded;
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3f& v = mesh.vertices[i];
+    const std::array<int64_t, 3> cell{std::llround(v.x() / tolerance_m), std::llround(v.y() / tolerance_m),
+                                      std::llround(v.z() / tolerance_m)};
+    const auto [it, inserted] = cell_to_vertex.try_emplace(cell, static_cast<int>(welded.vertices.size()));
+    if (inserted) {
+      welded.vertices.push_back(v);
+      if (!mesh.vertex_colors.empty()) welded.vertex_colors.push_back(mesh.vertex_colors[i]);
+    }
+    remap[i] = it->second;
+  }
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3i w(remap[t[0]], remap[t[1]], remap[t[2]]);
+    if (w[0] != w[1] && w[1] != w[2] && w[0] != w[2]) welded.triangles.push_back(w);  // drop collapsed triangles
+  }
+  return welded;
+}
 
 void TriangleMesh::Validate() const {
   const int n = static_cast<int>(vertices.size());
@@ -146,7 +229,8 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& 
 void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh) {
   mesh.Validate();
   const std::string extension = LowerExtension(path);
-  const char* format = extension == ".ply" ? "plyb" : extension == ".obj" ? "objnomtl" : extension == ".stl" ? "stlb" : nullptr;
+  if (extension == ".ply") return WriteFileAtomic(path, EncodePly(mesh));
+  const char* format = extension == ".obj" ? "objnomtl" : extension == ".stl" ? "stlb" : nullptr;
   if (format == nullptr) throw InputError(path, "unknown mesh extension '" + extension + "' (use .ply, .obj or .stl)");
   const auto scene = ToScene(mesh);
   Assimp::Exporter exporter;

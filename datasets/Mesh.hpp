@@ -27,6 +27,22 @@ struct TriangleMesh {
   void Transform(const Eigen::Isometry3f& T);
 };
 
+/// Topology and size of a mesh, as `keyshape mesh info` prints them.
+struct MeshStats {
+  int boundary_edges = 0;      ///< edges used by one triangle: 0 for a closed mesh
+  int non_manifold_edges = 0;  ///< edges used by more than two triangles
+  int components = 0;          ///< connected pieces (through shared vertices)
+  double signed_volume_m3 = 0; ///< divergence theorem; positive when triangles face outward
+  bool Closed() const { return boundary_edges == 0 && non_manifold_edges == 0; }
+};
+
+/// Edge and component counts and the enclosed volume of `mesh`.
+MeshStats ComputeMeshStats(const TriangleMesh& mesh);
+
+/// Merges vertices closer than about `tolerance_m` (same cell of a grid of that size), dropping triangles that
+/// collapse; normals are dropped. Scanned meshes split vertices at texture seams: weld before judging closedness.
+TriangleMesh WeldVertices(const TriangleMesh& mesh, float tolerance_m);
+
 /// How to read a mesh file.
 struct MeshReadOptions {
   double scale = 1.0;  ///< multiplies positions: 0.01 for a mesh in centimetres (YCB)

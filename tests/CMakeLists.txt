@@ -23,10 +23,12 @@ keyshape_add_test(test_datasets
   datasets/test_mesh.cpp
   datasets/test_scan.cpp
   datasets/test_import.cpp
+  common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_datasets keyshape)
 
 keyshape_add_test(test_cli
   tools/test_cli.cpp
+  common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_cli keyshape)

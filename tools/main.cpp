@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
     return command->get_name() + ": " + error.what() + " (see --help)\n";
   });
   keyshape::cli::AddScanCommands(app);
+  keyshape::cli::AddMeshCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

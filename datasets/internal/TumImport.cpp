@@ -69,6 +69,7 @@ std::optional<fs::path> FindSettingsFile(const fs::path& input) {
 /// Camera.fx/fy/cx/cy (+ k1 k2 p1 p2 k3, width, height) and DepthMapFactor of an ORB-SLAM style settings file.
 CameraIntrinsics ReadSettings(const fs::path& path, std::optional<double>& depth_scale) {
   CameraIntrinsics camera;
+  if (!fs::is_regular_file(path)) throw InputError(path, "file not found");  // before OpenCV logs its own complaint
   try {
     cv::FileStorage settings(path.string(), cv::FileStorage::READ);
     if (!settings.isOpened()) throw InputError(path, fs::exists(path) ? "cannot parse settings file" : "file not found");

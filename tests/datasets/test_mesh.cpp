@@ -1,1 +1,162 @@
 #include <gtest/gtest.h>
+
+#include "datasets/Error.hpp"
+#include "datasets/Mesh.hpp"
+#include "tests/common/Fixtures.hpp"
+
+namespace keyshape {
+namespace {
+
+/// Closed axis-aligned box, 12 outward-facing triangles.
+TriangleMesh Box(const Eigen::Vector3f& size) {
+  TriangleMesh mesh;
+  for (int i = 0; i < 8; ++i) {
+    mesh.vertices.emplace_back((i & 1 ? 0.5f : -0.5f) * size.x(), (i & 2 ? 0.5f : -0.5f) * size.y(),
+                               (i & 4 ? 0.5f : -0.5f) * size.z());
+    mesh.vertex_colors.push_back({static_cast<uint8_t>(30 * i), 200, static_cast<uint8_t>(255 - 20 * i)});
+  }
+  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (const auto& f : faces) mesh.triangles.emplace_back(f[0], f[1], f[2]);
+  return mesh;
+}
+
+double SignedVolume(const TriangleMesh& mesh) { return ComputeMeshStats(mesh).signed_volume_m3; }
+
+/// The same box with every triangle on its own three vertices, as a mesh split at texture seams.
+TriangleMesh Unwelded(const TriangleMesh& mesh) {
+  TriangleMesh split;
+  for (const auto& t : mesh.triangles) {
+    const int base = static_cast<int>(split.vertices.size());
+    for (int k = 0; k < 3; ++k) split.vertices.push_back(mesh.vertices[t[k]]);
+    split.triangles.emplace_back(base, base + 1, base + 2);
+  }
+  return split;
+}
+
+class MeshFormats : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(MeshFormats, WriteReadKeepsGeometryAndOrientation) {
+  const auto dir = test::TempDir();
+  const TriangleMesh box = Box({0.1f, 0.2f, 0.3f});
+  EXPECT_NEAR(SignedVolume(box), 0.006, 1e-9);
+  const auto path = dir / ("box" + GetParam());
+  WriteMesh(path, box);
+  const TriangleMesh read = ReadMesh(path);
+  EXPECT_EQ(read.triangles.size(), 12u);
+  EXPECT_NEAR(SignedVolume(read), 0.006, 1e-7);
+  EXPECT_TRUE(read.Bounds().isApprox(box.Bounds()));
+  if (GetParam() == ".ply") {
+    ASSERT_EQ(read.vertices, box.vertices);  // binary PLY keeps vertex order and values exactly
+    EXPECT_EQ(read.triangles, box.triangles);
+    EXPECT_EQ(read.vertex_colors, box.vertex_colors);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / (".box" + GetParam() + ".tmp")));
+}
+
+INSTANTIATE_TEST_SUITE_P(Extensions, MeshFormats, ::testing::Values(".ply", ".obj", ".stl"));
+
+TEST(Mesh, ScaleOptionConvertsUnits) {
+  const auto dir = test::TempDir();
+  WriteMesh(dir / "box_cm.obj", Box({10.f, 20.f, 30.f}));
+  const TriangleMesh metres = ReadMesh(dir / "box_cm.obj", {.scale = 0.01});
+  EXPECT_TRUE(metres.Bounds().sizes().isApprox(Eigen::Vector3f(0.1f, 0.2f, 0.3f), 1e-6f));
+  EXPECT_THROW(ReadMesh(dir / "box_cm.obj", {.scale = -1.0}), std::invalid_argument);
+}
+
+TEST(Mesh, ReadsTheRealYcbMugInCentimetres) {
+  const auto folder = test::RealData("mesh_ycb_025_mug");
+  KS_SKIP_WITHOUT(folder);
+  const TriangleMesh mug = ReadMesh(folder / "textured.obj", {.scale = 0.01});
+  EXPECT_EQ(mug.triangles.size(), 15443u);  // SOURCE.md: tris=15443
+  const Eigen::Vector3f size = mug.Bounds().sizes();
+  // SOURCE.md: bbox 11.7 x 9.2 x 8.1 cm, in some axis order.
+  std::vector<float> sorted{size.x(), size.y(), size.z()};
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_NEAR(sorted[0], 0.081f, 0.001f);
+  EXPECT_NEAR(sorted[1], 0.092f, 0.001f);
+  EXPECT_NEAR(sorted[2], 0.117f, 0.001f);
+}
+
+TEST(Mesh, ReadsTheDirtyMeshWithoutComplaint) {
+  const auto folder = test::RealData("mesh_mug_6dofgraspnet");
+  KS_SKIP_WITHOUT(folder);
+  EXPECT_EQ(ReadMesh(folder / "mug.obj").triangles.size(), 4488u);
+}
+
+TEST(Mesh, BadFilesThrowInputErrorNamingTheFile) {
+  const auto dir = test::TempDir();
+  test::WriteText(dir / "notes.obj", "this is not a mesh\n");
+  test::WriteText(dir / "points.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                                      "property float z\nend_header\n0 0 0\n1 1 1\n");
+  test::WriteText(dir / "garbage.stl", std::string(40, '\x7f'));
+  for (const char* name : {"notes.obj", "points.ply", "garbage.stl", "missing.ply"}) {
+    try {
+      ReadMesh(dir / name);
+      ADD_FAILURE() << name << " was read as a mesh";
+    } catch (const InputError& error) {
+      EXPECT_NE(std::string(error.what()).find(name), std::string::npos) << error.what();
+    }
+  }
+}
+
+TEST(Mesh, ValidateRejectsBadIndicesAndAttributes) {
+  TriangleMesh mesh = Box({1, 1, 1});
+  EXPECT_NO_THROW(mesh.Validate());
+  mesh.triangles[3][1] = 8;
+  EXPECT_THROW(mesh.Validate(), std::invalid_argument);
+  mesh = Box({1, 1, 1});
+  mesh.triangles[0][0] = -1;
+  EXPECT_THROW(mesh.Validate(), std::invalid_argument);
+  mesh = Box({1, 1, 1});
+  mesh.vertex_colors.pop_back();
+  EXPECT_THROW(mesh.Validate(), std::invalid_argument);
+  mesh = Box({1, 1, 1});
+  mesh.vertices[2].x() = NAN;
+  EXPECT_THROW(mesh.Validate(), std::invalid_argument);
+  mesh = Box({1, 1, 1});
+  mesh.vertex_normals.resize(3);
+  EXPECT_THROW(mesh.Validate(), std::invalid_argument);
+}
+
+TEST(Mesh, StatsOfClosedOpenAndNonManifoldBoxes) {
+  TriangleMesh box = Box({1, 1, 1});
+  MeshStats stats = ComputeMeshStats(box);
+  EXPECT_TRUE(stats.Closed());
+  EXPECT_EQ(stats.components, 1);
+  EXPECT_NEAR(stats.signed_volume_m3, 1.0, 1e-6);
+  box.triangles.pop_back();
+  stats = ComputeMeshStats(box);
+  EXPECT_EQ(stats.boundary_edges, 3);
+  EXPECT_FALSE(stats.Closed());
+  box = Box({1, 1, 1});
+  box.triangles.push_back(box.triangles.front());  // a duplicated face, as in the dirty graspnet mug
+  EXPECT_EQ(ComputeMeshStats(box).non_manifold_edges, 3);
+  TriangleMesh two = Box({1, 1, 1});
+  TriangleMesh other = Box({1, 1, 1});
+  other.Transform(Eigen::Isometry3f(Eigen::Translation3f(5, 0, 0)));
+  for (auto t : other.triangles) two.triangles.push_back(t + Eigen::Vector3i::Constant(8));
+  two.vertices.insert(two.vertices.end(), other.vertices.begin(), other.vertices.end());
+  two.vertex_colors.clear();
+  EXPECT_EQ(ComputeMeshStats(two).components, 2);
+}
+
+TEST(Mesh, WeldingClosesASeamSplitMesh) {
+  const TriangleMesh split = Unwelded(Box({0.1f, 0.1f, 0.1f}));
+  EXPECT_EQ(ComputeMeshStats(split).boundary_edges, 36);
+  EXPECT_EQ(ComputeMeshStats(split).components, 12);
+  const TriangleMesh welded = WeldVertices(split, 1e-5f);
+  EXPECT_EQ(welded.vertices.size(), 8u);
+  EXPECT_TRUE(ComputeMeshStats(welded).Closed());
+  EXPECT_NEAR(ComputeMeshStats(welded).signed_volume_m3, 0.001, 1e-9);
+  EXPECT_THROW(WeldVertices(split, 0.f), std::invalid_argument);
+}
+
+TEST(Mesh, WriteRejectsUnknownExtension) {
+  const auto dir = test::TempDir();
+  EXPECT_THROW(WriteMesh(dir / "box.xyz", Box({1, 1, 1})), InputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "box.xyz"));
+}
+
+}  // namespace
+}  // namespace keyshape

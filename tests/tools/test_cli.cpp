@@ -1,1 +1,223 @@
+// CLI smoke tests and the bad-input table: every bad input gives exit 1, one error line naming the file
+// (and frame), and leaves nothing at the output path.
 #include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <functional>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "datasets/Import.hpp"
+#include "datasets/Scan.hpp"
+#include "tests/common/Fixtures.hpp"
+
+namespace keyshape {
+namespace {
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int code = -1;
+  std::string out, err;
+};
+
+RunResult RunKeyshape(const std::string& arguments) {
+  const fs::path dir = test::TempDir();
+  const std::string command = std::string(KEYSHAPE_BINARY) + " " + arguments + " >" + (dir / "stdout").string() +
+                              " 2>" + (dir / "stderr").string() + " </dev/null";
+  const int status = std::system(command.c_str());
+  RunResult result;
+  result.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.out = test::ReadText(dir / "stdout");
+  result.err = test::ReadText(dir / "stderr");
+  return result;
+}
+
+/// Lines of stderr that are not progress lines ("import: 3/5 (60%)").
+std::vector<std::string> MessageLines(const std::string& err) {
+  std::vector<std::string> lines;
+  std::istringstream in(err);
+  for (std::string line; std::getline(in, line);) {
+    if (line.find("%)") == std::string::npos) lines.push_back(line);
+  }
+  return lines;
+}
+
+TEST(Cli, HelpForEverySubcommand) {
+  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info"}) {
+    const RunResult result = RunKeyshape(std::string(command) + " --help");
+    EXPECT_EQ(result.code, 0) << command;
+    EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
+  }
+}
+
+TEST(Cli, BadUsageExitsTwo) {
+  const auto dir = test::TempDir();
+  for (const std::string arguments :
+       {"", "frobnicate", "scan", "scan import --in x --out y", "scan import --format kitti --in x --out y",
+        "scan import --format tum --in x --out y --depth-scale -5", "scan import --format tum --in x --out y --intrinsics 1,2",
+        "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag"}) {
+    const RunResult result = RunKeyshape(arguments);
+    EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
+    EXPECT_FALSE(result.err.empty()) << arguments;
+  }
+}
+
+TEST(Cli, ImportThenInfoOnSyntheticTum) {
+  const auto dir = test::TempDir();
+  test::WriteTumSequence(dir / "tum", 5);
+  const std::string import = "scan import --format tum --in " + (dir / "tum").string() + " --out " + (dir / "scan").string();
+  RunResult result = RunKeyshape(import);
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("imported 5 frames"), std::string::npos) << result.out;
+  EXPECT_NE(result.err.find("import: 5/5 (100%)"), std::string::npos) << result.err;  // plain progress off a terminal
+  result = RunKeyshape(import);  // a rerun is a no-op
+  EXPECT_EQ(result.code, 0);
+  EXPECT_NE(result.out.find("up to date"), std::string::npos) << result.out;
+  result = RunKeyshape("scan info " + (dir / "scan").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("frames        5"), std::string::npos) << result.out;
+  EXPECT_NE(result.out.find("64 x 48"), std::string::npos);
+  result = RunKeyshape("scan info --json " + (dir / "scan").string());
+  EXPECT_NE(result.out.find("\"frames\": 5"), std::string::npos) << result.out;
+}
+
+TEST(Cli, ImportOfTheRealTumKeyframes) {
+  const auto folder = test::RealData("tum_fr3_cabinet_keyframes");
+  KS_SKIP_WITHOUT(folder);
+  const auto out = test::TempDir() / "tum";
+  const RunResult result = RunKeyshape("scan import --format tum --in " + folder.string() +
+                               " --poses truth_cam_poses.txt --associate index --out " + out.string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_EQ(ScanReader(out).size(), 58);
+}
+
+TEST(Cli, MeshInfo) {
+  const auto dir = test::TempDir();
+  test::WriteText(dir / "tetra.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  const RunResult result = RunKeyshape("mesh info " + (dir / "tetra.obj").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("closed        yes"), std::string::npos) << result.out;
+  EXPECT_NE(result.out.find("166666.667 cm^3"), std::string::npos) << result.out;  // 1/6 m^3
+}
+
+/// One row of the bad-input table: how to break a good input, the command, and what the error must say.
+struct BadInput {
+  std::string name;
+  std::function<void(const fs::path& tum, const fs::path& scan)> damage;
+  std::string command;    ///< with TUM = the TUM source folder, SCAN = a good scan, OUT = the output path
+  std::string expected;   ///< in the error line: the offending file's name and what is wrong
+  std::string frame;      ///< "(frame N)" when the error is about one frame, else empty
+};
+
+std::string Substitute(std::string text, const std::string& key, const std::string& value) {
+  for (size_t at; (at = text.find(key)) != std::string::npos;) text.replace(at, key.size(), value);
+  return text;
+}
+
+const std::string kImport = "scan import --format tum --in TUM --out OUT";
+
+std::vector<BadInput> BadInputs() {
+  auto first_depth = [](const fs::path& tum) {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(tum / "depth")) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    return files;
+  };
+  auto truth_line = [](const fs::path& tum, int data_line, const std::string& replacement) {
+    std::istringstream in(test::ReadText(tum / "groundtruth.txt"));
+    std::string text;
+    int k = 0;
+    for (std::string line; std::getline(in, line);) text += (line[0] != '#' && k++ == data_line ? replacement : line) + "\n";
+    test::WriteText(tum / "groundtruth.txt", text);
+  };
+  auto edit_json = [](const fs::path& scan, const std::string& from, const std::string& to) {
+    test::WriteText(scan / "scan.json", Substitute(test::ReadText(scan / "scan.json"), from, to));
+  };
+  return {
+      {"missing input folder", [](auto& tum, auto&) { fs::remove_all(tum); }, kImport, "input folder not found", ""},
+      {"missing frame file", [](auto&, auto& scan) { fs::remove(DepthPath(scan, 2)); }, "scan info SCAN",
+       "000002.png (frame 2): frame file is missing", "(frame 2)"},
+      {"corrupt depth PNG", [=](auto& tum, auto&) { test::WriteText(first_depth(tum)[1], "\x89PNG\r\n\x1a\ngarbage"); },
+       kImport, "corrupt PNG", "(frame 1)"},
+      {"truncated colour PNG", [](auto&, auto& scan) {
+         const std::string png = test::ReadText(ColorPath(scan, 3));
+         test::WriteText(ColorPath(scan, 3), png.substr(0, png.size() / 2)); }, "scan info SCAN",
+       "000003.png (frame 3): corrupt PNG", "(frame 3)"},
+      {"8-bit depth", [=](auto& tum, auto&) {
+         cv::imwrite(first_depth(tum)[2].string(), cv::Mat(48, 64, CV_8UC1, cv::Scalar(7))); }, kImport,
+       "8-bit depth image, a 16-bit PNG is required", "(frame 2)"},
+      {"colour/depth size mismatch", [](auto& tum, auto&) {
+         for (const auto& e : fs::directory_iterator(tum / "rgb")) {
+           cv::imwrite(e.path().string(), cv::Mat(24, 32, CV_8UC3, cv::Scalar(1, 2, 3)));
+         } }, kImport, "colour image is 32x24 but its depth image is 64x48", "(frame 0)"},
+      {"NaN quaternion", [=](auto& tum, auto&) { truth_line(tum, 4, "1305031102.0383 1 2 3 nan 0 0 1"); }, kImport,
+       "groundtruth.txt: line 7: non-finite value 'nan'", ""},
+      {"non-unit quaternion", [=](auto& tum, auto&) { truth_line(tum, 4, "1305031102.0383 1 2 3 0.5 0.5 0.5 1.5"); },
+       kImport, "groundtruth.txt: line 7: quaternion (qx qy qz qw) has norm 1.73", ""},
+      {"fewer poses than frames", [](auto&, auto& scan) {
+         const std::string poses = test::ReadText(scan / "poses.txt");
+         test::WriteText(scan / "poses.txt", poses.substr(0, poses.rfind('\n', poses.size() - 2) + 1)); },
+       "scan info SCAN", "poses.txt: has 4 poses for 5 frames", ""},
+      {"unparseable scan.json", [](auto&, auto& scan) { test::WriteText(scan / "scan.json", "{\"format\": \"keyshape-scan\","); },
+       "scan info SCAN", "scan.json: not valid JSON", ""},
+      {"unknown format version", [=](auto&, auto& scan) { edit_json(scan, "\"version\": 1", "\"version\": 7"); },
+       "scan info SCAN", "scan.json: unsupported scan version 7", ""},
+      {"empty trajectory", [](auto& tum, auto&) { test::WriteText(tum / "groundtruth.txt", "# nothing here\n"); },
+       kImport, "groundtruth.txt: trajectory is empty", ""},
+      {"negative depth scale", [=](auto&, auto& scan) { edit_json(scan, "\"depth_scale\": 5000.0", "\"depth_scale\": -5000.0"); },
+       "scan info SCAN", "scan.json: camera.depth_scale must be positive, got -5000", ""},
+      {"mesh file that is not a mesh", [](auto& tum, auto&) { test::WriteText(tum / "object.ply", "ply\nthis is a poem\n"); },
+       "mesh info TUM/object.ply", "object.ply: not a readable mesh", ""},
+      {"missing settings file", [](auto& tum, auto&) { fs::remove(tum / "camera.yaml"); }, kImport + " --camera cam.yaml",
+       "cam.yaml: file not found", ""},
+      {"rgb.txt with a broken line", [](auto& tum, auto&) { test::WriteText(tum / "rgb.txt", "# x\nabc rgb/1.png\n"); },
+       kImport, "rgb.txt: line 2: expected \"timestamp filename\"", ""},
+  };
+}
+
+TEST(Cli, BadInputTable) {
+  const auto rows = BadInputs();
+  ASSERT_GE(rows.size(), 12u);
+  for (const BadInput& row : rows) {
+    SCOPED_TRACE(row.name);
+    const auto dir = test::TempDir() / Substitute(row.name, " ", "_");
+    const fs::path tum = dir / "tum", scan = dir / "scan", out = dir / "out";
+    test::WriteTumSequence(tum, 5);
+    ImportScan(PlanImport({.format = "tum", .input = tum}), scan);
+    row.damage(tum, scan);
+    const std::string scan_json_before = fs::exists(scan / "scan.json") ? test::ReadText(scan / "scan.json") : "";
+    const std::string command = Substitute(Substitute(Substitute(row.command, "TUM", tum.string()), "SCAN", scan.string()),
+                                           "OUT", out.string());
+    const RunResult result = RunKeyshape(command);
+    EXPECT_EQ(result.code, 1) << command << "\n" << result.err;
+    const auto lines = MessageLines(result.err);
+    ASSERT_EQ(lines.size(), 1u) << result.err;
+    EXPECT_EQ(lines[0].rfind("keyshape: error: ", 0), 0u) << lines[0];
+    EXPECT_NE(lines[0].find(row.expected), std::string::npos) << lines[0];
+    if (!row.frame.empty()) EXPECT_NE(lines[0].find(row.frame), std::string::npos) << lines[0];
+    EXPECT_FALSE(fs::exists(out)) << "output written";
+    EXPECT_FALSE(fs::exists(out.string() + ".partial")) << "staging left behind";
+    if (!scan_json_before.empty()) EXPECT_EQ(test::ReadText(scan / "scan.json"), scan_json_before);  // input untouched
+  }
+}
+
+TEST(Cli, ExistingOutputIsNeverDamaged) {
+  const auto dir = test::TempDir();
+  test::WriteTumSequence(dir / "a", 3);
+  test::WriteTumSequence(dir / "b", 4);
+  ASSERT_EQ(RunKeyshape("scan import --format tum --in " + (dir / "a").string() + " --out " + (dir / "scan").string()).code, 0);
+  const std::string before = test::ReadText(dir / "scan" / "scan.json");
+  RunResult result = RunKeyshape("scan import --format tum --in " + (dir / "b").string() + " --out " + (dir / "scan").string());
+  EXPECT_EQ(result.code, 1);
+  EXPECT_NE(result.err.find("output exists and holds something else"), std::string::npos) << result.err;
+  EXPECT_EQ(test::ReadText(dir / "scan" / "scan.json"), before);
+  result = RunKeyshape("scan import --format tum --in " + (dir / "b").string() + " --out " + (dir / "scan").string() + " --overwrite");
+  EXPECT_EQ(result.code, 0) << result.err;
+  EXPECT_EQ(ScanReader(dir / "scan").size(), 4);
+}
+
+}  // namespace
+}  // namespace keyshape

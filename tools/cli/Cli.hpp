@@ -41,5 +41,6 @@ class Progress {
 };
 
 void AddScanCommands(CLI::App& app);
+void AddMeshCommands(CLI::App& app);
 
 }  // namespace keyshape::cli

@@ -1,0 +1,93 @@
+#include "datasets/internal/PngDecode.hpp"
+
+#include <png.h>
+
+#include <csetjmp>
+#include <cstring>
+#include <memory>
+#include <vector>
+
+namespace keyshape::internal {
+namespace {
+
+constexpr png_uint_32 kMaxSide = 16384;  // refuse absurd headers before allocating for them
+
+struct ReadState {
+  const char* data = nullptr;
+  size_t size = 0;
+  size_t offset = 0;
+  std::string error;
+  cv::Mat image;
+  std::vector<png_bytep> rows;
+};
+
+void OnError(png_structp png, png_const_charp message) {
+  static_cast<ReadState*>(png_get_error_ptr(png))->error = message;
+  png_longjmp(png, 1);
+}
+
+void OnWarning(png_structp, png_const_charp) {}  // ancillary problems (bad iCCP, ...) do not affect pixels
+
+void ReadBytes(png_structp png, png_bytep out, png_size_t count) {
+  auto* state = static_cast<ReadState*>(png_get_io_ptr(png));
+  if (state->offset + count > state->size) png_error(png, "file is truncated");
+  std::memcpy(out, state->data + state->offset, count);
+  state->offset += count;
+}
+
+/// Everything between png_read_info and png_read_end. Called under the setjmp in DecodePng.
+void ReadImage(png_structp png, png_infop info, ReadState& state) {
+  png_read_info(png, info);
+  const int color_type = png_get_color_type(png, info);
+  const int bit_depth = png_get_bit_depth(png, info);
+  if (color_type == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
+  if (color_type == PNG_COLOR_TYPE_GRAY && bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+  if (png_get_valid(png, info, PNG_INFO_tRNS)) png_set_tRNS_to_alpha(png);
+  if (bit_depth == 16) png_set_swap(png);  // PNG stores 16-bit samples big-endian
+  if (color_type & PNG_COLOR_MASK_COLOR || color_type == PNG_COLOR_TYPE_PALETTE) png_set_bgr(png);
+  png_read_update_info(png, info);
+  const int channels = png_get_channels(png, info);
+  const int depth = png_get_bit_depth(png, info) == 16 ? CV_16U : CV_8U;
+  const int height = static_cast<int>(png_get_image_height(png, info));
+  state.image.create(height, static_cast<int>(png_get_image_width(png, info)), CV_MAKETYPE(depth, channels));
+  state.rows.resize(height);
+  for (int y = 0; y < height; ++y) state.rows[y] = state.image.ptr(y);
+  png_read_image(png, state.rows.data());
+  png_read_end(png, nullptr);
+}
+
+}  // namespace
+
+bool IsPng(std::string_view bytes) {
+  return bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
+}
+
+std::optional<cv::Mat> DecodePng(std::string_view bytes, std::string& error) {
+  if (!IsPng(bytes)) {
+    error = "not a PNG file";
+    return std::nullopt;
+  }
+  // State lives on the heap: automatic variables changed after setjmp are indeterminate after longjmp.
+  const auto state = std::make_unique<ReadState>();
+  state->data = bytes.data();
+  state->size = bytes.size();
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, state.get(), OnError, OnWarning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (png == nullptr || info == nullptr) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    error = "out of memory";
+    return std::nullopt;
+  }
+  png_set_user_limits(png, kMaxSide, kMaxSide);
+  png_set_read_fn(png, state.get(), ReadBytes);
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    error = state->error;
+    return std::nullopt;
+  }
+  ReadImage(png, info, *state);
+  png_destroy_read_struct(&png, &info, nullptr);
+  return state->image;
+}
+
+}  // namespace keyshape::internal

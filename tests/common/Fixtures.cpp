@@ -1,0 +1,147 @@
+#include "tests/common/Fixtures.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+namespace keyshape::test {
+namespace fs = std::filesystem;
+
+fs::path TempDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "." + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  const fs::path dir = fs::temp_directory_path() / "keyshape-tests" / name;
+  static std::set<std::string> cleaned;  // each test starts from an empty folder, once
+  if (cleaned.insert(name).second) fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+fs::path RealData(const std::string& name) {
+  const fs::path path = fs::path(KEYSHAPE_SHARED_DATA) / "real" / name;
+  return fs::exists(path) ? path : fs::path();
+}
+
+CameraIntrinsics SmallCamera(int width, int height) {
+  CameraIntrinsics camera;
+  camera.width = width;
+  camera.height = height;
+  camera.fx_px = camera.fy_px = 0.8 * width;
+  camera.cx_px = (width - 1) / 2.0;
+  camera.cy_px = (height - 1) / 2.0;
+  return camera;
+}
+
+cv::Mat SyntheticColor(const CameraIntrinsics& camera, int index) {
+  cv::Mat color(camera.height, camera.width, CV_8UC3);
+  cv::RNG rng(1000 + index);
+  rng.fill(color, cv::RNG::UNIFORM, 0, 256);
+  return color;
+}
+
+cv::Mat SyntheticDepthRaw(const CameraIntrinsics& camera, int index) {
+  cv::Mat depth(camera.height, camera.width, CV_16UC1);
+  cv::RNG rng(2000 + index);
+  rng.fill(depth, cv::RNG::UNIFORM, 2000, 20000);  // 0.4 m to 4 m at 5000 per metre
+  for (int v = 0; v < depth.rows; v += 7) depth.at<uint16_t>(v, v % depth.cols) = 0;  // holes
+  return depth;
+}
+
+Eigen::Isometry3d SyntheticPose(int index) {
+  const double angle = 0.05 * index;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(std::cos(angle), std::sin(angle), 0.5);
+  pose.linear() = (Eigen::AngleAxisd(angle + M_PI / 2, Eigen::Vector3d::UnitZ()) *
+                   Eigen::AngleAxisd(-M_PI / 2 - 0.3, Eigen::Vector3d::UnitX()))
+                      .toRotationMatrix();
+  return pose;
+}
+
+void WriteText(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+namespace {
+std::string TumPoseLine(double stamp, const Eigen::Isometry3d& pose) {
+  const Eigen::Quaterniond q(pose.linear());
+  const Eigen::Vector3d t = pose.translation();
+  char line[256];
+  std::snprintf(line, sizeof(line), "%.4f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", stamp, t.x(), t.y(), t.z(), q.x(),
+                q.y(), q.z(), q.w());
+  return line;
+}
+}  // namespace
+
+std::vector<double> WriteTumSequence(const fs::path& folder, int frames, const CameraIntrinsics& camera) {
+  fs::create_directories(folder / "rgb");
+  fs::create_directories(folder / "depth");
+  std::string rgb = "# color images\n# timestamp filename\n", depth = "# depth maps\n# timestamp filename\n";
+  std::vector<double> stamps;
+  for (int i = 0; i < frames; ++i) {
+    const double stamp = 1305031102.0 + i / 30.0;
+    stamps.push_back(stamp);
+    char name[64];
+    std::snprintf(name, sizeof(name), "%.6f.png", stamp);
+    cv::imwrite((folder / "rgb" / name).string(), SyntheticColor(camera, i));
+    // Depth stamped 5 ms after colour, as on a real Kinect: association must still pair them.
+    char depth_name[64];
+    std::snprintf(depth_name, sizeof(depth_name), "%.6f.png", stamp + 0.005);
+    cv::imwrite((folder / "depth" / depth_name).string(), SyntheticDepthRaw(camera, i));
+    rgb += std::to_string(stamp) + " rgb/" + name + "\n";
+    char depth_line[128];
+    std::snprintf(depth_line, sizeof(depth_line), "%.6f depth/%s\n", stamp + 0.005, depth_name);
+    depth += depth_line;
+  }
+  // Ground truth at 100 Hz; the pose at a frame's depth stamp equals SyntheticPose(frame).
+  std::string truth = "# ground truth trajectory\n# timestamp tx ty tz qx qy qz qw\n";
+  for (int i = 0; i < frames; ++i) {
+    for (int k = -1; k <= 1; ++k) {
+      const double stamp = stamps[i] + 0.005 + k * 0.01;
+      truth += TumPoseLine(stamp, k == 0 ? SyntheticPose(i) : SyntheticPose(i + 1000));
+    }
+  }
+  WriteText(folder / "rgb.txt", rgb);
+  WriteText(folder / "depth.txt", depth);
+  WriteText(folder / "groundtruth.txt", truth);
+  char settings[256];
+  std::snprintf(settings, sizeof(settings), "%%YAML:1.0\nCamera.fx: %.3f\nCamera.fy: %.3f\nCamera.cx: %.3f\nCamera.cy: %.3f\n"
+                "DepthMapFactor: 5000.0\n", camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px);
+  WriteText(folder / "camera.yaml", settings);
+  return stamps;
+}
+
+void WriteSevenScenesSequence(const fs::path& folder, int frames, const CameraIntrinsics& camera) {
+  fs::create_directories(folder);
+  for (int i = 0; i < frames; ++i) {
+    char stem[32];
+    std::snprintf(stem, sizeof(stem), "frame-%06d", i);
+    cv::imwrite((folder / (std::string(stem) + ".color.png")).string(), SyntheticColor(camera, i));
+    cv::Mat depth_mm = SyntheticDepthRaw(camera, i) / 5;  // 5000 per metre -> mm
+    cv::imwrite((folder / (std::string(stem) + ".depth.png")).string(), depth_mm);
+    std::ostringstream pose;
+    pose.precision(17);
+    const Eigen::Matrix4d m = SyntheticPose(i).matrix();
+    for (int r = 0; r < 4; ++r) pose << m(r, 0) << "\t" << m(r, 1) << "\t" << m(r, 2) << "\t" << m(r, 3) << "\n";
+    WriteText(folder / (std::string(stem) + ".pose.txt"), pose.str());
+  }
+  std::ostringstream k;
+  k.precision(17);
+  k << camera.fx_px << " 0 " << camera.cx_px << "\n0 " << camera.fy_px << " " << camera.cy_px << "\n0 0 1\n";
+  WriteText(folder / "camera-intrinsics.txt", k.str());
+}
+
+}  // namespace keyshape::test

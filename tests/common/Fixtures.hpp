@@ -1,0 +1,50 @@
+#pragma once
+/// Test fixtures: temporary folders, the optional real data in ../shared/data, synthetic RGBD sequences.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+
+namespace keyshape::test {
+
+/// The running test's own folder: emptied on the first call in a test, kept for later calls in the same test.
+std::filesystem::path TempDir();
+
+/// ../shared/data/real/<name>; empty path when the real material is absent (a user's fresh clone).
+std::filesystem::path RealData(const std::string& name);
+
+/// Skips the test with a clear message when `path` (from RealData) is absent.
+#define KS_SKIP_WITHOUT(path)                                                                          \
+  if ((path).empty()) GTEST_SKIP() << "../shared/data/real is absent (fresh clone): real-data test skipped"
+
+/// A small camera for synthetic frames.
+CameraIntrinsics SmallCamera(int width = 64, int height = 48);
+
+/// Deterministic colour (CV_8UC3) and 16-bit depth (CV_16UC1, some zeros) for frame `index`.
+cv::Mat SyntheticColor(const CameraIntrinsics& camera, int index);
+cv::Mat SyntheticDepthRaw(const CameraIntrinsics& camera, int index);
+
+/// A smooth camera path: frame `index` of a circle around the origin, looking inward.
+Eigen::Isometry3d SyntheticPose(int index);
+
+/// Writes a TUM RGB-D folder: rgb/, depth/ (scale 5000), rgb.txt, depth.txt, groundtruth.txt at 100 Hz
+/// covering the frames' 30 Hz stamps, and TUM3-style settings in camera.yaml. Returns the frame stamps.
+std::vector<double> WriteTumSequence(const std::filesystem::path& folder, int frames,
+                                     const CameraIntrinsics& camera = SmallCamera());
+
+/// Writes a 7-Scenes sequence folder (depth in mm, pose files, camera-intrinsics.txt).
+void WriteSevenScenesSequence(const std::filesystem::path& folder, int frames,
+                              const CameraIntrinsics& camera = SmallCamera());
+
+/// Writes `text` to `path`, creating folders.
+void WriteText(const std::filesystem::path& path, const std::string& text);
+/// Reads a whole text file.
+std::string ReadText(const std::filesystem::path& path);
+
+}  // namespace keyshape::test
