@@ -3,6 +3,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(assimp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 
 add_library(keyshape_datasets
   AtomicFile.cpp
@@ -16,7 +17,7 @@ add_library(keyshape_datasets
   Scan.cpp
   ScanSummary.cpp
   Text.cpp
-  internal/PngDecode.cpp
+  internal/ImageDecode.cpp
   internal/RedwoodImport.cpp
   internal/SevenScenesImport.cpp
   internal/TumImport.cpp
@@ -28,5 +29,5 @@ target_include_directories(keyshape_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/keyshape>)
 target_link_libraries(keyshape_datasets
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG)
+  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG)
 target_include_directories(keyshape_datasets SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -8,18 +8,10 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
-#include "datasets/internal/PngDecode.hpp"
+#include "datasets/internal/ImageDecode.hpp"
 
 namespace keyshape {
 namespace {
-
-bool HasJpegEnd(std::string_view bytes) {
-  // A JPEG ends with the EOI marker FF D9, possibly followed by padding; without it the file was cut off and
-  // libjpeg would fill the missing rows with grey.
-  const size_t end = bytes.find_last_not_of('\0');
-  return end != std::string_view::npos && end >= 1 && static_cast<uint8_t>(bytes[end - 1]) == 0xFF &&
-         static_cast<uint8_t>(bytes[end]) == 0xD9;
-}
 
 cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) {
   std::string bytes;
@@ -35,8 +27,12 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) 
     if (!image) throw InputError(path, frame, "corrupt PNG: " + error);
     return *image;
   }
-  const bool jpeg = bytes.size() > 2 && static_cast<uint8_t>(bytes[0]) == 0xFF && static_cast<uint8_t>(bytes[1]) == 0xD8;
-  if (jpeg && !HasJpegEnd(bytes)) throw InputError(path, frame, "truncated JPEG (no end-of-image marker)");
+  if (internal::IsJpeg(bytes)) {
+    std::string error;
+    auto image = internal::DecodeJpeg(bytes, error);
+    if (!image) throw InputError(path, frame, "corrupt JPEG: " + error);
+    return *image;
+  }
   cv::Mat image;
   try {
     image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);

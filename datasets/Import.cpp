@@ -138,6 +138,13 @@ std::vector<double> ReadNumbers(const fs::path& path) {
   return numbers;
 }
 
+ImportPlan StartPlan(const ImportConfig& config, double default_depth_scale, const char* default_pose_source) {
+  ImportPlan plan;
+  plan.info.depth_scale = config.depth_scale.value_or(default_depth_scale);
+  plan.info.pose_source = config.pose_source.empty() ? default_pose_source : config.pose_source;
+  return plan;
+}
+
 void FinishCamera(const ImportConfig& config, ImportPlan& plan) {
   if (plan.frames.empty()) return;
   const cv::Mat depth = ReadDepthImage(plan.frames.front().depth, plan.info.depth_scale, 0);

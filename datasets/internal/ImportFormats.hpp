@@ -22,6 +22,8 @@ std::filesystem::path Resolve(const std::filesystem::path& folder, const std::fi
 Eigen::Isometry3d RigidFromRowMajor(const std::vector<double>& values);
 /// All numbers in a text file, whitespace separated; throws InputError on a token that is not a number.
 std::vector<double> ReadNumbers(const std::filesystem::path& path);
+/// A plan with the source's depth scale and pose source: the flags' when given, else the format's defaults.
+ImportPlan StartPlan(const ImportConfig& config, double default_depth_scale, const char* default_pose_source);
 /// Fills width and height from the first frame's depth image, applies the --intrinsics override, validates.
 void FinishCamera(const ImportConfig& config, ImportPlan& plan);
 /// "<format> import of <absolute input>" plus the options that change the result.

@@ -120,9 +120,7 @@ std::vector<std::pair<fs::path, fs::path>> PairFrames(const fs::path& input) {
 }  // namespace
 
 ImportPlan PlanRedwoodImport(const ImportConfig& config) {
-  ImportPlan plan;
-  plan.info.depth_scale = config.depth_scale.value_or(1000.0);
-  plan.info.pose_source = config.pose_source.empty() ? "odometry" : config.pose_source;
+  ImportPlan plan = StartPlan(config, 1000.0, "odometry");
   if (!config.intrinsics) plan.info.camera = ReadOpen3dCamera(FindCameraFile(config));
   const fs::path log_path = Resolve(config.input, config.poses_file.empty() ? "trajectory.log" : config.poses_file);
   const auto poses = ReadLogTrajectory(log_path);

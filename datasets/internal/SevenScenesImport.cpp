@@ -24,9 +24,7 @@ CameraIntrinsics ReadIntrinsicsMatrix(const fs::path& path) {
 }  // namespace
 
 ImportPlan PlanSevenScenesImport(const ImportConfig& config) {
-  ImportPlan plan;
-  plan.info.depth_scale = config.depth_scale.value_or(1000.0);
-  plan.info.pose_source = config.pose_source.empty() ? "odometry" : config.pose_source;
+  ImportPlan plan = StartPlan(config, 1000.0, "odometry");
   const fs::path camera_path = Resolve(config.input, config.camera_file.empty() ? "camera-intrinsics.txt" : config.camera_file);
   if (!config.intrinsics) plan.info.camera = ReadIntrinsicsMatrix(camera_path);
 

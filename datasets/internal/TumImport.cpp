@@ -118,11 +118,10 @@ ImportPlan PlanTumImport(const ImportConfig& config) {
   const auto truth = ReadTumTrajectory(poses_path);
   if (truth.empty()) throw InputError(poses_path, "trajectory is empty");
 
-  ImportPlan plan;
-  std::optional<double> depth_scale = config.depth_scale;
-  plan.info.camera = TumCamera(config, depth_scale);
-  plan.info.depth_scale = depth_scale.value_or(5000.0);
-  plan.info.pose_source = config.pose_source.empty() ? "mocap" : config.pose_source;
+  std::optional<double> depth_scale = config.depth_scale;  // a settings file's DepthMapFactor fills it
+  const CameraIntrinsics camera = TumCamera(config, depth_scale);
+  ImportPlan plan = StartPlan(config, depth_scale.value_or(5000.0), "mocap");
+  plan.info.camera = camera;
 
   if (config.associate == "index") {
     if (colors.size() != depths.size() || truth.size() < depths.size()) {

@@ -33,7 +33,7 @@ TEST(Camera, DistortedProjectionMatchesOpenCv) {
   cv::Mat k;
   cv::eigen2cv(camera.K(), k);
   const cv::Mat coefficients(1, 5, CV_64F, const_cast<double*>(camera.distortion.data()));
-  for (const Eigen::Vector3d point : {Eigen::Vector3d(0.3, 0.2, 1.0), Eigen::Vector3d(-0.4, 0.25, 1.2),
+  for (const Eigen::Vector3d& point : {Eigen::Vector3d(0.3, 0.2, 1.0), Eigen::Vector3d(-0.4, 0.25, 1.2),
                                       Eigen::Vector3d(0.0, -0.3, 0.8)}) {
     std::vector<cv::Point3d> object{{point.x(), point.y(), point.z()}};
     std::vector<cv::Point2d> reference;

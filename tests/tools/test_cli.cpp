@@ -197,10 +197,14 @@ TEST(Cli, BadInputTable) {
     ASSERT_EQ(lines.size(), 1u) << result.err;
     EXPECT_EQ(lines[0].rfind("keyshape: error: ", 0), 0u) << lines[0];
     EXPECT_NE(lines[0].find(row.expected), std::string::npos) << lines[0];
-    if (!row.frame.empty()) EXPECT_NE(lines[0].find(row.frame), std::string::npos) << lines[0];
+    if (!row.frame.empty()) {
+      EXPECT_NE(lines[0].find(row.frame), std::string::npos) << lines[0];
+    }
     EXPECT_FALSE(fs::exists(out)) << "output written";
     EXPECT_FALSE(fs::exists(out.string() + ".partial")) << "staging left behind";
-    if (!scan_json_before.empty()) EXPECT_EQ(test::ReadText(scan / "scan.json"), scan_json_before);  // input untouched
+    if (!scan_json_before.empty()) {
+      EXPECT_EQ(test::ReadText(scan / "scan.json"), scan_json_before);  // the input is untouched
+    }
   }
 }
 

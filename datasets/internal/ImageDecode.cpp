@@ -1,6 +1,9 @@
-#include "datasets/internal/PngDecode.hpp"
+#include "datasets/internal/ImageDecode.hpp"
 
 #include <png.h>
+// jpeglib.h needs size_t and FILE declared first.
+#include <cstdio>
+#include <jpeglib.h>
 
 #include <csetjmp>
 #include <cstring>
@@ -56,7 +59,81 @@ void ReadImage(png_structp png, png_infop info, ReadState& state) {
   png_read_end(png, nullptr);
 }
 
+struct JpegErrors {
+  jpeg_error_mgr manager;  // first member: libjpeg hands back a pointer to it
+  std::jmp_buf jump;
+  std::string message;
+  int warnings = 0;
+};
+
+void OnJpegError(j_common_ptr info) {
+  auto* errors = reinterpret_cast<JpegErrors*>(info->err);
+  char text[JMSG_LENGTH_MAX];
+  (*info->err->format_message)(info, text);
+  errors->message = text;
+  std::longjmp(errors->jump, 1);
+}
+
+void OnJpegMessage(j_common_ptr info, int level) {
+  auto* errors = reinterpret_cast<JpegErrors*>(info->err);
+  if (level >= 0 || errors->warnings++ > 0) return;  // trace messages; keep the first warning's text
+  char text[JMSG_LENGTH_MAX];
+  (*info->err->format_message)(info, text);
+  errors->message = text;
+}
+
+struct JpegState {
+  jpeg_decompress_struct info;
+  JpegErrors errors;
+  cv::Mat image;
+};
+
+/// Everything after jpeg_create_decompress. Called under the setjmp in DecodeJpeg.
+void ReadJpeg(std::string_view bytes, JpegState& state) {
+  jpeg_mem_src(&state.info, reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&state.info, TRUE);
+  const bool grey = state.info.jpeg_color_space == JCS_GRAYSCALE;
+  state.info.out_color_space = grey ? JCS_GRAYSCALE : JCS_EXT_BGR;
+  if (state.info.image_width > kMaxSide || state.info.image_height > kMaxSide) {
+    state.errors.message = "image is larger than 16384 pixels";
+    std::longjmp(state.errors.jump, 1);
+  }
+  jpeg_start_decompress(&state.info);
+  state.image.create(static_cast<int>(state.info.output_height), static_cast<int>(state.info.output_width),
+                     grey ? CV_8UC1 : CV_8UC3);
+  while (state.info.output_scanline < state.info.output_height) {
+    JSAMPROW row = state.image.ptr(static_cast<int>(state.info.output_scanline));
+    jpeg_read_scanlines(&state.info, &row, 1);
+  }
+  jpeg_finish_decompress(&state.info);
+}
+
 }  // namespace
+
+bool IsJpeg(std::string_view bytes) {
+  return bytes.size() >= 3 && static_cast<uint8_t>(bytes[0]) == 0xFF && static_cast<uint8_t>(bytes[1]) == 0xD8 &&
+         static_cast<uint8_t>(bytes[2]) == 0xFF;
+}
+
+std::optional<cv::Mat> DecodeJpeg(std::string_view bytes, std::string& error) {
+  const auto state = std::make_unique<JpegState>();  // on the heap, for the same setjmp reason as DecodePng
+  state->info.err = jpeg_std_error(&state->errors.manager);
+  state->errors.manager.error_exit = OnJpegError;
+  state->errors.manager.emit_message = OnJpegMessage;
+  if (setjmp(state->errors.jump)) {
+    jpeg_destroy_decompress(&state->info);
+    error = state->errors.message;
+    return std::nullopt;
+  }
+  jpeg_create_decompress(&state->info);
+  ReadJpeg(bytes, *state);
+  jpeg_destroy_decompress(&state->info);
+  if (state->errors.warnings > 0) {
+    error = state->errors.message;
+    return std::nullopt;
+  }
+  return state->image;
+}
 
 bool IsPng(std::string_view bytes) {
   return bytes.size() >= 8 && png_sig_cmp(reinterpret_cast<png_const_bytep>(bytes.data()), 0, 8) == 0;
