@@ -22,6 +22,7 @@ keyshape_add_test(test_datasets
   datasets/test_pose.cpp
   datasets/test_mesh.cpp
   datasets/test_scan.cpp
+  datasets/test_image.cpp
   datasets/test_import.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)

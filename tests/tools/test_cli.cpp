@@ -146,6 +146,14 @@ std::vector<BadInput> BadInputs() {
          const std::string png = test::ReadText(ColorPath(scan, 3));
          test::WriteText(ColorPath(scan, 3), png.substr(0, png.size() / 2)); }, "scan info SCAN",
        "000003.png (frame 3): corrupt PNG", "(frame 3)"},
+      {"truncated JPEG colour", [](auto& tum, auto&) {
+         std::vector<uint8_t> jpeg;
+         cv::imencode(".jpg", test::SyntheticColor(test::SmallCamera(), 1), jpeg);
+         std::vector<fs::path> files;
+         for (const auto& e : fs::directory_iterator(tum / "rgb")) files.push_back(e.path());
+         std::sort(files.begin(), files.end());
+         test::WriteText(files[1], std::string(jpeg.begin(), jpeg.begin() + jpeg.size() / 2)); },
+       kImport, "corrupt JPEG: Premature end of JPEG file", "(frame 1)"},
       {"8-bit depth", [=](auto& tum, auto&) {
          cv::imwrite(first_depth(tum)[2].string(), cv::Mat(48, 64, CV_8UC1, cv::Scalar(7))); }, kImport,
        "8-bit depth image, a 16-bit PNG is required", "(frame 2)"},
