@@ -124,7 +124,7 @@ ImportPlan PlanTumImport(const ImportConfig& config) {
   plan.info.camera = camera;
 
   if (config.associate == "index") {
-    if (colors.size() != depths.size() || truth.size() < depths.size()) {
+    if (colors.size() != depths.size() || truth.size() != depths.size()) {
       throw InputError(poses_path, "--associate index needs as many lines in each list: " +
                                        std::to_string(colors.size()) + " colour, " + std::to_string(depths.size()) +
                                        " depth, " + std::to_string(truth.size()) + " poses");

@@ -91,6 +91,17 @@ TEST(TumImport, AssociatesByTimestampLikeAssociatePy) {
   EXPECT_EQ(cv::norm(frame.color_bgr, test::SyntheticColor(test::SmallCamera(), 3), cv::NORM_INF), 0.0);
 }
 
+TEST(TumImport, IndexAssociationNeedsEqualCounts) {
+  const auto folder = test::TempDir() / "tum";
+  test::WriteTumSequence(folder, 4);  // 3 ground-truth lines per frame
+  try {
+    PlanImport({.format = "tum", .input = folder, .associate = "index"});
+    FAIL();
+  } catch (const InputError& error) {
+    EXPECT_NE(error.reason().find("4 colour, 4 depth, 12 poses"), std::string::npos) << error.what();
+  }
+}
+
 TEST(TumImport, IntrinsicsFlagOverridesAndFreiburgDefaultsApply) {
   const auto folder = test::TempDir() / "rgbd_dataset_freiburg1_desk";
   test::WriteTumSequence(folder, 2);

@@ -54,9 +54,11 @@ void AddImport(CLI::App& scan) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--poses", c.poses_file, "Trajectory file (TUM: groundtruth.txt, Redwood: trajectory.log)");
   sub->add_option("--associate", c.associate, "TUM: pair frames by timestamp (associate.py) or by line index")
-      ->check(CLI::IsMember({"timestamp", "index"}));
+      ->check(CLI::IsMember({"timestamp", "index"}))
+      ->capture_default_str();
   sub->add_option("--max-dt", c.max_time_difference_s, "TUM: association tolerance in seconds")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   sub->add_option("--pose-source", c.pose_source, "Override scan.json pose_source")
       ->check(CLI::IsMember({"kinematics", "mocap", "odometry", "truth"}));
   sub->add_option("--category", c.category, "Object category recorded in scan.json");
