@@ -144,20 +144,31 @@ ScanReader::ScanReader(const fs::path& scan) : path_(scan) {
   }
 }
 
+namespace {
+void CheckSize(const cv::Mat& image, const CameraIntrinsics& camera, const fs::path& file, int index) {
+  if (image.cols != camera.width || image.rows != camera.height) {
+    throw InputError(file, index, "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                                      ", the camera is " + std::to_string(camera.width) + "x" +
+                                      std::to_string(camera.height));
+  }
+}
+}  // namespace
+
+cv::Mat ScanReader::ReadDepth(int index) const {
+  KS_THROW_UNLESS(index >= 0 && index < size(), index, size());
+  const fs::path depth_path = DepthPath(path_, index);
+  cv::Mat depth_m = ReadDepthImage(depth_path, info_.depth_scale, index);
+  CheckSize(depth_m, info_.camera, depth_path, index);
+  return depth_m;
+}
+
 RgbdFrame ScanReader::ReadFrame(int index) const {
   KS_THROW_UNLESS(index >= 0 && index < size(), index, size());
   RgbdFrame frame;
-  const fs::path color_path = ColorPath(path_, index), depth_path = DepthPath(path_, index);
+  const fs::path color_path = ColorPath(path_, index);
   frame.color_bgr = ReadColorImage(color_path, index);
-  frame.depth_m = ReadDepthImage(depth_path, info_.depth_scale, index);
-  const cv::Size camera_size(info_.camera.width, info_.camera.height);
-  for (const auto& [image, file] : {std::pair{&frame.color_bgr, color_path}, std::pair{&frame.depth_m, depth_path}}) {
-    if (image->size() != camera_size) {
-      throw InputError(file, index, "image is " + std::to_string(image->cols) + "x" + std::to_string(image->rows) +
-                                        ", the camera is " + std::to_string(camera_size.width) + "x" +
-                                        std::to_string(camera_size.height));
-    }
-  }
+  CheckSize(frame.color_bgr, info_.camera, color_path, index);
+  frame.depth_m = ReadDepth(index);
   return frame;
 }
 

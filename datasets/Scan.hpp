@@ -60,6 +60,8 @@ class ScanReader {
   const std::vector<Eigen::Isometry3d>& poses() const { return poses_; }
   /// Decodes frame `index`; throws InputError when an image is corrupt or does not match the camera.
   RgbdFrame ReadFrame(int index) const;
+  /// Decodes only the depth of frame `index` (CV_32F metres), for jobs that need no colour.
+  cv::Mat ReadDepth(int index) const;
 
  private:
   std::filesystem::path path_;

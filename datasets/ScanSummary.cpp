@@ -53,7 +53,7 @@ ScanSummary SummarizeScan(const ScanReader& scan, const ProgressCallback& progre
   summary.info = scan.info();
   DepthHistogram histogram;
   for (int i = 0; i < scan.size(); ++i) {
-    histogram.Add(scan.ReadFrame(i).depth_m);
+    histogram.Add(scan.ReadDepth(i));
     if (progress) progress(i + 1, scan.size());
   }
   summary.depth_min_m = histogram.Min();

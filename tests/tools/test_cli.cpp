@@ -142,9 +142,9 @@ std::vector<BadInput> BadInputs() {
        "000002.png (frame 2): frame file is missing", "(frame 2)"},
       {"corrupt depth PNG", [=](auto& tum, auto&) { test::WriteText(first_depth(tum)[1], "\x89PNG\r\n\x1a\ngarbage"); },
        kImport, "corrupt PNG", "(frame 1)"},
-      {"truncated colour PNG", [](auto&, auto& scan) {
-         const std::string png = test::ReadText(ColorPath(scan, 3));
-         test::WriteText(ColorPath(scan, 3), png.substr(0, png.size() / 2)); }, "scan info SCAN",
+      {"truncated depth PNG in a scan", [](auto&, auto& scan) {
+         const std::string png = test::ReadText(DepthPath(scan, 3));
+         test::WriteText(DepthPath(scan, 3), png.substr(0, png.size() / 2)); }, "scan info SCAN",
        "000003.png (frame 3): corrupt PNG", "(frame 3)"},
       {"truncated JPEG colour", [](auto& tum, auto&) {
          std::vector<uint8_t> jpeg;
