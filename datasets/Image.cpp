@@ -37,7 +37,7 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) 
   try {
     image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& error) {
-    throw InputError(path, frame, "corrupt image: " + error.msg);
+    throw InputError(path, frame, "corrupt image: " + cv::String(error.err));
   }
   if (image.empty()) throw InputError(path, frame, "corrupt or unsupported image file");
   return image;
@@ -59,6 +59,7 @@ cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t>
   if (image.depth() != CV_8U) {
     throw InputError(path, frame, "colour image must be 8-bit, got " + std::to_string(8 * image.elemSize1()) + "-bit");
   }
+  if (image.channels() == 2) cv::extractChannel(image, image, 0);  // grey + alpha: drop alpha
   if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
   if (image.channels() == 4) cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
   if (image.channels() != 3) {

@@ -1,12 +1,14 @@
 #include "datasets/Import.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include <Eigen/SVD>
 
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/Pose.hpp"
 #include "datasets/Text.hpp"
 #include "datasets/internal/ImportFormats.hpp"
 
@@ -24,6 +26,32 @@ void ImportConfig::Validate() const {
   }
 }
 
+namespace {
+
+/// FNV-1a over every planned frame's file names, sizes and modification times and its pose: a changed source
+/// gives a different scan.json "source", so neither a rerun ("up to date") nor a resume keeps stale frames.
+std::string Fingerprint(const ImportPlan& plan) {
+  uint64_t hash = 1469598103934665603ull;
+  auto add = [&hash](const std::string& text) {
+    for (unsigned char c : text) hash = (hash ^ c) * 1099511628211ull;
+  };
+  for (size_t i = 0; i < plan.frames.size(); ++i) {
+    const ImportedFrame& frame = plan.frames[i];
+    for (const fs::path& file : {frame.color, frame.depth}) {
+      std::error_code error;
+      add(file.string());
+      add(std::to_string(fs::file_size(file, error)));
+      add(std::to_string(fs::last_write_time(file, error).time_since_epoch().count()));
+    }
+    add(FormatTumLine({static_cast<double>(i), frame.T_world_camera}));
+  }
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
+  return text;
+}
+
+}  // namespace
+
 ImportPlan PlanImport(const ImportConfig& config) {
   config.Validate();
   std::error_code error;
@@ -34,6 +62,7 @@ ImportPlan PlanImport(const ImportConfig& config) {
   plan.info.category = config.category;
   plan.info.frames = static_cast<int>(plan.frames.size());
   if (plan.frames.empty()) throw InputError(config.input, "the sequence has no frames with poses");
+  plan.info.source += " [fingerprint " + Fingerprint(plan) + "]";
   return plan;
 }
 
@@ -42,6 +71,9 @@ namespace {
 RgbdFrame ReadSourceFrame(const ImportPlan& plan, int index) {
   const ImportedFrame& source = plan.frames[index];
   RgbdFrame frame{ReadColorImage(source.color, index), ReadDepthImage(source.depth, plan.info.depth_scale, index)};
+  if (plan.max_depth_is_invalid) {
+    frame.depth_m.setTo(0, frame.depth_m >= static_cast<float>((65535 - 0.5) / plan.info.depth_scale));
+  }
   const cv::Size expected(plan.info.camera.width, plan.info.camera.height);
   auto size_text = [](cv::Size s) { return std::to_string(s.width) + "x" + std::to_string(s.height); };
   if (frame.depth_m.size() != expected) {
@@ -91,7 +123,7 @@ ImportResult ImportScan(const ImportPlan& plan, const fs::path& out, bool overwr
       if (progress) progress(i + 1, total);
     }
   } catch (const InputError&) {
-    writer.Abandon();
+    writer.Abandon();  // bad input: the user must fix the source, so nothing is kept
     throw;
   }
   writer.Finish();
@@ -157,7 +189,12 @@ void FinishCamera(const ImportConfig& config, ImportPlan& plan) {
     plan.info.camera.cx_px = cx;
     plan.info.camera.cy_px = cy;
   }
-  plan.info.camera.Validate();
+  try {
+    plan.info.camera.Validate();
+  } catch (const std::invalid_argument& error) {
+    const fs::path source = config.camera_file.empty() ? config.input : Resolve(config.input, config.camera_file);
+    throw InputError(source, std::string("invalid intrinsics: ") + error.what());
+  }
 }
 
 std::string DescribeSource(const ImportConfig& config, const std::string& details) {

@@ -44,6 +44,7 @@ struct ImportPlan {
   ScanInfo info;                     ///< depth_scale = the source's, so depth is copied without loss
   std::vector<ImportedFrame> frames;
   std::vector<std::string> notes;    ///< what the user should know (frames skipped by association, ...)
+  bool max_depth_is_invalid = false; ///< 7-Scenes marks missing depth with 65535, not 0
 };
 
 /// Reads the source's lists, poses and camera. Throws InputError naming the source file that is wrong.

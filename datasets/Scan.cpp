@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <set>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -32,6 +34,11 @@ template <typename T>
 T Field(const json& object, const std::string& key, const std::string& prefix, const fs::path& path) {
   const auto it = object.find(key);
   if (it == object.end()) throw InputError(path, "missing field '" + prefix + key + "'");
+  if constexpr (std::is_same_v<T, int>) {
+    if (!it->is_number_integer() || it->get<int64_t>() > INT32_MAX || it->get<int64_t>() < INT32_MIN) {
+      throw InputError(path, "field '" + prefix + key + "' must be an integer, got " + it->dump());
+    }
+  }
   try {
     return it->get<T>();
   } catch (const json::exception&) {
@@ -90,7 +97,7 @@ ScanInfo ParseScanJson(const std::string& text, const fs::path& path) {
   json scan;
   try {
     scan = json::parse(text);
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {
     throw InputError(path, std::string("not valid JSON: ") + error.what());
   }
   if (!scan.is_object()) throw InputError(path, "expected a JSON object");
@@ -187,6 +194,13 @@ ScanWriter::ScanWriter(const fs::path& scan, ScanInfo info, std::vector<Eigen::I
     } catch (const InputError&) {
     }
     if (staged != header) fs::remove_all(staging_);
+  }
+  // Temporary files of a write that a kill cut short are never valid frames.
+  for (const char* folder : {"rgb", "depth"}) {
+    if (!fs::is_directory(staging_ / folder, error)) continue;
+    for (const auto& entry : fs::directory_iterator(staging_ / folder)) {
+      if (entry.path().filename().string().find(".tmp-") != std::string::npos) fs::remove(entry.path(), error);
+    }
   }
   fs::create_directories(staging_ / "rgb");
   fs::create_directories(staging_ / "depth");

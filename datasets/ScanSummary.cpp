@@ -21,7 +21,7 @@ class DepthHistogram {
         ++pixels_;
         const float d = row[u];
         if (!(d > 0)) continue;
-        ++counts_[std::min(kBins - 1, static_cast<int>(d / kBinM))];
+        ++counts_[static_cast<int>(std::min<double>(d / kBinM, kBins - 1))];
         ++valid_;
         min_ = std::min(min_, static_cast<double>(d));
         max_ = std::max(max_, static_cast<double>(d));
@@ -29,6 +29,7 @@ class DepthHistogram {
     }
   }
   double Median() const {
+    if (valid_ == 0) return 0;
     int64_t seen = 0;
     for (int bin = 0; bin < kBins; ++bin) {
       seen += counts_[bin];

@@ -1,6 +1,7 @@
 // Redwood / Open3D layout: color/*.jpg|png and depth/*.png (mm) paired by rgbd.match or by file stem,
 // a .log trajectory ("i j n" then 4 rows of a 4x4 camera-to-world matrix per frame), an Open3D camera JSON.
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <map>
 
@@ -76,7 +77,13 @@ std::map<long, Eigen::Isometry3d> ReadLogTrajectory(const fs::path& path) {
       if (!numbers) throw InputError(path, "truncated: the matrix of frame " + FormatDouble((*header)[0]) + " is incomplete");
       matrix.insert(matrix.end(), numbers->begin(), numbers->end());
     }
-    const long id = static_cast<long>((*header)[0]);
+    const double id_value = (*header)[0];
+    if (!(id_value >= 0 && id_value < 1e9 && id_value == std::floor(id_value))) {
+      throw InputError(path, "line " + std::to_string(line_number - 4) + ": frame id " + FormatDouble(id_value) +
+                                 " is not a non-negative integer");
+    }
+    const long id = static_cast<long>(id_value);
+    if (poses.count(id) > 0) throw InputError(path, id, "frame id appears twice in the trajectory");
     try {
       poses[id] = RigidFromRowMajor(matrix);
     } catch (const std::invalid_argument& error) {

@@ -25,6 +25,7 @@ CameraIntrinsics ReadIntrinsicsMatrix(const fs::path& path) {
 
 ImportPlan PlanSevenScenesImport(const ImportConfig& config) {
   ImportPlan plan = StartPlan(config, 1000.0, "odometry");
+  plan.max_depth_is_invalid = true;
   const fs::path camera_path = Resolve(config.input, config.camera_file.empty() ? "camera-intrinsics.txt" : config.camera_file);
   if (!config.intrinsics) plan.info.camera = ReadIntrinsicsMatrix(camera_path);
 
@@ -33,7 +34,9 @@ ImportPlan PlanSevenScenesImport(const ImportConfig& config) {
   for (const auto& entry : fs::directory_iterator(config.input)) {
     std::smatch match;
     const std::string name = entry.path().filename().string();
-    if (std::regex_match(name, match, depth_name)) depths.emplace_back(std::stol(match[1]), entry.path());
+    if (!std::regex_match(name, match, depth_name)) continue;
+    if (match[1].length() > 9) throw InputError(entry.path(), "frame number has more than 9 digits");
+    depths.emplace_back(std::stol(match[1]), entry.path());
   }
   std::sort(depths.begin(), depths.end());
   for (const auto& [number, depth] : depths) {

@@ -88,9 +88,12 @@ CameraIntrinsics ReadSettings(const fs::path& path, std::optional<double>& depth
     camera.cy_px = number("Camera.cy", std::nullopt);
     camera.distortion = {number("Camera.k1", 0.0), number("Camera.k2", 0.0), number("Camera.p1", 0.0),
                          number("Camera.p2", 0.0), number("Camera.k3", 0.0)};
-    if (!depth_scale && !settings["DepthMapFactor"].isNone()) depth_scale = number("DepthMapFactor", std::nullopt);
+    if (!depth_scale && !settings["DepthMapFactor"].isNone()) {
+      depth_scale = number("DepthMapFactor", std::nullopt);
+      if (!(*depth_scale > 0)) throw InputError(path, "DepthMapFactor must be positive, got " + FormatDouble(*depth_scale));
+    }
   } catch (const cv::Exception& error) {
-    throw InputError(path, "cannot parse settings file: " + error.msg);
+    throw InputError(path, "cannot parse settings file: " + error.err);
   }
   return camera;
 }

@@ -147,6 +147,63 @@ TEST(SevenScenesImport, RejectsAMatrixThatIsNotRigid) {
   }
 }
 
+TEST(SevenScenesImport, MissingDepthMarkedWith65535BecomesNoReading) {
+  const auto folder = test::TempDir() / "seq-01";
+  test::WriteSevenScenesSequence(folder, 1);
+  cv::Mat depth_mm = cv::imread((folder / "frame-000000.depth.png").string(), cv::IMREAD_UNCHANGED);
+  depth_mm(cv::Rect(0, 0, 8, 8)).setTo(65535);
+  cv::imwrite((folder / "frame-000000.depth.png").string(), depth_mm);
+  const auto out = test::TempDir() / "scan";
+  ImportScan(PlanImport({.format = "7scenes", .input = folder}), out);
+  const cv::Mat depth_m = ScanReader(out).ReadDepth(0);
+  EXPECT_EQ(depth_m.at<float>(3, 3), 0.f);
+  EXPECT_GT(depth_m.at<float>(20, 20), 0.f);
+}
+
+TEST(SevenScenesImport, AbsurdFrameNumberIsAnInputError) {
+  const auto folder = test::TempDir() / "seq-01";
+  test::WriteSevenScenesSequence(folder, 1);
+  test::WriteText(folder / "frame-99999999999999999999.depth.png", "x");
+  EXPECT_THROW(PlanImport({.format = "7scenes", .input = folder}), InputError);
+}
+
+TEST(RedwoodImport, BadFrameIdsInTheLog) {
+  const auto dir = test::TempDir();
+  const std::string matrix = "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  for (const auto& [log, expected] : std::vector<std::pair<std::string, std::string>>{
+           {"nan 0 1\n" + matrix, "not a non-negative integer"},
+           {"0 0 1\n" + matrix + "0 0 1\n" + matrix, "appears twice"},
+           {"0 0 1\n1 0 0 0\n", "truncated"},
+           {"", "trajectory is empty"}}) {
+    const auto folder = dir / std::to_string(std::hash<std::string>{}(log));
+    fs::create_directories(folder / "color");
+    fs::create_directories(folder / "depth");
+    test::WriteText(folder / "camera_primesense.json", "{\"width\": 64, \"height\": 48, \"intrinsic_matrix\": "
+                                                       "[51.2, 0, 0, 0, 51.2, 0, 31.5, 23.5, 1]}");
+    cv::imwrite((folder / "color/00000.png").string(), test::SyntheticColor(test::SmallCamera(), 0));
+    cv::imwrite((folder / "depth/00000.png").string(), test::SyntheticDepthRaw(test::SmallCamera(), 0));
+    test::WriteText(folder / "trajectory.log", log);
+    try {
+      PlanImport({.format = "redwood", .input = folder});
+      ADD_FAILURE() << log;
+    } catch (const InputError& error) {
+      EXPECT_NE(std::string(error.what()).find(expected), std::string::npos) << error.what();
+    }
+  }
+}
+
+TEST(Import, ChangedSourceIsNotUpToDate) {
+  const auto folder = test::TempDir() / "seq";
+  test::WriteSevenScenesSequence(folder, 2);
+  const auto out = test::TempDir() / "scan";
+  ImportScan(PlanImport({.format = "7scenes", .input = folder}), out);
+  EXPECT_TRUE(ImportScan(PlanImport({.format = "7scenes", .input = folder}), out).up_to_date);
+  test::WriteText(folder / "frame-000001.pose.txt", "1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_THROW(ImportScan(PlanImport({.format = "7scenes", .input = folder}), out), InputError);
+  EXPECT_EQ(ImportScan(PlanImport({.format = "7scenes", .input = folder}), out, /*overwrite=*/true).frames_written, 2);
+  EXPECT_EQ(ScanReader(out).poses()[1].translation().x(), 0.5);
+}
+
 TEST(RedwoodImport, RealFramesKeepTrajectoryLog) {
   const auto folder = test::RealData("open3d_rgbd");
   KS_SKIP_WITHOUT(folder);

@@ -90,7 +90,13 @@ TEST(Mesh, BadFilesThrowInputErrorNamingTheFile) {
   test::WriteText(dir / "points.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
                                       "property float z\nend_header\n0 0 0\n1 1 1\n");
   test::WriteText(dir / "garbage.stl", std::string(40, '\x7f'));
-  for (const char* name : {"notes.obj", "points.ply", "garbage.stl", "missing.ply"}) {
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                             "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  test::WriteText(dir / "truncated.ply", header + std::string(20, '\0'));
+  test::WriteText(dir / "bad_index.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                         "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+  for (const char* name : {"notes.obj", "points.ply", "garbage.stl", "missing.ply", "truncated.ply", "bad_index.ply"}) {
     try {
       ReadMesh(dir / name);
       ADD_FAILURE() << name << " was read as a mesh";

@@ -174,6 +174,9 @@ TEST(Scan, ScanJsonRoundTripsAndRejectsBadContent) {
       {replaced("\"frames\": 7,", ""), "missing field 'frames'"},
       {replaced("\"kinematics\"", "\"guess\""), "pose_source"},
       {"[1, 2]", "JSON object"},
+      {replaced("\"frames\": 7", "\"frames\": 5.7"), "'frames' must be an integer"},
+      {replaced("\"width\": 64", "\"width\": 4294967296"), "'camera.width' must be an integer"},
+      {replaced("\"depth_scale\": 5000.0", "\"depth_scale\": 1e400"), "not valid JSON"},
   };
   for (const auto& [text, expected] : bad) {
     try {
@@ -213,6 +216,15 @@ TEST(Scan, DepthEncodingDropsWhatSixteenBitsCannotHold) {
   EXPECT_EQ(raw.at<uint16_t>(2), 0);  // NaN
   EXPECT_EQ(raw.at<uint16_t>(3), 0);  // 100000 > 65535: no reading rather than a wrong one
   EXPECT_EQ(raw.at<uint16_t>(4), 1);
+}
+
+TEST(Scan, SummaryCopesWithAbsurdDepthScale) {
+  const auto scan = WriteSmallScan(test::TempDir() / "scan", 2);
+  const std::string json = test::ReadText(scan / "scan.json");
+  test::WriteText(scan / "scan.json", json.substr(0, json.find("5000.0")) + "1e-09" + json.substr(json.find("5000.0") + 6));
+  const ScanSummary summary = SummarizeScan(ScanReader(scan));  // depths of 1e12 m land in the last bin
+  EXPECT_GT(summary.depth_max_m, 1e11);
+  EXPECT_NEAR(summary.depth_median_m, 100.0, 0.01);
 }
 
 TEST(Scan, SummaryMatchesTheFrames) {

@@ -15,6 +15,17 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A flag check for numbers that must be positive: "must be positive, got -5".
+inline const CLI::Validator kPositive(
+    [](std::string& value) {
+      try {
+        if (std::stod(value) > 0) return std::string();
+      } catch (const std::exception&) {
+      }
+      return "must be a positive number, got " + value;
+    },
+    "POSITIVE");
+
 /// Runs `validate` and turns its std::invalid_argument into a UsageError.
 template <typename Config>
 void ValidateFlags(const Config& config) {

@@ -49,9 +49,9 @@ void AddMeshCommands(CLI::App& app) {
   auto flags = std::make_shared<MeshInfoFlags>();
   CLI::App* info = mesh->add_subcommand("info", "Size, topology (closed? components) and volume of a mesh file");
   info->add_option("MESH", flags->path, "PLY, OBJ, STL or any mesh assimp reads")->required();
-  info->add_option("--scale", flags->scale, "Multiply positions (0.01 for a mesh in centimetres)")->check(CLI::PositiveNumber);
+  info->add_option("--scale", flags->scale, "Multiply positions (0.01 for a mesh in centimetres)")->check(kPositive);
   info->add_option("--weld", flags->weld_m, "Merge vertices closer than this (metres, after --scale) first")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   info->add_flag("--json", flags->json, "Print JSON instead of text");
   info->callback([flags] { RunMeshInfo(*flags); });
 }

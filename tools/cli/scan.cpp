@@ -51,13 +51,13 @@ void AddImport(CLI::App& scan) {
   sub->add_option("--camera", c.camera_file,
                   "Camera file: TUM settings YAML, 7-Scenes camera-intrinsics.txt, Open3D camera JSON");
   sub->add_option("--depth-scale", flags->depth_scale, "Source depth PNG value per metre (TUM 5000, others 1000)")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   sub->add_option("--poses", c.poses_file, "Trajectory file (TUM: groundtruth.txt, Redwood: trajectory.log)");
   sub->add_option("--associate", c.associate, "TUM: pair frames by timestamp (associate.py) or by line index")
       ->check(CLI::IsMember({"timestamp", "index"}))
       ->capture_default_str();
   sub->add_option("--max-dt", c.max_time_difference_s, "TUM: association tolerance in seconds")
-      ->check(CLI::PositiveNumber)
+      ->check(kPositive)
       ->capture_default_str();
   sub->add_option("--pose-source", c.pose_source, "Override scan.json pose_source")
       ->check(CLI::IsMember({"kinematics", "mocap", "odometry", "truth"}));
