@@ -13,9 +13,11 @@
 namespace keyshape {
 namespace fs = std::filesystem;
 
+namespace {
 fs::path TemporarySibling(const fs::path& path) {
-  return path.parent_path() / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  return path.parent_path() / ("." + path.filename().string() + kTemporaryMarker + std::to_string(::getpid()));
 }
+}  // namespace
 
 void WriteFileAtomic(const fs::path& path, std::string_view bytes) {
   const fs::path temporary = TemporarySibling(path);

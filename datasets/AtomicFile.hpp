@@ -14,7 +14,8 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view bytes);
 /// Reads a whole file. Throws InputError naming `path` when it is missing or unreadable.
 std::string ReadFileBytes(const std::filesystem::path& path);
 
-/// A temporary sibling name for `path` that is unique to this process: "<dir>/.<name>.tmp-<pid>".
-std::filesystem::path TemporarySibling(const std::filesystem::path& path);
+/// Marks the temporary files of WriteFileAtomic: "<dir>/.<name>.tmp-<pid>". A file whose name holds it is
+/// the leftover of a write that was cut short.
+inline constexpr const char* kTemporaryMarker = ".tmp-";
 
 }  // namespace keyshape

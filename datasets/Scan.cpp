@@ -199,7 +199,7 @@ ScanWriter::ScanWriter(const fs::path& scan, ScanInfo info, std::vector<Eigen::I
   for (const char* folder : {"rgb", "depth"}) {
     if (!fs::is_directory(staging_ / folder, error)) continue;
     for (const auto& entry : fs::directory_iterator(staging_ / folder)) {
-      if (entry.path().filename().string().find(".tmp-") != std::string::npos) fs::remove(entry.path(), error);
+      if (entry.path().filename().string().find(kTemporaryMarker) != std::string::npos) fs::remove(entry.path(), error);
     }
   }
   fs::create_directories(staging_ / "rgb");

@@ -89,8 +89,6 @@ class ScanWriter {
   /// Removes the staged folder; a later run starts afresh.
   void Abandon();
 
-  const std::filesystem::path& staging_path() const { return staging_; }
-
  private:
   std::filesystem::path scan_;
   std::filesystem::path staging_;
