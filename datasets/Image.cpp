@@ -85,6 +85,8 @@ cv::Mat ReadDepthImage(const std::filesystem::path& path, double depth_scale, st
   return depth_m;
 }
 
+std::string SizeText(cv::Size size) { return std::to_string(size.width) + "x" + std::to_string(size.height); }
+
 std::string EncodeColorPng(const cv::Mat& color_bgr) {
   KS_THROW_UNLESS(color_bgr.type() == CV_8UC3, color_bgr.type());
   return Encode(color_bgr);

@@ -20,6 +20,9 @@ cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t>
 cv::Mat ReadDepthImage(const std::filesystem::path& path, double depth_scale,
                        std::optional<int64_t> frame = std::nullopt);
 
+/// "WxH", as error messages print image sizes.
+std::string SizeText(cv::Size size);
+
 /// PNG bytes of a CV_8UC3 BGR image.
 std::string EncodeColorPng(const cv::Mat& color_bgr);
 /// 16-bit PNG bytes of a CV_32F depth image: round(depth_m * depth_scale); non-finite, non-positive

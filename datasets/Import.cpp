@@ -75,14 +75,13 @@ RgbdFrame ReadSourceFrame(const ImportPlan& plan, int index) {
     frame.depth_m.setTo(0, frame.depth_m >= static_cast<float>((65535 - 0.5) / plan.info.depth_scale));
   }
   const cv::Size expected(plan.info.camera.width, plan.info.camera.height);
-  auto size_text = [](cv::Size s) { return std::to_string(s.width) + "x" + std::to_string(s.height); };
   if (frame.depth_m.size() != expected) {
-    throw InputError(source.depth, index, "depth image is " + size_text(frame.depth_m.size()) +
-                                              ", the sequence's camera is " + size_text(expected));
+    throw InputError(source.depth, index, "depth image is " + SizeText(frame.depth_m.size()) +
+                                              ", the sequence's camera is " + SizeText(expected));
   }
   if (frame.color_bgr.size() != frame.depth_m.size()) {
-    throw InputError(source.color, index, "colour image is " + size_text(frame.color_bgr.size()) +
-                                              " but its depth image is " + size_text(frame.depth_m.size()));
+    throw InputError(source.color, index, "colour image is " + SizeText(frame.color_bgr.size()) +
+                                              " but its depth image is " + SizeText(frame.depth_m.size()));
   }
   return frame;
 }

@@ -153,10 +153,9 @@ ScanReader::ScanReader(const fs::path& scan) : path_(scan) {
 
 namespace {
 void CheckSize(const cv::Mat& image, const CameraIntrinsics& camera, const fs::path& file, int index) {
-  if (image.cols != camera.width || image.rows != camera.height) {
-    throw InputError(file, index, "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
-                                      ", the camera is " + std::to_string(camera.width) + "x" +
-                                      std::to_string(camera.height));
+  const cv::Size camera_size(camera.width, camera.height);
+  if (image.size() != camera_size) {
+    throw InputError(file, index, "image is " + SizeText(image.size()) + ", the camera is " + SizeText(camera_size));
   }
 }
 }  // namespace

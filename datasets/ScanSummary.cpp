@@ -100,14 +100,14 @@ std::string FormatSummaryText(const ScanSummary& s) {
 }
 
 std::string FormatSummaryJson(const ScanSummary& s) {
-  const auto& c = s.info.camera;
+  // The camera block as scan.json writes it, so its field list lives in one place (FormatScanJson).
+  const nlohmann::json camera = nlohmann::json::parse(FormatScanJson(s.info)).at("camera");
   nlohmann::json json = {
       {"frames", s.info.frames},
       {"pose_source", s.info.pose_source},
       {"category", s.info.category},
       {"source", s.info.source},
-      {"camera", {{"width", c.width}, {"height", c.height}, {"fx", c.fx_px}, {"fy", c.fy_px}, {"cx", c.cx_px},
-                  {"cy", c.cy_px}, {"distortion", c.distortion}, {"depth_scale", s.info.depth_scale}}},
+      {"camera", camera},
       {"depth_m", {{"min", s.depth_min_m}, {"median", s.depth_median_m}, {"max", s.depth_max_m}}},
       {"valid_fraction", s.valid_fraction},
       {"trajectory_length_m", s.trajectory_length_m},
