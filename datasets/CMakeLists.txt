@@ -14,6 +14,7 @@ add_library(keyshape_datasets
   Import.cpp
   Mesh.cpp
   Pose.cpp
+  Rasterizer.cpp
   Scan.cpp
   ScanSummary.cpp
   Text.cpp

@@ -92,6 +92,11 @@ std::string EncodeColorPng(const cv::Mat& color_bgr) {
   return Encode(color_bgr);
 }
 
+std::string EncodeMaskPng(const cv::Mat& mask) {
+  KS_THROW_UNLESS(mask.type() == CV_8UC1, mask.type());
+  return Encode(mask);
+}
+
 std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale) {
   KS_THROW_UNLESS(depth_m.type() == CV_32FC1, depth_m.type());
   KS_THROW_UNLESS(std::isfinite(depth_scale) && depth_scale > 0, depth_scale);

@@ -30,24 +30,19 @@ namespace {
 
 /// FNV-1a over every planned frame's file names, sizes and modification times and its pose: a changed source
 /// gives a different scan.json "source", so neither a rerun ("up to date") nor a resume keeps stale frames.
-std::string Fingerprint(const ImportPlan& plan) {
-  uint64_t hash = 1469598103934665603ull;
-  auto add = [&hash](const std::string& text) {
-    for (unsigned char c : text) hash = (hash ^ c) * 1099511628211ull;
-  };
+std::string SourceFingerprint(const ImportPlan& plan) {
+  Fingerprint fingerprint;
   for (size_t i = 0; i < plan.frames.size(); ++i) {
     const ImportedFrame& frame = plan.frames[i];
     for (const fs::path& file : {frame.color, frame.depth}) {
       std::error_code error;
-      add(file.string());
-      add(std::to_string(fs::file_size(file, error)));
-      add(std::to_string(fs::last_write_time(file, error).time_since_epoch().count()));
+      fingerprint.Add(file.string());
+      fingerprint.Add(std::to_string(fs::file_size(file, error)));
+      fingerprint.Add(std::to_string(fs::last_write_time(file, error).time_since_epoch().count()));
     }
-    add(FormatTumLine({static_cast<double>(i), frame.T_world_camera}));
+    fingerprint.Add(FormatTumLine({static_cast<double>(i), frame.T_world_camera}));
   }
-  char text[17];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash));
-  return text;
+  return fingerprint.Hex();
 }
 
 }  // namespace
@@ -62,7 +57,7 @@ ImportPlan PlanImport(const ImportConfig& config) {
   plan.info.category = config.category;
   plan.info.frames = static_cast<int>(plan.frames.size());
   if (plan.frames.empty()) throw InputError(config.input, "the sequence has no frames with poses");
-  plan.info.source += " [fingerprint " + Fingerprint(plan) + "]";
+  plan.info.source += " [fingerprint " + SourceFingerprint(plan) + "]";
   return plan;
 }
 
@@ -86,22 +81,13 @@ RgbdFrame ReadSourceFrame(const ImportPlan& plan, int index) {
   return frame;
 }
 
-bool AlreadyImported(const ImportPlan& plan, const fs::path& out) {
-  try {
-    const ScanReader existing(out);
-    return existing.info() == plan.info;
-  } catch (const InputError&) {
-    return false;
-  }
-}
-
 }  // namespace
 
 ImportResult ImportScan(const ImportPlan& plan, const fs::path& out, bool overwrite, const ProgressCallback& progress) {
   ImportResult result;
   std::error_code error;
   if (!overwrite && fs::exists(out, error)) {
-    if (!AlreadyImported(plan, out)) {
+    if (!ScanIsUpToDate(out, plan.info)) {
       throw InputError(out, "output exists and holds something else (remove it or pass --overwrite)");
     }
     result.up_to_date = true;

@@ -15,6 +15,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
 
 namespace keyshape {
 namespace {
@@ -36,6 +37,7 @@ void AppendMesh(const aiMesh& in, const aiMatrix4x4& transform, double scale, Tr
       n.NormalizeSafe();
       out.vertex_normals.emplace_back(n.x, n.y, n.z);
     }
+    if (in.HasTextureCoords(0)) out.texcoords.emplace_back(in.mTextureCoords[0][i].x, in.mTextureCoords[0][i].y);
     if (in.HasVertexColors(0)) {
       const aiColor4D& c = in.mColors[0][i];
       auto byte = [](float v) { return static_cast<uint8_t>(std::clamp(std::lround(v * 255.f), 0l, 255l)); };
@@ -60,6 +62,26 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
 void DropPartialAttributes(TriangleMesh& mesh) {
   if (mesh.vertex_normals.size() != mesh.vertices.size()) mesh.vertex_normals.clear();
   if (mesh.vertex_colors.size() != mesh.vertices.size()) mesh.vertex_colors.clear();
+  if (mesh.texcoords.size() != mesh.vertices.size() || mesh.texture.empty()) {
+    mesh.texcoords.clear();
+    mesh.texture.release();
+  }
+}
+
+/// The diffuse texture image of the scene's first material that names one (relative to the mesh file), or empty.
+/// A texture that is embedded, missing or unreadable is left out: the mesh is still usable without it.
+cv::Mat ReadDiffuseTexture(const aiScene& scene, const std::filesystem::path& mesh_path) {
+  for (unsigned m = 0; m < scene.mNumMaterials; ++m) {
+    aiString name;
+    if (scene.mMaterials[m]->GetTexture(aiTextureType_DIFFUSE, 0, &name) != AI_SUCCESS) continue;
+    if (name.length == 0 || name.data[0] == '*') return {};
+    try {
+      return ReadColorImage(mesh_path.parent_path() / name.C_Str());
+    } catch (const InputError&) {
+      return {};
+    }
+  }
+  return {};
 }
 
 std::unique_ptr<aiScene> ToScene(const TriangleMesh& mesh) {
@@ -137,12 +159,14 @@ MeshStats ComputeMeshStats(const TriangleMesh& mesh) {
   mesh.Validate();
   MeshStats stats;
   std::map<std::pair<int, int>, int> edge_uses;
+  std::map<std::pair<int, int>, int> directed_uses;
   std::vector<int> parent(mesh.vertices.size());
   std::iota(parent.begin(), parent.end(), 0);
   for (const auto& t : mesh.triangles) {
     for (int k = 0; k < 3; ++k) {
       const int a = t[k], b = t[(k + 1) % 3];
       ++edge_uses[std::minmax(a, b)];
+      ++directed_uses[{a, b}];
       parent[Root(parent, a)] = Root(parent, b);
     }
     stats.signed_volume_m3 += mesh.vertices[t[0]].cast<double>().dot(
@@ -151,6 +175,9 @@ MeshStats ComputeMeshStats(const TriangleMesh& mesh) {
   for (const auto& [edge, uses] : edge_uses) {
     if (uses == 1) ++stats.boundary_edges;
     if (uses > 2) ++stats.non_manifold_edges;
+  }
+  for (const auto& [edge, uses] : directed_uses) {
+    if (uses > 1) ++stats.misoriented_edges;
   }
   std::vector<bool> used(mesh.vertices.size(), false);
   for (const auto& t : mesh.triangles) used[t[0]] = used[t[1]] = used[t[2]] = true;
@@ -190,6 +217,49 @@ void TriangleMesh::Validate() const {
   for (const auto& t : triangles) KS_THROW_UNLESS(t.minCoeff() >= 0 && t.maxCoeff() < n, t.transpose(), n);
   KS_THROW_UNLESS(vertex_colors.empty() || vertex_colors.size() == vertices.size(), vertex_colors.size(), n);
   KS_THROW_UNLESS(vertex_normals.empty() || vertex_normals.size() == vertices.size(), vertex_normals.size(), n);
+  KS_THROW_UNLESS(texcoords.empty() || texcoords.size() == vertices.size(), texcoords.size(), n);
+  KS_THROW_UNLESS(texture.empty() || texture.type() == CV_8UC3, texture.type());
+}
+
+std::vector<Eigen::Vector3f> ComputeVertexNormals(const TriangleMesh& mesh) {
+  std::vector<Eigen::Vector3f> normals(mesh.vertices.size(), Eigen::Vector3f::Zero());
+  for (const auto& t : mesh.triangles) {
+    // The cross product's length is twice the area: larger triangles weigh more.
+    const Eigen::Vector3f n = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    for (int k = 0; k < 3; ++k) normals[t[k]] += n;
+  }
+  for (auto& n : normals) n = n.norm() > 0 ? Eigen::Vector3f(n.normalized()) : Eigen::Vector3f::UnitZ();
+  return normals;
+}
+
+std::array<uint8_t, 3> SampleTexture(const cv::Mat& texture, float u, float v) {
+  const int w = texture.cols, h = texture.rows;
+  // Texel centres sit at half-integer texture coordinates; v runs up, image rows down.
+  const float x = (u - std::floor(u)) * w - 0.5f, y = (1.f - (v - std::floor(v))) * h - 0.5f;
+  const float fx0 = std::floor(x), fy0 = std::floor(y);
+  const float fx = x - fx0, fy = y - fy0;
+  int x0 = static_cast<int>(fx0), y0 = static_cast<int>(fy0);
+  if (x0 < 0) x0 += w;  // x in [-0.5, w - 0.5): one wrap at most
+  if (y0 < 0) y0 += h;
+  const int x1 = x0 + 1 == w ? 0 : x0 + 1, y1 = y0 + 1 == h ? 0 : y0 + 1;
+  const uint8_t *r0 = texture.ptr<uint8_t>(y0), *r1 = texture.ptr<uint8_t>(y1);
+  const uint8_t *a = r0 + 3 * x0, *b = r0 + 3 * x1, *c = r1 + 3 * x0, *d = r1 + 3 * x1;
+  std::array<uint8_t, 3> rgb;
+  for (int k = 0; k < 3; ++k) {
+    const float value = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+    rgb[2 - k] = static_cast<uint8_t>(std::clamp(value, 0.f, 255.f) + 0.5f);
+  }
+  return rgb;
+}
+
+TriangleMesh BakeTextureColors(const TriangleMesh& mesh) {
+  TriangleMesh baked = mesh;
+  if (mesh.texture.empty() || mesh.texcoords.empty()) return baked;
+  baked.vertex_colors.resize(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+    baked.vertex_colors[i] = SampleTexture(mesh.texture, mesh.texcoords[i].x(), mesh.texcoords[i].y());
+  }
+  return baked;
 }
 
 Eigen::AlignedBox3f TriangleMesh::Bounds() const {
@@ -218,6 +288,7 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& 
   TriangleMesh mesh;
   AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), options.scale, mesh);
   if (mesh.triangles.empty()) throw InputError(path, "not a mesh: the file holds no triangles");
+  if (!mesh.texcoords.empty()) mesh.texture = ReadDiffuseTexture(*scene, path);
   DropPartialAttributes(mesh);
   try {
     mesh.Validate();

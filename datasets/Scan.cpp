@@ -178,6 +178,14 @@ RgbdFrame ScanReader::ReadFrame(int index) const {
   return frame;
 }
 
+bool ScanIsUpToDate(const fs::path& scan, const ScanInfo& info) {
+  try {
+    return ScanReader(scan).info() == info;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
 ScanWriter::ScanWriter(const fs::path& scan, ScanInfo info, std::vector<Eigen::Isometry3d> poses, bool overwrite)
     : scan_(scan), staging_(scan.string() + ".partial"), info_(std::move(info)), poses_(std::move(poses)),
       overwrite_(overwrite) {
@@ -195,11 +203,12 @@ ScanWriter::ScanWriter(const fs::path& scan, ScanInfo info, std::vector<Eigen::I
     if (staged != header) fs::remove_all(staging_);
   }
   // Temporary files of a write that a kill cut short are never valid frames.
-  for (const char* folder : {"rgb", "depth"}) {
-    if (!fs::is_directory(staging_ / folder, error)) continue;
-    for (const auto& entry : fs::directory_iterator(staging_ / folder)) {
-      if (entry.path().filename().string().find(kTemporaryMarker) != std::string::npos) fs::remove(entry.path(), error);
+  if (fs::is_directory(staging_, error)) {
+    std::vector<fs::path> temporary;
+    for (const auto& entry : fs::recursive_directory_iterator(staging_)) {
+      if (entry.path().filename().string().find(kTemporaryMarker) != std::string::npos) temporary.push_back(entry.path());
     }
+    for (const auto& path : temporary) fs::remove(path, error);
   }
   fs::create_directories(staging_ / "rgb");
   fs::create_directories(staging_ / "depth");

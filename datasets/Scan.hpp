@@ -42,6 +42,9 @@ std::string FormatScanJson(const ScanInfo& info);
 /// Parses scan.json text; throws InputError naming `path` on bad JSON, missing fields, wrong format or version.
 ScanInfo ParseScanJson(const std::string& text, const std::filesystem::path& path);
 
+/// True when `scan` is a readable scan folder whose scan.json equals `info`: a rerun of the job that wrote it.
+bool ScanIsUpToDate(const std::filesystem::path& scan, const ScanInfo& info);
+
 /// Paths of frame `index` inside a scan folder.
 std::filesystem::path ColorPath(const std::filesystem::path& scan, int index);
 std::filesystem::path DepthPath(const std::filesystem::path& scan, int index);
@@ -80,6 +83,8 @@ class ScanWriter {
   ScanWriter(const ScanWriter&) = delete;
   ScanWriter& operator=(const ScanWriter&) = delete;
 
+  /// The folder being staged: files a caller adds here (e.g. a simulator's truth/) are renamed with the scan.
+  const std::filesystem::path& staging_path() const { return staging_; }
   /// True when an earlier, interrupted run already staged frame `index`.
   bool HasFrame(int index) const;
   /// Writes frame `index` (each file atomically). Throws std::invalid_argument when it does not match the camera.

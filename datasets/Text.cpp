@@ -1,5 +1,7 @@
 #include "datasets/Text.hpp"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <charconv>
 
@@ -33,6 +35,12 @@ std::string FormatDouble(double value) {
   const auto [end, error] = std::to_chars(buffer, buffer + sizeof(buffer), value);
   KS_THROW_UNLESS(error == std::errc(), value);
   return std::string(buffer, end);
+}
+
+std::string Fingerprint::Hex() const {
+  char text[17];
+  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(hash_));
+  return text;
 }
 
 }  // namespace keyshape

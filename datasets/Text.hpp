@@ -1,6 +1,7 @@
 #pragma once
 /// Small text helpers shared by the readers: exact number parsing and printing, whitespace splitting.
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -14,5 +15,18 @@ std::optional<double> ParseDouble(std::string_view token);
 std::string FormatDouble(double value);
 /// Splits on spaces, tabs and carriage returns, dropping empty tokens.
 std::vector<std::string_view> SplitWhitespace(std::string_view line);
+
+/// FNV-1a hash of texts, for fingerprints of a job's inputs (not for security).
+class Fingerprint {
+ public:
+  void Add(std::string_view text) {
+    for (const unsigned char c : text) hash_ = (hash_ ^ c) * 1099511628211ull;
+  }
+  /// 16 hexadecimal digits.
+  std::string Hex() const;
+
+ private:
+  uint64_t hash_ = 1469598103934665603ull;
+};
 
 }  // namespace keyshape

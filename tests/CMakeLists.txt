@@ -24,6 +24,7 @@ keyshape_add_test(test_datasets
   datasets/test_scan.cpp
   datasets/test_image.cpp
   datasets/test_import.cpp
+  datasets/test_rasterizer.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_datasets keyshape)
@@ -33,3 +34,13 @@ keyshape_add_test(test_cli
   common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_cli keyshape)
+
+find_package(CGAL REQUIRED)
+keyshape_add_test(test_sim
+  tools/test_mug.cpp
+  tools/test_shoe.cpp
+  tools/test_noise.cpp
+  tools/test_simulate.cpp
+  common/Fixtures.cpp
+  common/MeshChecks.cpp
+  LIBS keyshape::sim CGAL::CGAL)

@@ -1,12 +1,39 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
+# keyshape_sim: the scanner simulator (categories, scenes, trajectories, sensor noise, truth).
+add_library(keyshape_sim
+  sim/MeshObject.cpp
+  sim/Mug.cpp
+  sim/Scene.cpp
+  sim/SensorNoise.cpp
+  sim/Sheet.cpp
+  sim/Shoe.cpp
+  sim/Simulate.cpp
+  sim/Trajectory.cpp
+  sim/Truth.cpp
+)
+add_library(keyshape::sim ALIAS keyshape_sim)
+keyshape_target_defaults(keyshape_sim)
+target_link_libraries(keyshape_sim PUBLIC keyshape::datasets nlohmann_json::nlohmann_json)
+
 add_executable(keyshape
   main.cpp
   cli/Progress.cpp
   cli/mesh.cpp
   cli/scan.cpp
+  cli/simulate.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
+
+# Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.
+option(KEYSHAPE_BUILD_BENCHMARKS "Build the Google Benchmark programs in tools/bench" ON)
+if(KEYSHAPE_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(bench_render bench/bench_render.cpp)
+  keyshape_target_defaults(bench_render)
+  target_link_libraries(bench_render PRIVATE keyshape::sim benchmark::benchmark)
+  set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+endif()

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   });
   keyshape::cli::AddScanCommands(app);
   keyshape::cli::AddMeshCommands(app);
+  keyshape::cli::AddSimulateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

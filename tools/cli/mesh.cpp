@@ -27,6 +27,7 @@ void RunMeshInfo(const MeshInfoFlags& flags) {
     const nlohmann::json json = {{"vertices", mesh.vertices.size()},      {"triangles", mesh.triangles.size()},
                                  {"size_m", {size.x(), size.y(), size.z()}}, {"min_m", {low.x(), low.y(), low.z()}},
                                  {"boundary_edges", stats.boundary_edges},  {"non_manifold_edges", stats.non_manifold_edges},
+                                 {"misoriented_edges", stats.misoriented_edges},
                                  {"components", stats.components},          {"closed", stats.Closed()},
                                  {"signed_volume_m3", stats.signed_volume_m3}, {"has_colors", !mesh.vertex_colors.empty()}};
     std::cout << json.dump(2) << "\n";
@@ -35,8 +36,8 @@ void RunMeshInfo(const MeshInfoFlags& flags) {
   std::printf("vertices      %zu\ntriangles     %zu\n", mesh.vertices.size(), mesh.triangles.size());
   std::printf("size          %.4f x %.4f x %.4f m (min corner %.4f %.4f %.4f)\n", size.x(), size.y(), size.z(), low.x(),
               low.y(), low.z());
-  std::printf("components    %d\nboundary      %d edges\nnon-manifold  %d edges\n", stats.components,
-              stats.boundary_edges, stats.non_manifold_edges);
+  std::printf("components    %d\nboundary      %d edges\nnon-manifold  %d edges\nmisoriented   %d edges\n",
+              stats.components, stats.boundary_edges, stats.non_manifold_edges, stats.misoriented_edges);
   std::printf("closed        %s\nvolume        %.3f cm^3 (signed%s)\n", stats.Closed() ? "yes" : "no",
               stats.signed_volume_m3 * 1e6, stats.signed_volume_m3 < 0 ? ": triangles face inward" : "");
 }

@@ -1,0 +1,281 @@
+// The simulator end to end: scans a real capture's reader accepts, truth that matches, byte-identical reruns,
+// resume after an interruption, background scans, mesh files, trajectories and pose noise of the stated size.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/Scan.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tools/sim/Camera.hpp"
+#include "tools/sim/Simulate.hpp"
+
+namespace keyshape::sim {
+namespace {
+namespace fs = std::filesystem;
+
+SimulateConfig Small(const std::string& category = "mug") {
+  SimulateConfig config;
+  config.category = category;
+  config.frames = 4;
+  config.width = 160;
+  config.height = 120;
+  config.seed = 3;
+  return config;
+}
+
+/// Every file under `root` (relative path -> bytes).
+std::map<std::string, std::string> Tree(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& entry : fs::recursive_directory_iterator(root)) {
+    if (entry.is_regular_file()) files[fs::relative(entry.path(), root).string()] = ReadFileBytes(entry.path());
+  }
+  return files;
+}
+
+TEST(Simulate, WritesAScanTheReaderAcceptsWithItsTruth) {
+  const fs::path out = test::TempDir() / "sim";
+  SimulateConfig config = Small();
+  config.scene.distractors = 2;
+  const SimulateResult result = Simulate(config, out);
+  ASSERT_EQ(result.scans.size(), 1u);
+  const ScanReader scan(out / "mug_0000");
+  EXPECT_EQ(scan.info().category, "mug");
+  EXPECT_EQ(scan.info().pose_source, "kinematics");
+  EXPECT_EQ(scan.size(), 4);
+  const RgbdFrame frame = scan.ReadFrame(2);
+  EXPECT_GT(cv::countNonZero(frame.depth_m), frame.depth_m.total() / 2);
+  const fs::path truth = out / "mug_0000" / "truth";
+  for (const char* file : {"poses.txt", "scene.json", "object.ply", "keypoints.json", "frames.json", "masks/000003.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(truth / file)) << file;
+  }
+  const nlohmann::json frames = nlohmann::json::parse(ReadFileBytes(truth / "frames.json"))["frames"];
+  ASSERT_EQ(frames.size(), 4u);
+  for (const auto& f : frames) {
+    EXPECT_GT(f["px_count_visib"].get<int>(), 20);  // the object is in view of every frame
+    EXPECT_LE(f["px_count_visib"].get<int>(), f["px_count_all"].get<int>());
+    EXPECT_EQ(f["keypoints"].size(), 3u);
+  }
+  // The visible mask agrees with frames.json, and the object mesh sits on the table.
+  const cv::Mat mask = cv::imread((truth / "masks/000001.png").string(), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(cv::countNonZero(mask), frames[1]["px_count_visib"].get<int>());
+  const TriangleMesh object = ReadMesh(truth / "object.ply");
+  EXPECT_NEAR(object.Bounds().min().z(), 0, 1e-6);
+  EXPECT_TRUE(ComputeMeshStats(object).ClosedOutward());
+}
+
+TEST(Simulate, ReportedPosesCarryTheRequestedError) {
+  const fs::path out = test::TempDir() / "sim";
+  SimulateConfig config = Small();
+  config.frames = 30;
+  config.width = 32;
+  config.height = 24;
+  config.pose_noise = {.translation_mm = 3.0, .rotation_deg = 0.5};
+  Simulate(config, out);
+  const auto reported = ReadTumTrajectory(out / "mug_0000" / "poses.txt");
+  const auto truth = ReadTumTrajectory(out / "mug_0000" / "truth" / "poses.txt");
+  ASSERT_EQ(reported.size(), truth.size());
+  double t2 = 0, r2 = 0;
+  for (size_t i = 0; i < truth.size(); ++i) {
+    const Eigen::Isometry3d error = truth[i].T_world_camera.inverse() * reported[i].T_world_camera;
+    t2 += error.translation().squaredNorm();
+    r2 += std::pow(Eigen::AngleAxisd(error.linear()).angle(), 2);
+  }
+  EXPECT_NEAR(std::sqrt(t2 / truth.size()) * 1e3, 3.0, 1e-3);
+  EXPECT_NEAR(std::sqrt(r2 / truth.size()) * 180 / std::numbers::pi, 0.5, 1e-3);
+}
+
+TEST(Simulate, SameSeedGivesIdenticalBytesAndOtherSeedsDiffer) {
+  const fs::path dir = test::TempDir();
+  SimulateConfig config = Small("shoe");
+  config.noise = NoiseModel::kRealsense;
+  Simulate(config, dir / "a");
+  config.threads = 1;  // thread count must not change a byte
+  Simulate(config, dir / "b");
+  EXPECT_TRUE(Tree(dir / "a") == Tree(dir / "b"));
+  config.seed = 4;
+  Simulate(config, dir / "c");
+  EXPECT_NE(ReadFileBytes(dir / "a/shoe_0000/depth/000000.png"), ReadFileBytes(dir / "c/shoe_0000/depth/000000.png"));
+}
+
+TEST(Simulate, RerunIsUpToDateAndOtherSettingsNeedOverwrite) {
+  const fs::path out = test::TempDir() / "sim";
+  SimulateConfig config = Small();
+  Simulate(config, out);
+  const auto before = Tree(out);
+  EXPECT_EQ(Simulate(config, out).scans_up_to_date, 1);
+  EXPECT_TRUE(Tree(out) == before);
+  config.noise = NoiseModel::kNone;
+  EXPECT_THROW(Simulate(config, out), InputError);
+  EXPECT_TRUE(Tree(out) == before);  // nothing damaged
+  EXPECT_EQ(Simulate(config, out, /*overwrite=*/true).scans_up_to_date, 0);
+  EXPECT_NE(ReadFileBytes(out / "mug_0000/depth/000000.png"), before.at("mug_0000/depth/000000.png"));
+}
+
+TEST(Simulate, ResumesAnInterruptedRunToTheSameBytes) {
+  const fs::path dir = test::TempDir();
+  SimulateConfig config = Small();
+  config.threads = 1;
+  Simulate(config, dir / "clean");
+  int calls = 0;
+  EXPECT_THROW(Simulate(config, dir / "cut", false,
+                        [&](int, int) {
+                          if (++calls == 2) throw std::runtime_error("killed");
+                        }),
+               std::runtime_error);
+  EXPECT_FALSE(fs::exists(dir / "cut" / "mug_0000"));
+  EXPECT_TRUE(fs::exists(dir / "cut" / "mug_0000.partial"));
+  const SimulateResult resumed = Simulate(config, dir / "cut");
+  EXPECT_GE(resumed.frames_resumed, 1);
+  EXPECT_TRUE(Tree(dir / "clean") == Tree(dir / "cut"));
+}
+
+TEST(Simulate, BackgroundScanIsTheSameSceneWithoutTheObject) {
+  const fs::path out = test::TempDir() / "sim";
+  SimulateConfig config = Small();
+  config.noise = NoiseModel::kNone;
+  config.pose_noise = {.translation_mm = 0, .rotation_deg = 0};
+  config.background_scan = true;
+  const SimulateResult result = Simulate(config, out);
+  ASSERT_EQ(result.scans.size(), 2u);
+  const ScanReader with(out / "mug_0000"), without(out / "mug_0000_background");
+  EXPECT_EQ(without.info().category, "background");
+  const cv::Mat mask = cv::imread((out / "mug_0000/truth/masks/000000.png").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat a = with.ReadDepth(0), b = without.ReadDepth(0);
+  const cv::Mat differs = cv::abs(a - b) > 1e-3f;
+  EXPECT_GT(cv::countNonZero(mask), 0);
+  EXPECT_EQ(cv::countNonZero(differs & (mask == 0)), 0);  // only where the object was
+  EXPECT_GT(cv::countNonZero(differs & mask), cv::countNonZero(mask) * 9 / 10);
+}
+
+/// A closed box mesh file in centimetres, 8 x 6 x 10 cm, z up.
+fs::path WriteBoxObj(const fs::path& dir) {
+  const fs::path path = dir / "box_cm.obj";
+  test::WriteText(path,
+                  "v -4 -3 0\nv 4 -3 0\nv -4 3 0\nv 4 3 0\nv -4 -3 10\nv 4 -3 10\nv -4 3 10\nv 4 3 10\n"
+                  "f 1 3 2\nf 2 3 4\nf 5 6 7\nf 6 8 7\nf 1 2 5\nf 2 6 5\nf 3 7 4\nf 4 7 8\nf 1 5 3\nf 3 5 7\n"
+                  "f 2 4 6\nf 4 8 6\n");
+  return path;
+}
+
+TEST(Simulate, MeshFileObjectsStandUprightOnTheTable) {
+  const fs::path dir = test::TempDir();
+  SimulateConfig config = Small("mesh:" + WriteBoxObj(dir).string());
+  config.mesh.scale = 0.01;
+  config.mesh.category = "box";
+  Simulate(config, dir / "sim");
+  const TriangleMesh object = ReadMesh(dir / "sim/box_0000/truth/object.ply");
+  EXPECT_NEAR(object.Bounds().min().z(), 0, 1e-6);
+  EXPECT_NEAR(object.Bounds().max().z(), 0.10, 1e-6);
+  EXPECT_EQ(ScanReader(dir / "sim/box_0000").info().category, "box");
+  config.mesh.up_axis = "y";  // the box's 6 cm side becomes its height
+  Rng rng(0);
+  EXPECT_NEAR(MakeObject(config, rng).mesh.Bounds().sizes().z(), 0.06, 1e-6);
+  config.mesh.scale = 1.0;  // 10 m tall: a unit mistake, reported with a hint
+  try {
+    MakeObject(config, rng);
+    FAIL() << "no error for a 10 m object";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("--mesh-scale"), std::string::npos) << error.what();
+  }
+  config.category = "mesh:" + (dir / "missing.obj").string();
+  EXPECT_THROW(Simulate(config, dir / "sim2"), InputError);
+}
+
+TEST(Simulate, TheRealYcbMugRendersWithItsTexture) {
+  const fs::path ycb = test::RealData("mesh_ycb_025_mug");
+  KS_SKIP_WITHOUT(ycb);
+  SimulateConfig config = Small("mesh:" + (ycb / "textured.obj").string());
+  config.mesh.scale = 0.01;
+  config.mesh.category = "mug";
+  Rng rng(0);
+  const ObjectModel mug = MakeObject(config, rng);
+  ASSERT_FALSE(mug.mesh.texture.empty());
+  EXPECT_NEAR(mug.mesh.Bounds().sizes().z(), 0.0812, 0.002);
+  // Seen from the side, the textured mug is not the flat grey of an untextured one.
+  RenderConfig render;
+  render.ambient = 1.0;
+  const CameraIntrinsics camera = SimulatedCamera(160, 120);
+  const RenderedView view = Render({{&mug.mesh, 1}}, camera, LookAt({0.4, 0.0, 0.1}, {0, 0, 0.04}), render);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(view.color_bgr, mean, stddev, view.instance == 1);
+  EXPECT_GT(cv::countNonZero(view.instance == 1), 500);
+  EXPECT_GT(stddev[0] + stddev[1] + stddev[2], 10.0);
+}
+
+TEST(Simulate, TrajectoryStaysOnTheHemisphereCapAndLooksAtTheObject) {
+  Rng rng(5);
+  const TrajectoryConfig config;
+  const Eigen::Vector3d target(0.05, -0.03, 0.05);
+  const auto poses = ScanTrajectory(target, 60, config, rng);
+  double sweep = 0;
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const Eigen::Vector3d offset = poses[i].translation() - target;
+    const double elevation = std::asin(offset.z() / offset.norm()) * 180 / std::numbers::pi;
+    EXPECT_GE(elevation, config.min_elevation_deg - 1e-9);
+    EXPECT_LE(elevation, config.max_elevation_deg + 1e-9);
+    EXPECT_GE(offset.norm(), config.min_distance_m - 1e-9);
+    EXPECT_LE(offset.norm(), config.max_distance_m + 1e-9);
+    // The optical axis passes within a few jitter sigmas of the target.
+    const Eigen::Vector3d axis = poses[i].linear().col(2);
+    EXPECT_LT((-offset - axis.dot(-offset) * axis).norm(), 5 * config.look_jitter_m);
+    EXPECT_LT(poses[i].linear().col(1).z(), 0);  // image "down" points down: the camera is upright
+    if (i > 0) sweep += std::abs(std::remainder(std::atan2(offset.y(), offset.x()) -
+                                                    std::atan2((poses[i - 1].translation() - target).y(),
+                                                               (poses[i - 1].translation() - target).x()),
+                                                2 * std::numbers::pi));
+  }
+  EXPECT_NEAR(sweep * 180 / std::numbers::pi, config.azimuth_span_deg, 1.0);
+}
+
+TEST(Simulate, SceneObjectsRestOnTheTableApart) {
+  Rng rng(9);
+  SceneConfig config;
+  config.distractors = 6;
+  SimulateConfig sim;
+  const Scene scene = MakeScene(MakeObject(sim, rng), config, rng);
+  EXPECT_NEAR(scene.object_world.Bounds().min().z(), 0, 1e-6);
+  EXPECT_EQ(scene.distractors_world.size(), 6u);
+  // Footprints (circles around each object's centre on the table) never overlap.
+  auto footprint = [](const TriangleMesh& mesh, const Eigen::Vector2f& centre) {
+    float radius = 0;
+    for (const auto& v : mesh.vertices) radius = std::max(radius, (v.head<2>() - centre).norm());
+    return radius;
+  };
+  const Eigen::Vector2f object_xy = scene.T_world_object.translation().head<2>().cast<float>();
+  const float object_radius = footprint(scene.object_world, object_xy);
+  for (const auto& distractor : scene.distractors_world) {
+    EXPECT_TRUE(ComputeMeshStats(distractor).ClosedOutward());
+    EXPECT_NEAR(distractor.Bounds().min().z(), 0, 1e-6);
+    const Eigen::Vector2f xy = distractor.Bounds().center().head<2>();
+    EXPECT_GT((xy - object_xy).norm(), object_radius + footprint(distractor, xy));
+  }
+}
+
+TEST(Simulate, ValidateRejectsBadSettings) {
+  SimulateConfig config;
+  EXPECT_NO_THROW(config.Validate());
+  config.category = "cup";
+  EXPECT_THROW(config.Validate(), std::invalid_argument);
+  config = SimulateConfig{};
+  config.frames = 0;
+  EXPECT_THROW(config.Validate(), std::invalid_argument);
+  config = SimulateConfig{};
+  config.pose_noise.translation_mm = -1;
+  EXPECT_THROW(config.Validate(), std::invalid_argument);
+  config = SimulateConfig{};
+  config.category = "mesh:x.obj";
+  config.mesh.up_axis = "w";
+  EXPECT_THROW(config.Validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace keyshape::sim

@@ -1,0 +1,119 @@
+// `keyshape simulate`: flags -> SimulateConfig -> Simulate (scans), or an instance sheet, or the parameter table.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "tools/cli/Cli.hpp"
+#include "tools/sim/Mug.hpp"
+#include "tools/sim/Sheet.hpp"
+#include "tools/sim/Shoe.hpp"
+#include "tools/sim/Simulate.hpp"
+
+namespace keyshape::cli {
+namespace {
+
+struct SimulateFlags {
+  sim::SimulateConfig config;
+  std::string out;
+  std::string noise = "kinect";
+  std::string sheet;
+  bool list_parameters = false;
+  bool overwrite = false;
+};
+
+void PrintParameters(const std::string& category) {
+  const auto ranges = category == "mug" ? sim::MugParameterRanges() : sim::ShoeParameterRanges();
+  std::printf("| parameter | min | max | unit | meaning |\n|---|---|---|---|---|\n");
+  for (const auto& r : ranges) {
+    std::printf("| `%s` | %g | %g | %s | %s |\n", r.name.c_str(), r.min, r.max, r.unit.c_str(), r.description.c_str());
+  }
+}
+
+void WriteSheet(const sim::SimulateConfig& config, const std::string& path) {
+  const sim::Rng root(config.seed);
+  const cv::Mat sheet = sim::RenderInstanceSheet(
+      config.category + ": 16 random instances (seed " + std::to_string(config.seed) + ")",
+      [&](int i) {
+        sim::Rng rng = root.Fork(static_cast<uint64_t>(i)).Fork(1);  // the object draw of scene i
+        return sim::MakeObject(config, rng);
+      },
+      4, 4);
+  std::vector<uint8_t> png;
+  cv::imencode(".png", sheet, png);
+  WriteFileAtomic(path, std::string(png.begin(), png.end()));
+  std::cout << "wrote " << path << "\n";
+}
+
+void RunSimulate(SimulateFlags& flags) {
+  auto& c = flags.config;
+  const bool procedural = c.category == "mug" || c.category == "shoe";
+  if (flags.list_parameters || !flags.sheet.empty()) {
+    if (!procedural) throw UsageError("--list-parameters and --sheet need --category mug or shoe");
+    if (flags.list_parameters) return PrintParameters(c.category);
+    return WriteSheet(c, flags.sheet);
+  }
+  if (flags.out.empty()) throw UsageError("--out is required");
+  try {
+    c.noise = sim::ParseNoiseModel(flags.noise);
+  } catch (const std::invalid_argument& error) {
+    throw UsageError(error.what());
+  }
+  ValidateFlags(c);
+  sim::SimulateResult result;
+  {
+    Progress progress("simulate");
+    result = sim::Simulate(c, flags.out, flags.overwrite, std::ref(progress));
+  }
+  const int written = static_cast<int>(result.scans.size()) - result.scans_up_to_date;
+  std::cout << "simulated " << written << " scan" << (written == 1 ? "" : "s") << " of " << c.frames
+            << " frames into " << flags.out;
+  if (result.scans_up_to_date > 0) std::cout << " (" << result.scans_up_to_date << " already up to date)";
+  if (result.frames_resumed > 0) std::cout << " (" << result.frames_resumed << " frames resumed)";
+  std::cout << "\n";
+}
+
+}  // namespace
+
+void AddSimulateCommand(CLI::App& app) {
+  auto flags = std::make_shared<SimulateFlags>();
+  auto& c = flags->config;
+  CLI::App* sub = app.add_subcommand(
+      "simulate", "Scan random tabletop scenes with a simulated wrist RGBD camera (scans + truth/)");
+  sub->add_option("--category", c.category, "mug, shoe, or mesh:PATH (any mesh assimp reads)")->capture_default_str();
+  sub->add_option("--scenes", c.scenes, "Scenes (one scan each)")->check(CLI::Range(1, 100000))->capture_default_str();
+  sub->add_option("--frames", c.frames, "Frames per scan")->check(CLI::Range(1, 100000))->capture_default_str();
+  sub->add_option("--out", flags->out, "Folder to write the scans into (one sub-folder per scene)");
+  sub->add_option("--seed", c.seed, "Random seed: the same seed gives the same bytes")->capture_default_str();
+  sub->add_option("--width", c.width, "Image width in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
+  sub->add_option("--height", c.height, "Image height in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
+  sub->add_option("--noise", flags->noise, "Depth sensor model")
+      ->check(CLI::IsMember({"none", "kinect", "realsense"}))
+      ->capture_default_str();
+  sub->add_option("--pose-noise-mm", c.pose_noise.translation_mm, "RMS translation error of the reported poses")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--pose-noise-deg", c.pose_noise.rotation_deg, "RMS rotation error of the reported poses")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_flag("--background-scan", c.background_scan, "Also scan each scene without its object (<scan>_background)");
+  sub->add_option("--distractors", c.scene.distractors, "Boxes and cylinders around the object")
+      ->check(CLI::Range(0, 20))
+      ->capture_default_str();
+  sub->add_option("--mesh-scale", c.mesh.scale, "mesh:PATH: multiplies positions (0.01 for centimetres)")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--mesh-up", c.mesh.up_axis, "mesh:PATH: the mesh axis that points up")
+      ->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}))
+      ->capture_default_str();
+  sub->add_option("--mesh-category", c.mesh.category, "mesh:PATH: category written to scan.json")->capture_default_str();
+  sub->add_option("--threads", c.threads, "Frames rendered at once (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--overwrite", flags->overwrite, "Replace scans simulated with other settings");
+  sub->add_option("--sheet", flags->sheet, "Instead of scanning: write a PNG of 16 random instances with keypoints");
+  sub->add_flag("--list-parameters", flags->list_parameters, "Instead of scanning: print the category's parameter ranges");
+  sub->callback([flags] { RunSimulate(*flags); });
+}
+
+}  // namespace keyshape::cli

@@ -1,0 +1,220 @@
+#include "tools/sim/Simulate.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <exception>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/Rasterizer.hpp"
+#include "datasets/Scan.hpp"
+#include "datasets/Text.hpp"
+#include "tools/sim/Mug.hpp"
+#include "tools/sim/Shoe.hpp"
+#include "tools/sim/Truth.hpp"
+
+namespace keyshape::sim {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr const char* kMeshPrefix = "mesh:";
+
+bool IsMesh(const std::string& category) { return category.rfind(kMeshPrefix, 0) == 0; }
+
+/// The mesh settings with the path that `category` names ("mesh:PATH").
+MeshObjectConfig MeshConfig(const SimulateConfig& config) {
+  MeshObjectConfig mesh = config.mesh;
+  mesh.path = config.category.substr(std::char_traits<char>::length(kMeshPrefix));
+  return mesh;
+}
+
+/// Everything that changes a scene's bytes, as text: its hash goes into scan.json's source, so a rerun with other
+/// settings is never mistaken for an up-to-date scan, nor resumed into one.
+std::string SettingsText(const SimulateConfig& c, int index, bool background) {
+  const nlohmann::json settings = {
+      {"category", c.category},     {"mesh_scale", c.mesh.scale},      {"mesh_up", c.mesh.up_axis},
+      {"mesh_category", c.mesh.category}, {"frames", c.frames},        {"seed", c.seed},
+      {"scene", index},             {"background", background},        {"width", c.width},
+      {"height", c.height},         {"noise", NoiseModelName(c.noise)}, {"pose_noise_mm", c.pose_noise.translation_mm},
+      {"pose_noise_deg", c.pose_noise.rotation_deg}, {"distractors", c.scene.distractors},
+      {"workspace_half_m", c.scene.workspace_half_m},
+      {"trajectory", {c.trajectory.min_elevation_deg, c.trajectory.max_elevation_deg, c.trajectory.min_distance_m,
+                      c.trajectory.max_distance_m, c.trajectory.azimuth_span_deg, c.trajectory.look_jitter_m,
+                      c.trajectory.roll_jitter_deg}}};
+  return settings.dump();
+}
+
+ScanInfo MakeScanInfo(const SimulateConfig& config, const std::string& category, int index, bool background) {
+  ScanInfo info;
+  info.camera = SimulatedCamera(config.width, config.height);
+  info.depth_scale = 1000;
+  info.frames = config.frames;
+  info.pose_source = "kinematics";
+  info.category = background ? "background" : category;
+  Fingerprint fingerprint;
+  fingerprint.Add(SettingsText(config, index, background));
+  char text[200];
+  std::snprintf(text, sizeof(text), "keyshape simulate %s scene %d%s (seed %llu, %s noise) [settings %s]",
+                config.category.c_str(), index, background ? " without its object" : "",
+                static_cast<unsigned long long>(config.seed), NoiseModelName(config.noise).c_str(),
+                fingerprint.Hex().c_str());
+  info.source = text;
+  return info;
+}
+
+/// One scan of `scene` along `truth_poses`: frames in parallel, truth alongside, renamed into place at the end.
+struct ScanJob {
+  const SimulateConfig& config;
+  const Scene& scene;
+  bool with_object;
+  std::vector<Eigen::Isometry3d> truth_poses, reported_poses;
+  Rng frame_rng;
+};
+
+int WriteScan(const ScanJob& job, const fs::path& path, const ScanInfo& info, bool overwrite,
+              const std::function<void()>& frame_done) {
+  ScanWriter writer(path, info, job.reported_poses, overwrite);
+  const fs::path truth = writer.staging_path() / "truth";
+  WriteSceneTruth(truth, job.scene, job.with_object, job.truth_poses, job.config);
+  const std::vector<RenderItem> items = job.scene.Items(job.with_object);
+  const int frames = static_cast<int>(job.truth_poses.size());
+  std::vector<FrameTruth> records(frames);
+  std::atomic<int> next{0}, resumed{0};
+  std::exception_ptr failure;
+  std::mutex mutex;
+  auto work = [&] {
+    for (int i = next++; i < frames; i = next++) {
+      try {
+        const bool staged = writer.HasFrame(i);
+        const RenderedView view = Render(items, info.camera, job.truth_poses[i], {.color = !staged, .normals = !staged});
+        if (job.with_object) records[i] = RecordFrameTruth(truth, i, view, job.scene, info.camera, job.truth_poses[i]);
+        if (staged) {
+          ++resumed;
+        } else {
+          Rng rng = job.frame_rng.Fork(static_cast<uint64_t>(i));
+          writer.WriteFrame(i, {ApplyColorNoise(job.config.noise, view.color_bgr, rng),
+                                ApplyDepthNoise(job.config.noise, view.depth_m, view.normals_camera, info.camera, rng)});
+        }
+        const std::lock_guard lock(mutex);
+        frame_done();
+      } catch (...) {
+        const std::lock_guard lock(mutex);
+        if (!failure) failure = std::current_exception();
+        next = frames;
+      }
+    }
+  };
+  const int threads = std::max(1, job.config.threads > 0 ? job.config.threads
+                                                         : static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(threads, frames); ++t) pool.emplace_back(work);
+  work();
+  for (auto& thread : pool) thread.join();
+  if (failure) std::rethrow_exception(failure);
+  if (job.with_object) WriteFramesTruth(truth, records);
+  writer.Finish();
+  return resumed;
+}
+
+}  // namespace
+
+void SimulateConfig::Validate() const {
+  KS_THROW_UNLESS(category == "mug" || category == "shoe" || (IsMesh(category) && category.size() > 5),
+                  "category must be mug, shoe or mesh:PATH", category);
+  if (IsMesh(category)) MeshConfig(*this).Validate();
+  KS_THROW_UNLESS(scenes > 0 && scenes <= 100000, scenes);
+  KS_THROW_UNLESS(frames > 0 && frames <= 100000, frames);
+  KS_THROW_UNLESS(width >= 16 && height >= 16 && width <= 4096 && height <= 4096, width, height);
+  KS_THROW_UNLESS(threads >= 0, threads);
+  pose_noise.Validate();
+  scene.Validate();
+  trajectory.Validate();
+}
+
+CameraIntrinsics SimulatedCamera(int width, int height) {
+  CameraIntrinsics camera;
+  camera.width = width;
+  camera.height = height;
+  camera.fx_px = camera.fy_px = 525.0 * width / 640.0;
+  camera.cx_px = 0.5 * (width - 1);
+  camera.cy_px = 0.5 * (height - 1);
+  return camera;
+}
+
+std::string SceneName(const SimulateConfig& config, int index) {
+  char suffix[16];
+  std::snprintf(suffix, sizeof(suffix), "_%04d", index);
+  return (IsMesh(config.category) ? config.mesh.category : config.category) + suffix;
+}
+
+ObjectModel MakeObject(const SimulateConfig& config, Rng& rng) {
+  if (config.category == "mug") return BuildMug(SampleMugParams(rng));
+  if (config.category == "shoe") return BuildShoe(SampleShoeParams(rng));
+  return LoadMeshObject(MeshConfig(config));
+}
+
+SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool overwrite,
+                        const ProgressCallback& progress) {
+  config.Validate();
+  fs::create_directories(out);
+  SimulateResult result;
+  const int per_scene = config.frames * (config.background_scan ? 2 : 1), total = config.scenes * per_scene;
+  int done = 0;
+  auto frame_done = [&] {
+    ++done;
+    if (progress) progress(done, total);
+  };
+  std::optional<ObjectModel> mesh_object;  // a mesh file is read once for all scenes
+  const Rng root(config.seed);
+  for (int index = 0; index < config.scenes; ++index) {
+    const fs::path path = out / SceneName(config, index), background = path.string() + "_background";
+    const std::string category = IsMesh(config.category) ? config.mesh.category : config.category;
+    const ScanInfo info = MakeScanInfo(config, category, index, false);
+    const ScanInfo background_info = MakeScanInfo(config, category, index, true);
+    const bool object_done = !overwrite && ScanIsUpToDate(path, info);
+    for (const auto& [scan, scan_info] : {std::pair{path, info}, std::pair{background, background_info}}) {
+      std::error_code error;
+      if (!overwrite && fs::exists(scan, error) && !ScanIsUpToDate(scan, scan_info)) {
+        throw InputError(scan, "exists and holds another scan or other settings (remove it or pass --overwrite)");
+      }
+    }
+    const bool background_done = !config.background_scan || (!overwrite && ScanIsUpToDate(background, background_info));
+    result.scans.push_back(path);
+    if (config.background_scan) result.scans.push_back(background);
+    if (object_done && background_done) {
+      result.scans_up_to_date += config.background_scan ? 2 : 1;
+      done += per_scene;
+      if (progress) progress(done, total);
+      continue;
+    }
+    Rng rng = root.Fork(static_cast<uint64_t>(index));
+    Rng object_rng = rng.Fork(1), scene_rng = rng.Fork(2), path_rng = rng.Fork(3);
+    if (IsMesh(config.category) && !mesh_object) mesh_object = MakeObject(config, object_rng);
+    const Scene scene = MakeScene(mesh_object ? *mesh_object : MakeObject(config, object_rng), config.scene, scene_rng);
+    const Eigen::Vector3d target = scene.object_world.Bounds().center().cast<double>();
+    const auto truth = ScanTrajectory(target, config.frames, config.trajectory, path_rng);
+    for (const bool with_object : {true, false}) {
+      if (!with_object && !config.background_scan) break;
+      if (with_object ? object_done : background_done) {
+        ++result.scans_up_to_date;
+        done += config.frames;
+        continue;
+      }
+      Rng pose_rng = rng.Fork(with_object ? 4 : 5);
+      const ScanJob job{config, scene, with_object, truth,
+                        KinematicPoses(truth, config.pose_noise, pose_rng), rng.Fork(with_object ? 10 : 11)};
+      result.frames_resumed +=
+          WriteScan(job, with_object ? path : background, with_object ? info : background_info, overwrite, frame_done);
+    }
+  }
+  return result;
+}
+
+}  // namespace keyshape::sim

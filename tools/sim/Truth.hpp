@@ -1,0 +1,53 @@
+#pragma once
+/// SCAN/truth/: what the simulator knows and the pipeline must find out. Never read by the pipeline; tests and
+/// `keyshape eval` compare against it.
+///   truth/poses.txt       true T_world_camera per frame (poses.txt holds what the arm reported)
+///   truth/scene.json      category, instance parameters, T_world_object, seed, noise settings, distractors
+///   truth/object.ply      the object mesh in the world frame, with vertex colours
+///   truth/keypoints.json  keypoint names (in order) and world positions
+///   truth/masks/NNNNNN.png  the object's visible pixels (255) in frame N
+///   truth/frames.json     per frame, as BOP: bbox_obj, bbox_visib, px_count_all, px_count_visib, visib_fract,
+///                         and each keypoint in the camera frame with its pixel and whether it is inside the image
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "datasets/Camera.hpp"
+#include "datasets/Rasterizer.hpp"
+#include "tools/sim/Scene.hpp"
+
+namespace keyshape::sim {
+
+struct SimulateConfig;
+
+/// Per-frame truth of the object's appearance.
+struct FrameTruth {
+  int index = 0;
+  cv::Rect bbox_obj, bbox_visib;  ///< x, y, width, height in pixels; empty when no pixel
+  int px_count_all = 0;           ///< pixels of the object unoccluded
+  int px_count_visib = 0;         ///< pixels where the object is the visible surface
+  struct KeypointView {
+    std::string name;
+    Eigen::Vector3d camera;       ///< metres, camera frame
+    Eigen::Vector2d pixel;        ///< projection; meaningful when camera.z() > 0
+    bool in_image = false;
+  };
+  std::vector<KeypointView> keypoints;
+};
+
+/// Writes the frame-independent truth files (all but masks/ and frames.json). Without the object (a background scan)
+/// only poses.txt and scene.json.
+void WriteSceneTruth(const std::filesystem::path& truth, const Scene& scene, bool with_object,
+                     const std::vector<Eigen::Isometry3d>& truth_poses, const SimulateConfig& config);
+
+/// Writes truth/masks/NNNNNN.png of frame `index` from its noise-free view and returns the frame's record.
+FrameTruth RecordFrameTruth(const std::filesystem::path& truth, int index, const RenderedView& view, const Scene& scene,
+                            const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera);
+
+/// Writes truth/frames.json.
+void WriteFramesTruth(const std::filesystem::path& truth, const std::vector<FrameTruth>& frames);
+
+}  // namespace keyshape::sim
