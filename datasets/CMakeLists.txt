@@ -4,6 +4,7 @@ find_package(assimp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_library(keyshape_datasets
   AtomicFile.cpp
@@ -30,5 +31,5 @@ target_include_directories(keyshape_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/keyshape>)
 target_link_libraries(keyshape_datasets
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG)
+  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB)
 target_include_directories(keyshape_datasets SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

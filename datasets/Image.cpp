@@ -43,14 +43,6 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) 
   return image;
 }
 
-std::string Encode(const cv::Mat& image) {
-  std::vector<uint8_t> buffer;
-  // Compression level 1: several times faster than the default 3 and only a few percent larger.
-  if (!cv::imencode(".png", image, buffer, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-    throw std::runtime_error("PNG encoding failed");
-  }
-  return std::string(buffer.begin(), buffer.end());
-}
 
 }  // namespace
 
@@ -89,12 +81,12 @@ std::string SizeText(cv::Size size) { return std::to_string(size.width) + "x" + 
 
 std::string EncodeColorPng(const cv::Mat& color_bgr) {
   KS_THROW_UNLESS(color_bgr.type() == CV_8UC3, color_bgr.type());
-  return Encode(color_bgr);
+  return internal::EncodePng(color_bgr);
 }
 
 std::string EncodeMaskPng(const cv::Mat& mask) {
   KS_THROW_UNLESS(mask.type() == CV_8UC1, mask.type());
-  return Encode(mask);
+  return internal::EncodePng(mask);
 }
 
 std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale) {
@@ -109,7 +101,7 @@ std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale) {
       out[u] = (std::isfinite(value) && value > 0 && value <= 65535) ? static_cast<uint16_t>(value) : 0;
     }
   }
-  return Encode(raw);
+  return internal::EncodePng(raw);
 }
 
 }  // namespace keyshape

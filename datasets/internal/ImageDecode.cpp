@@ -1,12 +1,14 @@
 #include "datasets/internal/ImageDecode.hpp"
 
 #include <png.h>
+#include <zlib.h>
 // jpeglib.h needs size_t and FILE declared first.
 #include <cstdio>
 #include <jpeglib.h>
 
 #include <csetjmp>
 #include <cstring>
+#include <stdexcept>
 #include <memory>
 #include <vector>
 
@@ -133,6 +135,55 @@ std::optional<cv::Mat> DecodeJpeg(std::string_view bytes, std::string& error) {
     return std::nullopt;
   }
   return state->image;
+}
+
+namespace {
+
+struct WriteState {
+  std::string bytes;
+  std::string error;
+};
+
+void OnWriteError(png_structp png, png_const_charp message) {
+  static_cast<WriteState*>(png_get_error_ptr(png))->error = message;
+  png_longjmp(png, 1);
+}
+
+void WriteBytes(png_structp png, png_bytep data, png_size_t count) {
+  static_cast<WriteState*>(png_get_io_ptr(png))->bytes.append(reinterpret_cast<const char*>(data), count);
+}
+
+void FlushBytes(png_structp) {}
+
+}  // namespace
+
+std::string EncodePng(const cv::Mat& image) {
+  const int type = image.type();
+  if (type != CV_8UC1 && type != CV_8UC3 && type != CV_16UC1) throw std::invalid_argument("EncodePng: unsupported type");
+  const auto state = std::make_unique<WriteState>();  // on the heap: nothing on the stack may change across setjmp
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, state.get(), OnWriteError, OnWarning);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (info == nullptr) throw std::runtime_error("PNG encoder: out of memory");
+  std::vector<png_bytep> rows(image.rows);
+  for (int y = 0; y < image.rows; ++y) rows[y] = const_cast<png_bytep>(image.ptr<uint8_t>(y));
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    throw std::runtime_error("PNG encoding failed: " + state->error);
+  }
+  png_set_write_fn(png, state.get(), WriteBytes, FlushBytes);
+  png_set_IHDR(png, info, image.cols, image.rows, type == CV_16UC1 ? 16 : 8,
+               type == CV_8UC3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_filter(png, 0, PNG_FILTER_SUB);
+  png_set_compression_level(png, 1);
+  png_set_compression_strategy(png, Z_RLE);
+  png_write_info(png, info);
+  if (type == CV_8UC3) png_set_bgr(png);
+  if (type == CV_16UC1) png_set_swap(png);  // PNG stores 16-bit samples big-endian
+  png_write_image(png, rows.data());
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return std::move(state->bytes);
 }
 
 bool IsPng(std::string_view bytes) {

@@ -46,7 +46,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 }
 
 TEST(Cli, HelpForEverySubcommand) {
-  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info"}) {
+  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -58,7 +58,9 @@ TEST(Cli, BadUsageExitsTwo) {
   for (const std::string arguments :
        {"", "frobnicate", "scan", "scan import --in x --out y", "scan import --format kitti --in x --out y",
         "scan import --format tum --in x --out y --depth-scale -5", "scan import --format tum --in x --out y --intrinsics 1,2",
-        "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag"}) {
+        "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag", "simulate --category cup --out x",
+        "simulate --frames 0 --out x", "simulate --noise lidar --out x", "simulate", "simulate --category mesh:a.obj --sheet x.png",
+        "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -183,6 +185,15 @@ std::vector<BadInput> BadInputs() {
        "cam.yaml: file not found", ""},
       {"rgb.txt with a broken line", [](auto& tum, auto&) { test::WriteText(tum / "rgb.txt", "# x\nabc rgb/1.png\n"); },
        kImport, "rgb.txt: line 2: expected \"timestamp filename\"", ""},
+      {"simulate: mesh file missing", [](const fs::path&, const fs::path&) {},
+       "simulate --category mesh:TUM/mug.obj --frames 1 --out OUT", "mug.obj: mesh file not found", ""},
+      {"simulate: not a mesh", [](const fs::path&, const fs::path&) {},
+       "simulate --category mesh:TUM/rgb.txt --frames 1 --out OUT", "rgb.txt: ", ""},
+      {"simulate: mesh in millimetres",
+       [](const fs::path& tum, const fs::path&) {
+         test::WriteText(tum / "mm.obj", "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+       },
+       "simulate --category mesh:TUM/mm.obj --frames 1 --out OUT", "mm.obj: the mesh is 100 m across", ""},
   };
 }
 
@@ -214,6 +225,29 @@ TEST(Cli, BadInputTable) {
       EXPECT_EQ(test::ReadText(scan / "scan.json"), scan_json_before);  // the input is untouched
     }
   }
+}
+
+TEST(Cli, SimulateThenScanInfo) {
+  const auto dir = test::TempDir();
+  const std::string simulate = "simulate --category mug --scenes 2 --frames 3 --width 80 --height 60 --out " +
+                               (dir / "sim").string();
+  RunResult result = RunKeyshape(simulate);
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("simulated 2 scans of 3 frames"), std::string::npos) << result.out;
+  result = RunKeyshape(simulate);
+  EXPECT_NE(result.out.find("2 already up to date"), std::string::npos) << result.out;
+  result = RunKeyshape("scan info " + (dir / "sim" / "mug_0001").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("category      mug"), std::string::npos) << result.out;
+  EXPECT_NE(result.out.find("80 x 60"), std::string::npos) << result.out;
+  result = RunKeyshape(simulate + " --seed 5");  // other settings: refused, nothing touched
+  EXPECT_EQ(result.code, 1);
+  EXPECT_NE(result.err.find("--overwrite"), std::string::npos) << result.err;
+  result = RunKeyshape("simulate --category shoe --sheet " + (dir / "sheet.png").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_EQ(cv::imread((dir / "sheet.png").string()).cols, 1024);
+  result = RunKeyshape("simulate --category mug --list-parameters");
+  EXPECT_NE(result.out.find("| `height_m` | 0.07 | 0.13 | m |"), std::string::npos) << result.out;
 }
 
 TEST(Cli, ExistingOutputIsNeverDamaged) {

@@ -3,9 +3,8 @@
 #include <iostream>
 #include <memory>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Image.hpp"
 #include "tools/cli/Cli.hpp"
 #include "tools/sim/Mug.hpp"
 #include "tools/sim/Sheet.hpp"
@@ -41,9 +40,7 @@ void WriteSheet(const sim::SimulateConfig& config, const std::string& path) {
         return sim::MakeObject(config, rng);
       },
       4, 4);
-  std::vector<uint8_t> png;
-  cv::imencode(".png", sheet, png);
-  WriteFileAtomic(path, std::string(png.begin(), png.end()));
+  WriteFileAtomic(path, EncodeColorPng(sheet));
   std::cout << "wrote " << path << "\n";
 }
 

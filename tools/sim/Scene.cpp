@@ -35,8 +35,9 @@ cv::Mat WoodTexture(Rng& rng, int size_px) {
       const double u = static_cast<double>(x) / size_px, v = static_cast<double>(y) / size_px;
       double warp = 0;  // periodic in (u, v), so the texture tiles without seams
       for (const auto& w : wave) warp += w[3] * std::sin(2 * kPi * (std::round(w[0]) * u + std::round(w[1]) * v) + w[2]);
-      const double grain = 0.5 + 0.5 * std::sin(2 * kPi * (rings * v + 0.35 * warp));
-      const double shade = 0.72 + 0.28 * grain + 0.04 * rng.Normal();
+      // Rings stretched along u, as planks are; fine noise for the grain.
+      const double grain = 0.5 + 0.5 * std::sin(2 * kPi * (rings * v + 0.6 * warp));
+      const double shade = 0.82 + 0.18 * grain * grain + 0.05 * rng.Normal();
       cv::Vec3b& px = texture.at<cv::Vec3b>(y, x);
       for (int k = 0; k < 3; ++k) px[2 - k] = static_cast<uint8_t>(std::clamp(base[k] * shade, 0.0, 255.0));
     }

@@ -40,7 +40,7 @@ struct ShoeParams {
 /// The sampled parameters with their ranges, one per ShoeParams field, named as the field.
 std::vector<ParameterRange> ShoeParameterRanges();
 
-/// Draws every field uniformly from ShoeParameterRanges() (colours from a palette inside their ranges).
+/// Draws every numeric field uniformly from ShoeParameterRanges(); colours as their range descriptions say.
 ShoeParams SampleShoeParams(Rng& rng);
 
 /// Closed, outward-facing, genus-0 shoe mesh (15,520 triangles, per-vertex colours, no normals) with its keypoints

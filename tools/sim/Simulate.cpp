@@ -163,6 +163,9 @@ ObjectModel MakeObject(const SimulateConfig& config, Rng& rng) {
 SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool overwrite,
                         const ProgressCallback& progress) {
   config.Validate();
+  // A mesh file is read once for all scenes, and before anything is written: a bad file leaves no output.
+  std::optional<ObjectModel> mesh_object;
+  if (IsMesh(config.category)) mesh_object = LoadMeshObject(MeshConfig(config));
   fs::create_directories(out);
   SimulateResult result;
   const int per_scene = config.frames * (config.background_scan ? 2 : 1), total = config.scenes * per_scene;
@@ -171,7 +174,6 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     ++done;
     if (progress) progress(done, total);
   };
-  std::optional<ObjectModel> mesh_object;  // a mesh file is read once for all scenes
   const Rng root(config.seed);
   for (int index = 0; index < config.scenes; ++index) {
     const fs::path path = out / SceneName(config, index), background = path.string() + "_background";
@@ -196,7 +198,6 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     }
     Rng rng = root.Fork(static_cast<uint64_t>(index));
     Rng object_rng = rng.Fork(1), scene_rng = rng.Fork(2), path_rng = rng.Fork(3);
-    if (IsMesh(config.category) && !mesh_object) mesh_object = MakeObject(config, object_rng);
     const Scene scene = MakeScene(mesh_object ? *mesh_object : MakeObject(config, object_rng), config.scene, scene_rng);
     const Eigen::Vector3d target = scene.object_world.Bounds().center().cast<double>();
     const auto truth = ScanTrajectory(target, config.frames, config.trajectory, path_rng);
