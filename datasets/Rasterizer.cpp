@@ -76,6 +76,9 @@ void RasterizeTriangle(const ScreenVertex& v0, const ScreenVertex& v1, const Scr
   const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({v0.v, v1.v, v2.v}))));
   const int y1 = std::min(buffer.height - 1, static_cast<int>(std::floor(std::max({v0.v, v1.v, v2.v}))));
   const double s0 = 1.0 / d0, s1 = 1.0 / d1, s2 = 1.0 / d2;
+  // Each screen vertex's 1/z times its weight of the original triangle's vertices 1 and 2.
+  const double w1[3] = {v0.inv_z * v0.weights.y(), v1.inv_z * v1.weights.y(), v2.inv_z * v2.weights.y()};
+  const double w2[3] = {v0.inv_z * v0.weights.z(), v1.inv_z * v1.weights.z(), v2.inv_z * v2.weights.z()};
   for (int y = y0; y <= y1; ++y) {
     const double r0 = e0.b * y + e0.c, r1 = e1.b * y + e1.c, r2 = e2.b * y + e2.c;
     const size_t row = size_t(y) * buffer.width;
@@ -93,11 +96,10 @@ void RasterizeTriangle(const ScreenVertex& v0, const ScreenVertex& v1, const Scr
       buffer.inv_z[i] = static_cast<float>(inv_z);
       buffer.triangle[i] = triangle;
       buffer.item[i] = item;
-      // Perspective-correct weights of the original triangle's vertices.
+      // Perspective-correct weights of the original triangle's vertices 1 and 2.
       const double q = 1.0 / (sum * inv_z);
-      const Eigen::Vector3d w = (l0 * v0.inv_z * q) * v0.weights + (l1 * v1.inv_z * q) * v1.weights +
-                                (l2 * v2.inv_z * q) * v2.weights;
-      buffer.weights[i] = Eigen::Vector2f(static_cast<float>(w.y()), static_cast<float>(w.z()));
+      buffer.weights[i] = Eigen::Vector2f(static_cast<float>(q * (l0 * w1[0] + l1 * w1[1] + l2 * w1[2])),
+                                          static_cast<float>(q * (l0 * w2[0] + l1 * w2[1] + l2 * w2[2])));
     }
   }
 }
@@ -160,13 +162,29 @@ std::array<Eigen::Vector3f, 3> VertexAlbedo(const RenderItem& item, const Eigen:
   return albedo;
 }
 
+/// SampleTexture's bilinear lookup, as RGB floats in 0..1 (no rounding: shading follows).
+Eigen::Vector3f TextureAlbedo(const cv::Mat& texture, float u, float v) {
+  const int w = texture.cols, h = texture.rows;
+  const float x = (u - std::floor(u)) * w - 0.5f, y = (1.f - (v - std::floor(v))) * h - 0.5f;
+  const float fx0 = std::floor(x), fy0 = std::floor(y), fx = x - fx0, fy = y - fy0;
+  int x0 = static_cast<int>(fx0), y0 = static_cast<int>(fy0);
+  if (x0 < 0) x0 += w;
+  if (y0 < 0) y0 += h;
+  const int x1 = x0 + 1 == w ? 0 : x0 + 1, y1 = y0 + 1 == h ? 0 : y0 + 1;
+  const uint8_t *r0 = texture.ptr<uint8_t>(y0), *r1 = texture.ptr<uint8_t>(y1);
+  const uint8_t *a = r0 + 3 * x0, *b = r0 + 3 * x1, *c = r1 + 3 * x0, *d = r1 + 3 * x1;
+  const float wa = (1 - fx) * (1 - fy) / 255.f, wb = fx * (1 - fy) / 255.f, wc = (1 - fx) * fy / 255.f,
+              wd = fx * fy / 255.f;
+  return {wa * a[2] + wb * b[2] + wc * c[2] + wd * d[2], wa * a[1] + wb * b[1] + wc * c[1] + wd * d[1],
+          wa * a[0] + wb * b[0] + wc * c[0] + wd * d[0]};
+}
+
 /// Albedo (RGB, 0..1) at vertex weights `w`: the texture when there is one, else the vertex or item colour.
 Eigen::Vector3f Albedo(const TriangleMesh& mesh, const Eigen::Vector3i& tri, const std::array<Eigen::Vector3f, 3>& vertex,
                        const Eigen::Vector3f& w) {
   if (!mesh.texcoords.empty() && !mesh.texture.empty()) {
     const Eigen::Vector2f uv = w[0] * mesh.texcoords[tri[0]] + w[1] * mesh.texcoords[tri[1]] + w[2] * mesh.texcoords[tri[2]];
-    const auto rgb = SampleTexture(mesh.texture, uv.x(), uv.y());
-    return Eigen::Vector3f(rgb[0], rgb[1], rgb[2]) * (1.f / 255.f);
+    return TextureAlbedo(mesh.texture, uv.x(), uv.y());
   }
   return w[0] * vertex[0] + w[1] * vertex[1] + w[2] * vertex[2];
 }

@@ -1,4 +1,6 @@
 // The keyshape command line: one binary, one thin file per subcommand under cli/.
+#include <malloc.h>
+
 #include <exception>
 #include <iostream>
 
@@ -6,6 +8,10 @@
 #include "tools/cli/Cli.hpp"
 
 int main(int argc, char** argv) {
+  // Frames are a few MB each: keep freed image buffers in the heap instead of returning them to the kernel and
+  // faulting fresh zeroed pages in for the next frame (a quarter of simulate's time otherwise).
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"keyshape: self-supervised scans to shape completion and keypoints for manipulation", "keyshape"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "keyshape 0.1.0");

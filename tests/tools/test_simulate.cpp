@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
@@ -70,6 +71,15 @@ TEST(Simulate, WritesAScanTheReaderAcceptsWithItsTruth) {
   const TriangleMesh object = ReadMesh(truth / "object.ply");
   EXPECT_NEAR(object.Bounds().min().z(), 0, 1e-6);
   EXPECT_TRUE(ComputeMeshStats(object).ClosedOutward());
+  // The unoccluded counts match a whole-image render of the object alone from the true pose.
+  const auto poses = ReadTumTrajectory(truth / "poses.txt");
+  for (int i = 0; i < 4; ++i) {
+    const RenderedView alone = Render({{&object, 1}}, scan.info().camera, poses[i].T_world_camera, {.color = false});
+    const cv::Mat pixels = alone.instance != 0;
+    EXPECT_EQ(cv::countNonZero(pixels), frames[i]["px_count_all"].get<int>()) << i;
+    const cv::Rect box = cv::boundingRect(pixels);
+    EXPECT_EQ(frames[i]["bbox_obj"], nlohmann::json({box.x, box.y, box.width, box.height})) << i;
+  }
 }
 
 TEST(Simulate, ReportedPosesCarryTheRequestedError) {

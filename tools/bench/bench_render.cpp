@@ -1,6 +1,9 @@
 // Rendering cost of one simulated frame: the rasterizer alone, and the whole frame (render, sensor noise, PNG).
 // Target (issue 3): under 10 ms per 640x480 tabletop frame on one core.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
+
+#include <opencv2/core.hpp>
 
 #include "datasets/Image.hpp"
 #include "datasets/Rasterizer.hpp"
@@ -74,6 +77,31 @@ void BM_EncodePngs(benchmark::State& state) {
 }
 BENCHMARK(BM_EncodePngs)->Unit(benchmark::kMillisecond);
 
+// What `simulate` does per frame apart from the small truth records and writing files: the view, kinect noise on
+// depth and colour, and the three PNGs (colour, depth, mask).
+void BM_SimulatedFrame(benchmark::State& state) {
+  const Fixture& f = Shared();
+  const auto items = f.scene.Items();
+  Rng rng(1);
+  size_t i = 0;
+  for (auto _ : state) {
+    const Eigen::Isometry3d& pose = f.poses[i++ % f.poses.size()];
+    const RenderedView view = Render(items, f.camera, pose, {.color = true, .normals = true});
+    const cv::Mat mask = view.instance == kObjectInstance;
+    benchmark::DoNotOptimize(EncodeMaskPng(mask));
+    benchmark::DoNotOptimize(EncodeColorPng(ApplyColorNoise(NoiseModel::kKinect, view.color_bgr, rng)));
+    benchmark::DoNotOptimize(
+        EncodeDepthPng(ApplyDepthNoise(NoiseModel::kKinect, view.depth_m, view.normals_camera, f.camera, rng), 1000));
+  }
+}
+BENCHMARK(BM_SimulatedFrame)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);  // as the keyshape binary does (tools/main.cpp)
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+}

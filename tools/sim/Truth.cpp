@@ -1,5 +1,7 @@
 #include "tools/sim/Truth.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
@@ -34,6 +36,30 @@ std::string MaskName(int index) {
   char name[32];
   std::snprintf(name, sizeof(name), "%06d.png", index);
   return name;
+}
+
+/// The object's pixels if nothing hid it: the object rendered alone into the crop of the image its vertices project
+/// into (a whole-image render costs more than the rest of a frame's truth), as a box and a pixel count.
+std::pair<cv::Rect, int> UnoccludedExtent(const TriangleMesh& object_world, const CameraIntrinsics& camera,
+                                          const Eigen::Isometry3d& T_world_camera) {
+  const Eigen::Isometry3f T_camera_world = T_world_camera.inverse().cast<float>();
+  float u0 = camera.width, v0 = camera.height, u1 = -1, v1 = -1;
+  for (const auto& vertex : object_world.vertices) {
+    const Eigen::Vector3f p = T_camera_world * vertex;
+    if (p.z() < 0.02f) return MaskExtent(Render({{&object_world, 1}}, camera, T_world_camera, {.color = false}).instance != 0);
+    const float u = static_cast<float>(camera.fx_px * p.x() / p.z() + camera.cx_px);
+    const float v = static_cast<float>(camera.fy_px * p.y() / p.z() + camera.cy_px);
+    u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+  }
+  const int x0 = std::max(0, static_cast<int>(std::floor(u0))), y0 = std::max(0, static_cast<int>(std::floor(v0)));
+  const int x1 = std::min(camera.width - 1, static_cast<int>(std::ceil(u1)));
+  const int y1 = std::min(camera.height - 1, static_cast<int>(std::ceil(v1)));
+  if (x1 < x0 || y1 < y0) return {cv::Rect(), 0};
+  CameraIntrinsics crop = camera;
+  crop.width = x1 - x0 + 1, crop.height = y1 - y0 + 1, crop.cx_px -= x0, crop.cy_px -= y0;
+  auto [box, count] = MaskExtent(Render({{&object_world, 1}}, crop, T_world_camera, {.color = false}).instance != 0);
+  if (count > 0) box += cv::Point(x0, y0);
+  return {box, count};
 }
 
 }  // namespace
@@ -72,10 +98,8 @@ FrameTruth RecordFrameTruth(const fs::path& truth, int index, const RenderedView
   record.index = index;
   const cv::Mat visible = view.instance == kObjectInstance;
   WriteFileAtomic(truth / "masks" / MaskName(index), EncodeMaskPng(visible));
-  const RenderedView alone = Render({{&scene.object_world, kObjectInstance}}, camera, T_world_camera,
-                                    {.color = false, .normals = false});
   std::tie(record.bbox_visib, record.px_count_visib) = MaskExtent(visible);
-  std::tie(record.bbox_obj, record.px_count_all) = MaskExtent(alone.instance == kObjectInstance);
+  std::tie(record.bbox_obj, record.px_count_all) = UnoccludedExtent(scene.object_world, camera, T_world_camera);
   const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
   for (const auto& keypoint : scene.KeypointsWorld()) {
     FrameTruth::KeypointView seen{keypoint.name, T_camera_world * keypoint.position, {0, 0}, false};
