@@ -232,24 +232,21 @@ std::vector<Eigen::Vector3f> ComputeVertexNormals(const TriangleMesh& mesh) {
   return normals;
 }
 
-std::array<uint8_t, 3> SampleTexture(const cv::Mat& texture, float u, float v) {
+Eigen::Vector3f SampleTexture(const cv::Mat& texture, float u, float v) {
   const int w = texture.cols, h = texture.rows;
   // Texel centres sit at half-integer texture coordinates; v runs up, image rows down.
   const float x = (u - std::floor(u)) * w - 0.5f, y = (1.f - (v - std::floor(v))) * h - 0.5f;
-  const float fx0 = std::floor(x), fy0 = std::floor(y);
-  const float fx = x - fx0, fy = y - fy0;
+  const float fx0 = std::floor(x), fy0 = std::floor(y), fx = x - fx0, fy = y - fy0;
   int x0 = static_cast<int>(fx0), y0 = static_cast<int>(fy0);
   if (x0 < 0) x0 += w;  // x in [-0.5, w - 0.5): one wrap at most
   if (y0 < 0) y0 += h;
   const int x1 = x0 + 1 == w ? 0 : x0 + 1, y1 = y0 + 1 == h ? 0 : y0 + 1;
   const uint8_t *r0 = texture.ptr<uint8_t>(y0), *r1 = texture.ptr<uint8_t>(y1);
   const uint8_t *a = r0 + 3 * x0, *b = r0 + 3 * x1, *c = r1 + 3 * x0, *d = r1 + 3 * x1;
-  std::array<uint8_t, 3> rgb;
-  for (int k = 0; k < 3; ++k) {
-    const float value = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
-    rgb[2 - k] = static_cast<uint8_t>(std::clamp(value, 0.f, 255.f) + 0.5f);
-  }
-  return rgb;
+  const float wa = (1 - fx) * (1 - fy) / 255.f, wb = fx * (1 - fy) / 255.f, wc = (1 - fx) * fy / 255.f,
+              wd = fx * fy / 255.f;
+  return {wa * a[2] + wb * b[2] + wc * c[2] + wd * d[2], wa * a[1] + wb * b[1] + wc * c[1] + wd * d[1],
+          wa * a[0] + wb * b[0] + wc * c[0] + wd * d[0]};
 }
 
 TriangleMesh BakeTextureColors(const TriangleMesh& mesh) {
@@ -257,7 +254,8 @@ TriangleMesh BakeTextureColors(const TriangleMesh& mesh) {
   if (mesh.texture.empty() || mesh.texcoords.empty()) return baked;
   baked.vertex_colors.resize(mesh.vertices.size());
   for (size_t i = 0; i < mesh.vertices.size(); ++i) {
-    baked.vertex_colors[i] = SampleTexture(mesh.texture, mesh.texcoords[i].x(), mesh.texcoords[i].y());
+    const Eigen::Vector3f rgb = SampleTexture(mesh.texture, mesh.texcoords[i].x(), mesh.texcoords[i].y());
+    for (int k = 0; k < 3; ++k) baked.vertex_colors[i][k] = static_cast<uint8_t>(std::clamp(rgb[k], 0.f, 1.f) * 255.f + 0.5f);
   }
   return baked;
 }

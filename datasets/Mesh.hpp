@@ -48,8 +48,9 @@ MeshStats ComputeMeshStats(const TriangleMesh& mesh);
 /// Area-weighted per-vertex normals of `mesh` (outward for a mesh wound counter-clockwise seen from outside).
 std::vector<Eigen::Vector3f> ComputeVertexNormals(const TriangleMesh& mesh);
 
-/// Colour of `mesh.texture` at texture coordinate (u, v), bilinear, wrapping as OpenGL's GL_REPEAT; RGB.
-std::array<uint8_t, 3> SampleTexture(const cv::Mat& texture, float u, float v);
+/// Colour of `texture` (CV_8UC3 BGR) at texture coordinate (u, v), bilinear, wrapping as OpenGL's GL_REPEAT;
+/// RGB in 0..1.
+Eigen::Vector3f SampleTexture(const cv::Mat& texture, float u, float v);
 
 /// A copy whose vertex colours are the texture sampled at each vertex (for PLY, which has no texture).
 TriangleMesh BakeTextureColors(const TriangleMesh& mesh);

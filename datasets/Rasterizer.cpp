@@ -162,29 +162,12 @@ std::array<Eigen::Vector3f, 3> VertexAlbedo(const RenderItem& item, const Eigen:
   return albedo;
 }
 
-/// SampleTexture's bilinear lookup, as RGB floats in 0..1 (no rounding: shading follows).
-Eigen::Vector3f TextureAlbedo(const cv::Mat& texture, float u, float v) {
-  const int w = texture.cols, h = texture.rows;
-  const float x = (u - std::floor(u)) * w - 0.5f, y = (1.f - (v - std::floor(v))) * h - 0.5f;
-  const float fx0 = std::floor(x), fy0 = std::floor(y), fx = x - fx0, fy = y - fy0;
-  int x0 = static_cast<int>(fx0), y0 = static_cast<int>(fy0);
-  if (x0 < 0) x0 += w;
-  if (y0 < 0) y0 += h;
-  const int x1 = x0 + 1 == w ? 0 : x0 + 1, y1 = y0 + 1 == h ? 0 : y0 + 1;
-  const uint8_t *r0 = texture.ptr<uint8_t>(y0), *r1 = texture.ptr<uint8_t>(y1);
-  const uint8_t *a = r0 + 3 * x0, *b = r0 + 3 * x1, *c = r1 + 3 * x0, *d = r1 + 3 * x1;
-  const float wa = (1 - fx) * (1 - fy) / 255.f, wb = fx * (1 - fy) / 255.f, wc = (1 - fx) * fy / 255.f,
-              wd = fx * fy / 255.f;
-  return {wa * a[2] + wb * b[2] + wc * c[2] + wd * d[2], wa * a[1] + wb * b[1] + wc * c[1] + wd * d[1],
-          wa * a[0] + wb * b[0] + wc * c[0] + wd * d[0]};
-}
-
 /// Albedo (RGB, 0..1) at vertex weights `w`: the texture when there is one, else the vertex or item colour.
 Eigen::Vector3f Albedo(const TriangleMesh& mesh, const Eigen::Vector3i& tri, const std::array<Eigen::Vector3f, 3>& vertex,
                        const Eigen::Vector3f& w) {
   if (!mesh.texcoords.empty() && !mesh.texture.empty()) {
     const Eigen::Vector2f uv = w[0] * mesh.texcoords[tri[0]] + w[1] * mesh.texcoords[tri[1]] + w[2] * mesh.texcoords[tri[2]];
-    return TextureAlbedo(mesh.texture, uv.x(), uv.y());
+    return SampleTexture(mesh.texture, uv.x(), uv.y());
   }
   return w[0] * vertex[0] + w[1] * vertex[1] + w[2] * vertex[2];
 }

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "datasets/Error.hpp"
 #include "datasets/Mesh.hpp"
 #include "tests/common/Fixtures.hpp"
@@ -156,6 +158,39 @@ TEST(Mesh, WeldingClosesASeamSplitMesh) {
   EXPECT_TRUE(ComputeMeshStats(welded).Closed());
   EXPECT_NEAR(ComputeMeshStats(welded).signed_volume_m3, 0.001, 1e-9);
   EXPECT_THROW(WeldVertices(split, 0.f), std::invalid_argument);
+}
+
+TEST(Mesh, MisorientedTrianglesAreCounted) {
+  TriangleMesh tetra;
+  tetra.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  tetra.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  EXPECT_TRUE(ComputeMeshStats(tetra).ClosedOutward());
+  std::swap(tetra.triangles[3][0], tetra.triangles[3][1]);  // one face wound the other way
+  const MeshStats stats = ComputeMeshStats(tetra);
+  EXPECT_TRUE(stats.Closed());
+  EXPECT_EQ(stats.misoriented_edges, 3);
+  EXPECT_FALSE(stats.ClosedOutward());
+}
+
+TEST(Mesh, ReadsObjTexturesAndBakesThemIntoColours) {
+  const auto dir = test::TempDir();
+  cv::Mat texture(4, 4, CV_8UC3, cv::Scalar(0, 0, 255));       // red ...
+  texture(cv::Rect(0, 2, 4, 2)).setTo(cv::Scalar(255, 0, 0));  // ... over blue (v = 0 is the image's bottom row)
+  cv::imwrite((dir / "tex.png").string(), texture);
+  test::WriteText(dir / "quad.mtl", "newmtl m\nKd 1 1 1\nmap_Kd tex.png\n");
+  test::WriteText(dir / "quad.obj", "mtllib quad.mtl\nusemtl m\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                    "vt 0.5 0.125\nvt 0.5 0.125\nvt 0.5 0.875\nvt 0.5 0.875\n"
+                                    "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n");
+  const TriangleMesh mesh = ReadMesh(dir / "quad.obj");
+  ASSERT_EQ(mesh.texture.size(), cv::Size(4, 4));
+  ASSERT_EQ(mesh.texcoords.size(), mesh.vertices.size());
+  const TriangleMesh baked = BakeTextureColors(mesh);
+  for (size_t i = 0; i < baked.vertices.size(); ++i) {
+    const bool top = baked.vertices[i].y() > 0.5f;  // v = 0.875 samples the red rows
+    EXPECT_EQ(baked.vertex_colors[i], (top ? std::array<uint8_t, 3>{255, 0, 0} : std::array<uint8_t, 3>{0, 0, 255}));
+  }
+  test::WriteText(dir / "quad.mtl", "newmtl m\nmap_Kd missing.png\n");  // a missing texture: the mesh still reads
+  EXPECT_TRUE(ReadMesh(dir / "quad.obj").texture.empty());
 }
 
 TEST(Mesh, WriteRejectsUnknownExtension) {
