@@ -44,3 +44,8 @@ keyshape_add_test(test_sim
   common/Fixtures.cpp
   common/MeshChecks.cpp
   LIBS keyshape::sim CGAL::CGAL)
+
+keyshape_add_test(test_reconstruct
+  reconstruct/test_tsdf.cpp
+  common/Fixtures.cpp
+  LIBS keyshape::reconstruct)

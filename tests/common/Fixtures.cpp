@@ -1,5 +1,6 @@
 #include "tests/common/Fixtures.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <set>
@@ -142,6 +143,32 @@ void WriteSevenScenesSequence(const fs::path& folder, int frames, const CameraIn
   k.precision(17);
   k << camera.fx_px << " 0 " << camera.cx_px << "\n0 " << camera.fy_px << " " << camera.cy_px << "\n0 0 1\n";
   WriteText(folder / "camera-intrinsics.txt", k.str());
+}
+
+TriangleMesh UvSphere(const Eigen::Vector3d& centre, double radius, int slices, int stacks) {
+  TriangleMesh sphere;
+  sphere.vertices.push_back((centre + Eigen::Vector3d(0, 0, radius)).cast<float>());
+  for (int i = 1; i < stacks; ++i) {
+    const double polar = M_PI * i / stacks;
+    for (int j = 0; j < slices; ++j) {
+      const double azimuth = 2 * M_PI * j / slices;
+      sphere.vertices.push_back((centre + radius * Eigen::Vector3d(std::sin(polar) * std::cos(azimuth),
+                                                                   std::sin(polar) * std::sin(azimuth), std::cos(polar)))
+                                    .cast<float>());
+    }
+  }
+  const int south = static_cast<int>(sphere.vertices.size());
+  sphere.vertices.push_back((centre - Eigen::Vector3d(0, 0, radius)).cast<float>());
+  auto ring = [slices](int i, int j) { return 1 + (i - 1) * slices + (j % slices); };
+  for (int j = 0; j < slices; ++j) {
+    sphere.triangles.emplace_back(0, ring(1, j), ring(1, j + 1));
+    sphere.triangles.emplace_back(south, ring(stacks - 1, j + 1), ring(stacks - 1, j));
+    for (int i = 1; i + 1 < stacks; ++i) {
+      sphere.triangles.emplace_back(ring(i, j), ring(i + 1, j), ring(i + 1, j + 1));
+      sphere.triangles.emplace_back(ring(i, j), ring(i + 1, j + 1), ring(i, j + 1));
+    }
+  }
+  return sphere;
 }
 
 }  // namespace keyshape::test

@@ -10,6 +10,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "datasets/Camera.hpp"
+#include "datasets/Mesh.hpp"
 
 namespace keyshape::test {
 
@@ -41,6 +42,9 @@ std::vector<double> WriteTumSequence(const std::filesystem::path& folder, int fr
 /// Writes a 7-Scenes sequence folder (depth in mm, pose files, camera-intrinsics.txt).
 void WriteSevenScenesSequence(const std::filesystem::path& folder, int frames,
                               const CameraIntrinsics& camera = SmallCamera());
+
+/// A closed UV sphere facing outward: `slices` around the z axis, `stacks` from pole to pole.
+TriangleMesh UvSphere(const Eigen::Vector3d& centre, double radius, int slices, int stacks);
 
 /// Writes `text` to `path`, creating folders.
 void WriteText(const std::filesystem::path& path, const std::string& text);

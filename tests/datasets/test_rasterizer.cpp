@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "datasets/Rasterizer.hpp"
+#include "tests/common/Fixtures.hpp"
 
 namespace keyshape {
 namespace {
@@ -25,27 +26,6 @@ TriangleMesh Quad(const Eigen::Vector3d& centre, const Eigen::Vector3d& a, const
   }
   quad.triangles = {{0, 1, 2}, {0, 2, 3}};
   return quad;
-}
-
-TriangleMesh UvSphere(const Eigen::Vector3d& centre, double radius, int slices, int stacks) {
-  TriangleMesh sphere;
-  for (int i = 0; i <= stacks; ++i) {
-    const double polar = std::numbers::pi * i / stacks;
-    for (int j = 0; j < slices; ++j) {
-      const double azimuth = 2 * std::numbers::pi * j / slices;
-      sphere.vertices.push_back((centre + radius * Eigen::Vector3d(std::sin(polar) * std::cos(azimuth),
-                                                                   std::sin(polar) * std::sin(azimuth), std::cos(polar)))
-                                    .cast<float>());
-    }
-  }
-  for (int i = 0; i < stacks; ++i) {
-    for (int j = 0; j < slices; ++j) {
-      const int a = i * slices + j, b = i * slices + (j + 1) % slices, c = a + slices, d = b + slices;
-      sphere.triangles.emplace_back(a, c, b);
-      sphere.triangles.emplace_back(b, c, d);
-    }
-  }
-  return sphere;
 }
 
 TEST(Rasterizer, TiltedPlaneDepthIsExactAndWithoutCracks) {
@@ -70,7 +50,7 @@ TEST(Rasterizer, SphereDepthMatchesRaySphereIntersection) {
   const CameraIntrinsics camera = Vga();
   const Eigen::Vector3d centre(0.02, 0.01, 1.0);
   const double radius = 0.2;
-  const TriangleMesh sphere = UvSphere(centre, radius, 512, 256);
+  const TriangleMesh sphere = test::UvSphere(centre, radius, 512, 256);
   const RenderedView view = Render({{&sphere, 1}}, camera, Eigen::Isometry3d::Identity(), {.color = false});
   double worst = 0;
   int compared = 0;

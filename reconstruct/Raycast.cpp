@@ -1,0 +1,133 @@
+// Trilinear lookup and ray casting of a TsdfVolume.
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "datasets/Error.hpp"
+#include "reconstruct/TsdfVolume.hpp"
+
+namespace keyshape::reconstruct {
+namespace {
+
+static_assert(kBlockSide == 8, "BlockOf and VoxelOffset shift by 3");
+
+/// Block lookups along a ray hit the same block many times in a row: remember the last one.
+class CachedLookup {
+ public:
+  explicit CachedLookup(const TsdfVolume& volume) : volume_(volume) {}
+  const Voxel* Find(const Eigen::Vector3i& voxel) {
+    const BlockIndex index = BlockOf(voxel);
+    if (index != last_index_ || !looked_up_) {
+      last_index_ = index;
+      last_block_ = volume_.FindBlock(index);
+      looked_up_ = true;
+    }
+    return last_block_ == nullptr ? nullptr : &last_block_->voxels[VoxelOffset(voxel)];
+  }
+
+ private:
+  const TsdfVolume& volume_;
+  BlockIndex last_index_ = BlockIndex::Zero();
+  const Block* last_block_ = nullptr;
+  bool looked_up_ = false;
+};
+
+std::optional<float> Trilinear(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size,
+                               float truncation) {
+  const Eigen::Vector3f g = point_world / voxel_size - Eigen::Vector3f::Constant(0.5f);
+  const Eigen::Vector3i base = g.array().floor().cast<int>();
+  const Eigen::Vector3f f = g - base.cast<float>();
+  float sdf = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3i offset(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+    const Voxel* voxel = lookup.Find(base + offset);
+    if (voxel == nullptr || voxel->weight == 0) return std::nullopt;
+    const float w = (offset.x() ? f.x() : 1 - f.x()) * (offset.y() ? f.y() : 1 - f.y()) * (offset.z() ? f.z() : 1 - f.z());
+    sdf += w * SdfOf(*voxel, truncation);
+  }
+  return sdf;
+}
+
+struct Hit {
+  float depth_m = 0;
+  Eigen::Vector3f normal_world = Eigen::Vector3f::Zero();
+  const Voxel* voxel = nullptr;
+};
+
+/// March from the near limit: big steps through unallocated blocks, steps of the distance the TSDF promises
+/// inside the band, and a linear interpolation at the first + to - crossing.
+Hit CastRay(const TsdfVolume& volume, CachedLookup& lookup, const Eigen::Vector3f& origin, const Eigen::Vector3f& ray) {
+  const TsdfConfig& c = volume.config();
+  const float vs = c.voxel_size_m, block_m = vs * kBlockSide, scale = ray.norm();
+  float t = c.min_depth_m, previous_t = 0;
+  std::optional<float> previous;
+  while (t < c.max_depth_m) {
+    const Eigen::Vector3f p = origin + t * ray;
+    const Voxel* voxel = lookup.Find((p / vs).array().floor().cast<int>());
+    if (voxel == nullptr || voxel->weight == 0) {
+      previous.reset();
+      t += (voxel == nullptr ? 0.5f * block_m : vs) / scale;
+      continue;
+    }
+    const std::optional<float> sdf = Trilinear(lookup, p, vs, c.truncation_m);
+    if (sdf && previous && *previous > 0 && *sdf <= 0) {
+      const float hit_t = previous_t + (t - previous_t) * (*previous / (*previous - *sdf));
+      const Eigen::Vector3f q = origin + hit_t * ray;
+      Hit hit{hit_t, Eigen::Vector3f::Zero(), lookup.Find((q / vs).array().floor().cast<int>())};
+      for (int axis = 0; axis < 3; ++axis) {
+        const Eigen::Vector3f d = Eigen::Vector3f::Unit(axis) * vs;
+        const auto plus = Trilinear(lookup, q + d, vs, c.truncation_m), minus = Trilinear(lookup, q - d, vs, c.truncation_m);
+        if (plus && minus) hit.normal_world[axis] = *plus - *minus;
+      }
+      hit.normal_world.normalize();
+      return hit;
+    }
+    previous = sdf;
+    previous_t = t;
+    t += std::max(vs, sdf ? 0.8f * std::abs(*sdf) : vs) / scale;
+  }
+  return {};
+}
+
+}  // namespace
+
+std::optional<float> TsdfVolume::Sdf(const Eigen::Vector3f& point_world) const {
+  CachedLookup lookup(*this);
+  return Trilinear(lookup, point_world, config_.voxel_size_m, config_.truncation_m);
+}
+
+RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera) const {
+  camera.Validate();
+  KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
+  RaycastView view{cv::Mat(camera.height, camera.width, CV_32FC1, cv::Scalar(0)),
+                   cv::Mat(camera.height, camera.width, CV_32FC3, cv::Scalar(0, 0, 0)),
+                   cv::Mat(camera.height, camera.width, CV_8UC3, cv::Scalar(0, 0, 0))};
+  const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
+  const Eigen::Vector3f origin = T_world_camera.translation().cast<float>();
+  const int threads = std::max(1, config_.threads > 0 ? config_.threads : static_cast<int>(std::thread::hardware_concurrency()));
+  auto rows = [&](int first, int last) {
+    CachedLookup lookup(*this);
+    for (int v = first; v < last; ++v) {
+      for (int u = 0; u < camera.width; ++u) {
+        // A ray whose camera z component is 1: the ray parameter is the depth.
+        const Eigen::Vector3f ray = R * Eigen::Vector3f(static_cast<float>((u - camera.cx_px) / camera.fx_px),
+                                                        static_cast<float>((v - camera.cy_px) / camera.fy_px), 1.f);
+        const Hit hit = CastRay(*this, lookup, origin, ray);
+        if (hit.depth_m <= 0) continue;
+        view.depth_m.at<float>(v, u) = hit.depth_m;
+        const Eigen::Vector3f n = R.transpose() * hit.normal_world;
+        view.normals_camera.at<cv::Vec3f>(v, u) = cv::Vec3f(n.x(), n.y(), n.z());
+        if (hit.voxel != nullptr) {
+          view.color_bgr.at<cv::Vec3b>(v, u) = cv::Vec3b(hit.voxel->rgb[2], hit.voxel->rgb[1], hit.voxel->rgb[0]);
+        }
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(rows, camera.height * t / threads, camera.height * (t + 1) / threads);
+  rows(0, camera.height / threads);
+  for (auto& thread : pool) thread.join();
+  return view;
+}
+
+}  // namespace keyshape::reconstruct

@@ -1,0 +1,113 @@
+#pragma once
+/// A truncated signed distance field in sparse 8^3 voxel blocks, allocated where depth is seen (voxel hashing,
+/// after Niessner et al. 2013 and voxblox): projective integration of RGBD frames, ray casting, trilinear lookup,
+/// and a versioned binary file.
+
+#include <cstdint>
+#include <deque>
+#include <filesystem>
+#include <optional>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+#include "datasets/Scan.hpp"
+
+namespace keyshape::reconstruct {
+
+inline constexpr int kBlockSide = 8;
+inline constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
+
+struct TsdfConfig {
+  float voxel_size_m = 0.004f;
+  float truncation_m = 0.016f;    ///< half-width of the band around the surface that is integrated
+  float min_depth_m = 0.1f;
+  float max_depth_m = 1.5f;       ///< readings beyond are ignored
+  float max_weight = 64.f;        ///< cap of a voxel's accumulated weight: old frames fade after this many
+  float edge_jump = 0.05f;        ///< a pixel whose neighbour's depth differs by more than this share of its own
+                                  ///< depth lies on a discontinuity and is not integrated
+  int threads = 0;                ///< 0: one per core
+
+  void Validate() const;
+};
+
+/// 8 bytes per voxel: TSDF in [-1, 1] as int16, weight in 1/256 steps, colour.
+struct Voxel {
+  int16_t tsdf = 0;
+  uint16_t weight = 0;
+  uint8_t rgb[3] = {0, 0, 0};
+  uint8_t unused = 0;
+};
+static_assert(sizeof(Voxel) == 8);
+
+/// Integer coordinates of a block (block-aligned multiples of 8 voxels).
+using BlockIndex = Eigen::Vector3i;
+
+struct Block {
+  BlockIndex index;
+  Voxel voxels[kBlockVoxels];  ///< x fastest, then y, then z
+};
+
+/// Images ray cast from the volume; 0 where the ray met no surface.
+struct RaycastView {
+  cv::Mat depth_m;         ///< CV_32FC1
+  cv::Mat normals_camera;  ///< CV_32FC3, unit, facing the camera
+  cv::Mat color_bgr;       ///< CV_8UC3
+};
+
+class TsdfVolume {
+ public:
+  explicit TsdfVolume(const TsdfConfig& config = {});
+
+  /// Fuses one frame seen from `T_world_camera` (camera-to-world). Depth CV_32F metres, colour CV_8UC3 BGR of the
+  /// camera's size (colour may be empty).
+  void Integrate(const RgbdFrame& frame, const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera);
+
+  /// Depth, normals and colour of the zero crossing seen through each pixel.
+  RaycastView Raycast(const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera) const;
+
+  /// Trilinear TSDF (metres, signed) at a world point; nullopt where any of the 8 voxels is unobserved.
+  std::optional<float> Sdf(const Eigen::Vector3f& point_world) const;
+
+  const TsdfConfig& config() const { return config_; }
+  /// Allocated blocks; a deque, so that blocks never move and no doubling slack is held.
+  const std::deque<Block>& blocks() const { return blocks_; }
+  /// The block at `index`, or nullptr.
+  const Block* FindBlock(const BlockIndex& index) const;
+  /// Position of the block at `index` in blocks(), or -1.
+  int FindBlockNumber(const BlockIndex& index) const;
+  /// The voxel with global integer index `voxel` (centre at (voxel + 0.5) * voxel_size), or nullptr when its block
+  /// is not allocated.
+  const Voxel* FindVoxel(const Eigen::Vector3i& voxel) const;
+  size_t VoxelCount() const { return blocks_.size() * kBlockVoxels; }
+  /// Bytes of storage per allocated voxel, the hash table included.
+  double BytesPerVoxel() const;
+
+  /// Versioned binary file ("KSTSDF", version, config, blocks); written atomically.
+  void Save(const std::filesystem::path& path) const;
+  /// Throws InputError naming the file when it is not a keyshape TSDF or is truncated.
+  static TsdfVolume Load(const std::filesystem::path& path);
+
+ private:
+  int AllocateBlock(const BlockIndex& index);
+
+  TsdfConfig config_;
+  std::deque<Block> blocks_;
+  std::unordered_map<uint64_t, int32_t> lookup_;
+};
+
+/// Packs a block index into the hash key (21 bits per axis).
+uint64_t BlockKey(const BlockIndex& index);
+
+/// The block holding global voxel `voxel`, and the voxel's offset in it (x fastest).
+BlockIndex BlockOf(const Eigen::Vector3i& voxel);
+int VoxelOffset(const Eigen::Vector3i& voxel);
+
+/// A voxel's TSDF in metres and its weight.
+inline float SdfOf(const Voxel& v, float truncation_m) { return v.tsdf * (truncation_m / 32767.f); }
+inline float WeightOf(const Voxel& v) { return v.weight / 256.f; }
+
+}  // namespace keyshape::reconstruct

@@ -1,0 +1,174 @@
+// The TSDF volume against analytic scenes: a sphere seen from all round, fused from exact rendered depth, must give
+// a closed mesh within half a voxel of the sphere, ray casts at the true depth, and a file that reads back the same.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Rasterizer.hpp"
+#include "reconstruct/MarchingCubes.hpp"
+#include "reconstruct/TsdfVolume.hpp"
+#include "tests/common/Fixtures.hpp"
+
+namespace keyshape::reconstruct {
+namespace {
+
+constexpr double kRadius = 0.1;
+const Eigen::Vector3d kCentre(0.01, -0.02, 0.03);
+
+Eigen::Isometry3d LookAtCentre(double azimuth, double elevation, double distance) {
+  const Eigen::Vector3d eye = kCentre + distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                                                   std::cos(elevation) * std::sin(azimuth),
+                                                                   std::sin(elevation));
+  const Eigen::Vector3d z = (kCentre - eye).normalized(), x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << x, z.cross(x), z;
+  T.translation() = eye;
+  return T;
+}
+
+/// The sphere fused from 40 exact views all round it.
+const TsdfVolume& SphereVolume() {
+  static const TsdfVolume volume = [] {
+    TriangleMesh sphere = test::UvSphere(kCentre, kRadius, 256, 128);
+    sphere.vertex_colors.assign(sphere.vertices.size(), {200, 100, 50});
+    TsdfConfig config;
+    config.voxel_size_m = 0.004f;
+    config.truncation_m = 0.016f;
+    TsdfVolume v(config);
+    const CameraIntrinsics camera = test::SmallCamera(160, 120);
+    for (int i = 0; i < 40; ++i) {
+      const Eigen::Isometry3d pose = LookAtCentre(2 * std::numbers::pi * i / 10, (i / 10 - 1.5) * 0.7, 0.5);
+      const RenderedView view = Render({{&sphere, 1}}, camera, pose, {.ambient = 1.0});
+      v.Integrate({view.color_bgr, view.depth_m}, camera, pose);
+    }
+    return v;
+  }();
+  return volume;
+}
+
+TEST(Tsdf, SphereMeshIsClosedAndWithinHalfAVoxel) {
+  const TsdfVolume& volume = SphereVolume();
+  const TriangleMesh mesh = ExtractMesh(volume);
+  ASSERT_GT(mesh.triangles.size(), 1000u);
+  const MeshStats stats = ComputeMeshStats(mesh);
+  EXPECT_EQ(stats.boundary_edges, 0);
+  EXPECT_EQ(stats.non_manifold_edges, 0);
+  EXPECT_EQ(stats.misoriented_edges, 0);
+  EXPECT_GT(stats.signed_volume_m3, 0);  // triangles face free space
+  EXPECT_NEAR(stats.signed_volume_m3, 4.0 / 3 * std::numbers::pi * std::pow(kRadius, 3), 0.03 * std::pow(kRadius, 3) * 4);
+  double sum = 0;
+  for (const auto& v : mesh.vertices) sum += std::abs((v.cast<double>() - kCentre).norm() - kRadius);
+  EXPECT_LT(sum / mesh.vertices.size(), 0.5 * volume.config().voxel_size_m);
+  // Coverage: points of the true sphere have a mesh vertex within 2 voxels.
+  int covered = 0, total = 0;
+  for (int i = 0; i < 400; ++i) {
+    const double z = -1 + 2 * (i + 0.5) / 400, a = i * 2.399963;  // Fibonacci sphere
+    const Eigen::Vector3f p = (kCentre + kRadius * Eigen::Vector3d(std::sqrt(1 - z * z) * std::cos(a),
+                                                                   std::sqrt(1 - z * z) * std::sin(a), z)).cast<float>();
+    float best = 1e9f;
+    for (const auto& v : mesh.vertices) best = std::min(best, (v - p).norm());
+    covered += best <= 2 * volume.config().voxel_size_m;
+    ++total;
+  }
+  EXPECT_GE(covered, total * 95 / 100);
+  EXPECT_EQ(mesh.vertex_colors[0], (std::array<uint8_t, 3>{200, 100, 50}));
+}
+
+TEST(Tsdf, RaycastFindsTheSphereAtItsDepth) {
+  const TsdfVolume& volume = SphereVolume();
+  const CameraIntrinsics camera = test::SmallCamera(80, 60);
+  const Eigen::Isometry3d pose = LookAtCentre(0.3, 0.2, 0.45);  // a view not used for fusion
+  const RaycastView view = volume.Raycast(camera, pose);
+  const Eigen::Vector3d centre_camera = pose.inverse() * kCentre;
+  int hits = 0;
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      const Eigen::Vector3d ray((u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, 1.0);
+      const Eigen::Vector3d d = ray.normalized();
+      const double along = d.dot(centre_camera), disc = along * along - (centre_camera.squaredNorm() - kRadius * kRadius);
+      const float depth = view.depth_m.at<float>(v, u);
+      if (disc < 0.1 * kRadius * kRadius) continue;  // near the silhouette
+      ASSERT_GT(depth, 0) << u << "," << v;
+      EXPECT_NEAR(depth, (along - std::sqrt(disc)) * d.z(), 0.5 * volume.config().voxel_size_m);
+      const cv::Vec3f n = view.normals_camera.at<cv::Vec3f>(v, u);
+      const Eigen::Vector3d expected = (depth / d.z() * d - centre_camera).normalized();
+      EXPECT_GT(Eigen::Vector3d(n[0], n[1], n[2]).dot(expected), 0.98);
+      ++hits;
+    }
+  }
+  EXPECT_GT(hits, 300);
+}
+
+TEST(Tsdf, SdfChangesSignAtTheSurface) {
+  // Projective TSDF: the distance along viewing rays, which exceeds the Euclidean one at oblique views, so only its
+  // zero crossing and its sign are exact.
+  const TsdfVolume& volume = SphereVolume();
+  float previous = -1;
+  for (const double offset : {-0.006, -0.002, 0.0, 0.004, 0.008}) {
+    const Eigen::Vector3f p = (kCentre + (kRadius + offset) * Eigen::Vector3d(0.6, 0.0, 0.8)).cast<float>();
+    const auto sdf = volume.Sdf(p);
+    ASSERT_TRUE(sdf.has_value()) << offset;
+    if (offset == 0) {
+      EXPECT_NEAR(*sdf, 0, 0.001);
+    } else {
+      EXPECT_EQ(*sdf > 0, offset > 0) << offset;
+    }
+    EXPECT_GT(*sdf, previous) << offset;
+    previous = *sdf;
+  }
+  EXPECT_FALSE(volume.Sdf(Eigen::Vector3f(5, 5, 5)).has_value());
+  EXPECT_LE(volume.BytesPerVoxel(), 8.5);
+}
+
+TEST(Tsdf, FileRoundTripAndBadFiles) {
+  const TsdfVolume& volume = SphereVolume();
+  const auto dir = test::TempDir();
+  volume.Save(dir / "scene.tsdf");
+  const TsdfVolume loaded = TsdfVolume::Load(dir / "scene.tsdf");
+  ASSERT_EQ(loaded.blocks().size(), volume.blocks().size());
+  const TriangleMesh a = ExtractMesh(volume), b = ExtractMesh(loaded);
+  EXPECT_EQ(a.vertices.size(), b.vertices.size());
+  EXPECT_EQ(a.triangles.size(), b.triangles.size());
+  const std::string bytes = ReadFileBytes(dir / "scene.tsdf");
+  WriteFileAtomic(dir / "cut.tsdf", bytes.substr(0, bytes.size() / 2));
+  EXPECT_THROW(TsdfVolume::Load(dir / "cut.tsdf"), InputError);
+  WriteFileAtomic(dir / "other.tsdf", "PLY\n" + bytes.substr(4));
+  EXPECT_THROW(TsdfVolume::Load(dir / "other.tsdf"), InputError);
+  EXPECT_THROW(TsdfVolume::Load(dir / "missing.tsdf"), InputError);
+}
+
+TEST(Tsdf, MarchingCubesTableIsConsistent) {
+  for (int config = 1; config < 255; ++config) {
+    const auto& triangles = MarchingCubesCase(config);
+    EXPECT_FALSE(triangles.empty()) << config;
+    // Each edge used by a cube's triangles is used by exactly two of them, or lies on the cube's boundary loops:
+    // over all triangles, every directed edge pair appears once.
+    std::set<std::pair<int, int>> directed;
+    for (const auto& t : triangles) {
+      for (int k = 0; k < 3; ++k) EXPECT_TRUE(directed.insert({t[k], t[(k + 1) % 3]}).second) << config;
+    }
+  }
+  EXPECT_EQ(MarchingCubesCase(1).size(), 1u);
+  EXPECT_TRUE(MarchingCubesCase(0).empty());
+  EXPECT_TRUE(MarchingCubesCase(255).empty());
+}
+
+TEST(Tsdf, ValidateAndBadFrames) {
+  TsdfConfig config;
+  config.truncation_m = 0.001f;  // less than a voxel
+  EXPECT_THROW(config.Validate(), std::invalid_argument);
+  TsdfVolume volume;
+  const CameraIntrinsics camera = test::SmallCamera();
+  EXPECT_THROW(volume.Integrate({cv::Mat(), cv::Mat(10, 10, CV_32FC1, cv::Scalar(1))}, camera, Eigen::Isometry3d::Identity()),
+               std::invalid_argument);
+  Eigen::Isometry3d nan = Eigen::Isometry3d::Identity();
+  nan(0, 3) = std::nan("");
+  EXPECT_THROW(volume.Integrate({cv::Mat(), cv::Mat(camera.height, camera.width, CV_32FC1, cv::Scalar(1))}, camera, nan),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace keyshape::reconstruct
