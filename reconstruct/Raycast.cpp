@@ -48,10 +48,28 @@ std::optional<float> Trilinear(CachedLookup& lookup, const Eigen::Vector3f& poin
   return sdf;
 }
 
+/// Trilinear colour (RGB) at a world point over the 8 voxels around it that carry colour.
+Eigen::Vector3f TrilinearColor(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size) {
+  const Eigen::Vector3f g = point_world / voxel_size - Eigen::Vector3f::Constant(0.5f);
+  const Eigen::Vector3i base = g.array().floor().cast<int>();
+  const Eigen::Vector3f f = g - base.cast<float>();
+  Eigen::Vector3f rgb = Eigen::Vector3f::Zero();
+  float total = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const Eigen::Vector3i offset(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+    const Voxel* voxel = lookup.Find(base + offset);
+    if (voxel == nullptr || voxel->weight == 0 || (voxel->rgb[0] | voxel->rgb[1] | voxel->rgb[2]) == 0) continue;
+    const float w = (offset.x() ? f.x() : 1 - f.x()) * (offset.y() ? f.y() : 1 - f.y()) * (offset.z() ? f.z() : 1 - f.z());
+    rgb += w * Eigen::Vector3f(voxel->rgb[0], voxel->rgb[1], voxel->rgb[2]);
+    total += w;
+  }
+  return total > 0 ? Eigen::Vector3f(rgb / total) : rgb;
+}
+
 struct Hit {
   float depth_m = 0;
   Eigen::Vector3f normal_world = Eigen::Vector3f::Zero();
-  const Voxel* voxel = nullptr;
+  Eigen::Vector3f rgb = Eigen::Vector3f::Zero();
 };
 
 /// March from the near limit: big steps through unallocated blocks, steps of the distance the TSDF promises
@@ -73,7 +91,7 @@ Hit CastRay(const TsdfVolume& volume, CachedLookup& lookup, const Eigen::Vector3
     if (sdf && previous && *previous > 0 && *sdf <= 0) {
       const float hit_t = previous_t + (t - previous_t) * (*previous / (*previous - *sdf));
       const Eigen::Vector3f q = origin + hit_t * ray;
-      Hit hit{hit_t, Eigen::Vector3f::Zero(), lookup.Find((q / vs).array().floor().cast<int>())};
+      Hit hit{hit_t, Eigen::Vector3f::Zero(), TrilinearColor(lookup, q, vs)};
       for (int axis = 0; axis < 3; ++axis) {
         const Eigen::Vector3f d = Eigen::Vector3f::Unit(axis) * vs;
         const auto plus = Trilinear(lookup, q + d, vs, c.truncation_m), minus = Trilinear(lookup, q - d, vs, c.truncation_m);
@@ -117,9 +135,9 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
         view.depth_m.at<float>(v, u) = hit.depth_m;
         const Eigen::Vector3f n = R.transpose() * hit.normal_world;
         view.normals_camera.at<cv::Vec3f>(v, u) = cv::Vec3f(n.x(), n.y(), n.z());
-        if (hit.voxel != nullptr) {
-          view.color_bgr.at<cv::Vec3b>(v, u) = cv::Vec3b(hit.voxel->rgb[2], hit.voxel->rgb[1], hit.voxel->rgb[0]);
-        }
+        view.color_bgr.at<cv::Vec3b>(v, u) =
+            cv::Vec3b(static_cast<uint8_t>(hit.rgb[2] + 0.5f), static_cast<uint8_t>(hit.rgb[1] + 0.5f),
+                      static_cast<uint8_t>(hit.rgb[0] + 0.5f));
       }
     }
   };

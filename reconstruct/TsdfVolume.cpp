@@ -200,7 +200,9 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
             const float weight = voxel->weight / kWeightScale, total = weight + w;
             voxel->tsdf = static_cast<int16_t>(std::lround((weight * (voxel->tsdf / kTsdfScale) + w * observed) / total *
                                                            kTsdfScale));
-            if (colour) {
+            // Colour only near the surface: a voxel's colour is what its centre projects onto, which is off the
+            // surface point it stands for by the parallax of its distance to the surface.
+            if (colour && std::abs(sdf) < 0.5f * vs) {
               const uint8_t* bgr = frame.color_bgr.ptr<uint8_t>(v) + 3 * u;
               for (int k = 0; k < 3; ++k) {
                 voxel->rgb[k] = static_cast<uint8_t>((weight * voxel->rgb[k] + w * bgr[2 - k]) / total + 0.5f);

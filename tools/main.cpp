@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddScanCommands(app);
   keyshape::cli::AddMeshCommands(app);
   keyshape::cli::AddSimulateCommand(app);
+  keyshape::cli::AddReconstructCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -54,5 +54,6 @@ class Progress {
 void AddScanCommands(CLI::App& app);
 void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
+void AddReconstructCommand(CLI::App& app);
 
 }  // namespace keyshape::cli

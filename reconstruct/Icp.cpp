@@ -1,0 +1,200 @@
+#include "reconstruct/Icp.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+#include <Eigen/Core>
+
+#include "datasets/Error.hpp"
+
+namespace keyshape::reconstruct {
+namespace {
+
+/// n . (R(w) x + t - m): the distance of a frame point x (world, at the current estimate) to the model's tangent
+/// plane at m after the correction (w, t) applied on the left.
+struct PointToPlane {
+  Eigen::Vector3d x, m, n;
+  template <typename T>
+  bool operator()(const T* correction, T* residual) const {
+    const T point[3] = {T(x.x()), T(x.y()), T(x.z())};
+    T moved[3];
+    ceres::AngleAxisRotatePoint(correction, point, moved);
+    residual[0] = T(n.x()) * (moved[0] + correction[3] - T(m.x())) + T(n.y()) * (moved[1] + correction[4] - T(m.y())) +
+                  T(n.z()) * (moved[2] + correction[5] - T(m.z()));
+    return true;
+  }
+};
+
+/// The arm's motion as a measurement: the corrected camera pose C * T_current against the pose predicted from the
+/// kinematics, in the predicted camera's frame, scaled by the prediction's uncertainty. Geometry and colour outweigh
+/// it wherever they constrain the pose; it holds the directions they leave free.
+struct MotionPrior {
+  Eigen::Matrix3d R_current, R_predicted;
+  Eigen::Vector3d c_current, c_predicted;
+  double sigma_m, sigma_rad, point_sigma_m;  // residuals in the units of a point-to-plane distance
+  template <typename T>
+  bool operator()(const T* correction, T* residual) const {
+    T R_c[9];
+    ceres::AngleAxisToRotationMatrix(correction, R_c);  // column-major
+    Eigen::Map<const Eigen::Matrix<T, 3, 3>> Rc(R_c);
+    const Eigen::Matrix<T, 3, 3> R_new = Rc * R_current.cast<T>();
+    const Eigen::Matrix<T, 3, 1> c_new = Rc * c_current.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(correction + 3);
+    const Eigen::Matrix<T, 3, 3> delta = R_predicted.transpose().cast<T>() * R_new;
+    T angle_axis[3];
+    ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(delta.data()), angle_axis);
+    const Eigen::Matrix<T, 3, 1> offset = R_predicted.transpose().cast<T>() * (c_new - c_predicted.cast<T>());
+    for (int k = 0; k < 3; ++k) {
+      residual[k] = angle_axis[k] * T(point_sigma_m / sigma_rad);
+      residual[3 + k] = offset[k] * T(point_sigma_m / sigma_m);
+    }
+    return true;
+  }
+};
+
+/// A frame point with its normal, camera frame.
+struct FramePoint {
+  Eigen::Vector3d p, n;
+};
+
+Eigen::Vector3d Unproject(const CameraIntrinsics& c, double u, double v, double depth) {
+  return {(u - c.cx_px) / c.fx_px * depth, (v - c.cy_px) / c.fy_px * depth, depth};
+}
+
+/// Points at every `stride`-th pixel with a normal from their neighbours' depth, at most `max_points`.
+std::vector<FramePoint> FramePoints(const cv::Mat& depth, const CameraIntrinsics& camera, int stride, int max_points) {
+  std::vector<FramePoint> points;
+  for (int v = stride; v + 1 < depth.rows; v += stride) {
+    for (int u = stride; u + 1 < depth.cols; u += stride) {
+      const float d = depth.at<float>(v, u), l = depth.at<float>(v, u - 1), r = depth.at<float>(v, u + 1),
+                  up = depth.at<float>(v - 1, u), down = depth.at<float>(v + 1, u);
+      if (d <= 0 || l <= 0 || r <= 0 || up <= 0 || down <= 0) continue;
+      const Eigen::Vector3d dx = Unproject(camera, u + 1, v, r) - Unproject(camera, u - 1, v, l);
+      const Eigen::Vector3d dy = Unproject(camera, u, v + 1, down) - Unproject(camera, u, v - 1, up);
+      Eigen::Vector3d n = dy.cross(dx);
+      if (n.norm() < 1e-12) continue;
+      n.normalize();
+      const Eigen::Vector3d p = Unproject(camera, u, v, d);
+      if (n.dot(p) > 0) n = -n;
+      points.push_back({p, n});
+    }
+  }
+  if (static_cast<int>(points.size()) > max_points) {
+    std::vector<FramePoint> thinned;
+    for (int k = 0; k < max_points; ++k) thinned.push_back(points[size_t(k) * points.size() / max_points]);
+    points.swap(thinned);
+  }
+  return points;
+}
+
+struct Correspondence {
+  Eigen::Vector3d x, m, n;  // world
+};
+
+std::vector<Correspondence> Associate(const std::vector<FramePoint>& points, const Eigen::Isometry3d& T_world_camera,
+                                      const RaycastView& model, const CameraIntrinsics& model_camera,
+                                      const Eigen::Isometry3d& T_world_model, double max_distance, double min_cos) {
+  const Eigen::Isometry3d T_model_world = T_world_model.inverse();
+  std::vector<Correspondence> out;
+  for (const FramePoint& point : points) {
+    const Eigen::Vector3d x = T_world_camera * point.p, y = T_model_world * x;
+    if (y.z() <= 0) continue;
+    const int u = static_cast<int>(std::lround(model_camera.fx_px * y.x() / y.z() + model_camera.cx_px));
+    const int v = static_cast<int>(std::lround(model_camera.fy_px * y.y() / y.z() + model_camera.cy_px));
+    if (u < 0 || v < 0 || u >= model_camera.width || v >= model_camera.height) continue;
+    const float d = model.depth_m.at<float>(v, u);
+    if (d <= 0) continue;
+    const cv::Vec3f nm = model.normals_camera.at<cv::Vec3f>(v, u);
+    const Eigen::Vector3d m = T_world_model * Unproject(model_camera, u, v, d);
+    const Eigen::Vector3d n = T_world_model.linear() * Eigen::Vector3d(nm[0], nm[1], nm[2]);
+    if ((x - m).norm() > max_distance || n.dot(T_world_camera.linear() * point.n) < min_cos) continue;
+    out.push_back({x, m, n});
+  }
+  return out;
+}
+
+/// One solve of the correction for fixed correspondences and the motion prior; returns it as a rigid transform
+/// applied on the left.
+Eigen::Isometry3d SolveCorrection(const std::vector<Correspondence>& pairs, const Eigen::Isometry3d& T_current, const Eigen::Isometry3d& T_predicted,
+                                  const IcpConfig& config) {
+  double correction[6] = {0, 0, 0, 0, 0, 0};
+  ceres::Problem problem;
+  if (config.prior_sigma_m > 0) {
+    auto* prior = new MotionPrior{T_current.linear(), T_predicted.linear(), T_current.translation(),
+                                  T_predicted.translation(), config.prior_sigma_m,
+                                  config.prior_sigma_deg * std::numbers::pi / 180, config.point_sigma_m};
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<MotionPrior, 6, 6>(prior), nullptr, correction);
+  }
+  for (const auto& pair : pairs) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointToPlane, 1, 6>(new PointToPlane{pair.x, pair.m, pair.n}),
+                             new ceres::HuberLoss(config.huber_m), correction);
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  options.max_num_iterations = 4;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d w(correction[0], correction[1], correction[2]);
+  if (w.norm() > 0) T.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(correction[3], correction[4], correction[5]);
+  return T;
+}
+
+}  // namespace
+
+void IcpConfig::Validate() const {
+  KS_THROW_UNLESS(!strides.empty(), "ICP needs at least one level");
+  for (const int s : strides) KS_THROW_UNLESS(s >= 1, s);
+  KS_THROW_UNLESS(iterations_per_level >= 1, iterations_per_level);
+  KS_THROW_UNLESS(max_distance_m > 0 && huber_m > 0 && max_rms_m > 0, max_distance_m, huber_m, max_rms_m);
+  KS_THROW_UNLESS(max_normal_angle_deg > 0 && max_normal_angle_deg <= 90, max_normal_angle_deg);
+  KS_THROW_UNLESS(min_inlier_fraction >= 0 && min_inlier_fraction < 1, min_inlier_fraction);
+  KS_THROW_UNLESS(max_points >= 10, max_points);
+  KS_THROW_UNLESS(prior_sigma_m >= 0 && prior_sigma_deg > 0 && point_sigma_m > 0, prior_sigma_m, prior_sigma_deg,
+                  point_sigma_m);
+}
+
+Alignment AlignToModel(const RgbdFrame& frame, const CameraIntrinsics& camera, const RaycastView& model,
+                       const CameraIntrinsics& model_camera, const Eigen::Isometry3d& T_world_model,
+                       const Eigen::Isometry3d& T_world_initial, const IcpConfig& config) {
+  config.Validate();
+  const cv::Mat& depth_m = frame.depth_m;
+  KS_THROW_UNLESS(depth_m.type() == CV_32FC1 && depth_m.cols == camera.width && depth_m.rows == camera.height);
+  const double min_cos = std::cos(config.max_normal_angle_deg * std::numbers::pi / 180);
+  Alignment result;
+  result.T_world_camera = T_world_initial;
+  const int levels = static_cast<int>(config.strides.size());
+  std::vector<FramePoint> points;
+  std::vector<Correspondence> pairs;
+  for (int level = 0; level < levels; ++level) {
+    points = FramePoints(depth_m, camera, config.strides[level], config.max_points);
+    // Coarse levels accept farther pairs: the estimate is still off there.
+    const double max_distance = config.max_distance_m * (levels - level);
+    for (int iteration = 0; iteration < config.iterations_per_level; ++iteration) {
+      pairs = Associate(points, result.T_world_camera, model, model_camera, T_world_model, max_distance, min_cos);
+      if (pairs.size() < 20) break;
+      const Eigen::Isometry3d correction = SolveCorrection(pairs, result.T_world_camera, T_world_initial, config);
+      result.T_world_camera = correction * result.T_world_camera;
+      if (correction.translation().norm() < 1e-5 && Eigen::AngleAxisd(correction.linear()).angle() < 1e-5) break;
+    }
+  }
+  pairs = Associate(points, result.T_world_camera, model, model_camera, T_world_model, config.max_distance_m, min_cos);
+  double sum = 0;
+  int inliers = 0;
+  for (const auto& pair : pairs) {
+    const double r = pair.n.dot(pair.x - pair.m);
+    if (std::abs(r) > 3 * config.huber_m) continue;
+    sum += r * r;
+    ++inliers;
+  }
+  result.correspondences = inliers;
+  result.inlier_fraction = points.empty() ? 0 : static_cast<double>(inliers) / points.size();
+  result.rms_m = inliers > 0 ? std::sqrt(sum / inliers) : 0;
+  result.ok = inliers >= 20 && result.inlier_fraction >= config.min_inlier_fraction && result.rms_m <= config.max_rms_m;
+  return result;
+}
+
+}  // namespace keyshape::reconstruct

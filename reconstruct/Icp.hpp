@@ -1,0 +1,48 @@
+#pragma once
+/// Frame-to-model point-to-plane ICP (KinectFusion's tracking, solved with Ceres): a depth frame aligned to the
+/// surface ray cast from the model at a reference pose, coarse to fine, with a robust loss and rejection of far or
+/// misaligned correspondences, and the arm's predicted motion as a prior for the directions geometry leaves free.
+
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+#include "datasets/Scan.hpp"
+#include "reconstruct/TsdfVolume.hpp"
+
+namespace keyshape::reconstruct {
+
+struct IcpConfig {
+  std::vector<int> strides{8, 4, 2};  ///< pixel strides of the frame's points, coarse to fine
+  int iterations_per_level = 6;       ///< re-associations per level
+  float max_distance_m = 0.03f;       ///< a correspondence farther apart than this is dropped (at the finest level)
+  float max_normal_angle_deg = 35;    ///< ... or whose normals differ by more
+  float huber_m = 0.004f;             ///< scale of the Huber loss on point-to-plane distances
+  double min_inlier_fraction = 0.25;  ///< of the frame's usable points; below it the frame failed to align
+  double max_rms_m = 0.006;           ///< RMS point-to-plane residual above which the frame failed to align
+  int max_points = 6000;              ///< per level, spread evenly over the frame
+  double prior_sigma_m = 0.001;       ///< uncertainty of the initial (predicted) pose per frame; 0: no prior
+  double prior_sigma_deg = 0.1;
+  double point_sigma_m = 0.0015;      ///< noise of one point-to-plane distance, which weighs the prior against them
+
+  void Validate() const;
+};
+
+/// Outcome of one alignment.
+struct Alignment {
+  bool ok = false;
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+  double rms_m = 0;               ///< RMS point-to-plane distance of the inliers at the finest level
+  double inlier_fraction = 0;     ///< inliers / usable frame points at the finest level
+  int correspondences = 0;
+};
+
+/// Aligns `frame` (depth CV_32F metres, 0 = none; colour optional; camera `camera`) to `model`, ray cast with `model_camera` from
+/// `T_world_model`, starting at `T_world_initial`, which is also a prior on the result (IcpConfig::prior_sigma_*). Fails (ok = false) on too few inliers or a high residual.
+Alignment AlignToModel(const RgbdFrame& frame, const CameraIntrinsics& camera, const RaycastView& model,
+                       const CameraIntrinsics& model_camera, const Eigen::Isometry3d& T_world_model,
+                       const Eigen::Isometry3d& T_world_initial, const IcpConfig& config = {});
+
+}  // namespace keyshape::reconstruct

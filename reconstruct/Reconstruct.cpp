@@ -1,0 +1,173 @@
+#include "reconstruct/Reconstruct.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Pose.hpp"
+
+namespace keyshape::reconstruct {
+namespace fs = std::filesystem;
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+double AngleDeg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * 180 / std::numbers::pi; }
+
+/// The camera at 1/scale of the size (pixel centres stay at integer coordinates).
+CameraIntrinsics Downscaled(const CameraIntrinsics& camera, int scale) {
+  CameraIntrinsics small = camera;
+  small.width = camera.width / scale;
+  small.height = camera.height / scale;
+  small.fx_px = camera.fx_px / scale;
+  small.fy_px = camera.fy_px / scale;
+  small.cx_px = (camera.cx_px + 0.5) / scale - 0.5;
+  small.cy_px = (camera.cy_px + 0.5) / scale - 0.5;
+  return small;
+}
+
+/// The frame as the volume takes it: undistorted when the camera has distortion, depth beyond the limit dropped.
+RgbdFrame Prepared(const ScanReader& scan, int index, const TsdfConfig& tsdf) {
+  RgbdFrame frame = scan.ReadFrame(index);
+  const CameraIntrinsics& camera = scan.info().camera;
+  if (camera.HasDistortion()) {
+    frame.color_bgr = UndistortImage(camera, frame.color_bgr);
+    frame.depth_m = UndistortImage(camera, frame.depth_m);
+  }
+  frame.depth_m.setTo(0, frame.depth_m > tsdf.max_depth_m);
+  return frame;
+}
+
+}  // namespace
+
+void ReconstructConfig::Validate() const {
+  tsdf.Validate();
+  icp.Validate();
+  KS_THROW_UNLESS(refine == "none" || refine == "icp", "refine must be none or icp", refine);
+  KS_THROW_UNLESS(model_downscale >= 1 && model_downscale <= 8, model_downscale);
+  KS_THROW_UNLESS(max_failed_fraction >= 0 && max_failed_fraction <= 1, max_failed_fraction);
+}
+
+Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& config, const ProgressCallback& progress) {
+  config.Validate();
+  const CameraIntrinsics camera = scan.info().camera.Undistorted();
+  const CameraIntrinsics model_camera = Downscaled(camera, config.model_downscale);
+  const auto& reported = scan.poses();
+  Reconstruction result{{}, {}, TsdfVolume(config.tsdf), {}, 0, 0, 0};
+  int failed = 0;
+  for (int i = 0; i < scan.size(); ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    const RgbdFrame frame = Prepared(scan, i, config.tsdf);
+    FrameReport report;
+    report.index = i;
+    // The first frame anchors the map; later ones start from the last refined pose moved as the arm moved.
+    Eigen::Isometry3d pose = i == 0 ? reported[0] : result.poses.back() * reported[i - 1].inverse() * reported[i];
+    if (config.refine == "icp" && i > 0) {
+      const auto track = std::chrono::steady_clock::now();
+      const RaycastView model = result.volume.Raycast(model_camera, pose);
+      const Alignment alignment = AlignToModel(frame, camera, model, model_camera, pose, pose, config.icp);
+      report.aligned = alignment.ok;
+      report.rms_m = alignment.rms_m;
+      report.inlier_fraction = alignment.inlier_fraction;
+      report.correspondences = alignment.correspondences;
+      if (alignment.ok) {
+        const Eigen::Isometry3d change = pose.inverse() * alignment.T_world_camera;
+        report.correction_m = change.translation().norm();
+        report.correction_deg = AngleDeg(change.linear());
+        pose = alignment.T_world_camera;
+      }
+      result.track_s += Seconds(track);
+    }
+    result.poses.push_back(pose);
+    if (report.aligned) {
+      const auto integrate = std::chrono::steady_clock::now();
+      result.volume.Integrate(frame, camera, pose);
+      result.integrate_s += Seconds(integrate);
+    } else {
+      ++failed;
+    }
+    report.seconds = Seconds(start);
+    result.frames.push_back(report);
+    if (progress) progress(i + 1, scan.size());
+  }
+  if (failed > config.max_failed_fraction * scan.size()) {
+    throw InputError(scan.path(), std::to_string(failed) + " of " + std::to_string(scan.size()) +
+                                      " frames failed to align to the model (poses too far off, or too little geometry)");
+  }
+  const auto meshing = std::chrono::steady_clock::now();
+  result.mesh = ExtractMesh(result.volume, config.meshing);
+  result.mesh_s = Seconds(meshing);
+  return result;
+}
+
+void WriteReconstruction(const fs::path& scan, const Reconstruction& result, const ReconstructConfig& config) {
+  const fs::path staging = scan / "recon.partial", out = scan / "recon";
+  std::error_code error;
+  fs::remove_all(staging, error);
+  fs::create_directories(staging);
+  std::vector<StampedPose> stamped;
+  for (size_t i = 0; i < result.poses.size(); ++i) stamped.push_back({static_cast<double>(i), result.poses[i]});
+  WriteTumTrajectory(staging / "poses_refined.txt", stamped);
+  WriteMesh(staging / "scene.ply", result.mesh);
+  result.volume.Save(staging / "scene.tsdf");
+  nlohmann::json frames = nlohmann::json::array(), failed = nlohmann::json::array();
+  for (const FrameReport& f : result.frames) {
+    frames.push_back({{"index", f.index}, {"aligned", f.aligned}, {"rms_mm", f.rms_m * 1e3},
+                      {"inlier_fraction", f.inlier_fraction}, {"correspondences", f.correspondences},
+                      {"correction_mm", f.correction_m * 1e3}, {"correction_deg", f.correction_deg},
+                      {"ms", f.seconds * 1e3}});
+    if (!f.aligned) failed.push_back({{"index", f.index}, {"rms_mm", f.rms_m * 1e3}, {"inlier_fraction", f.inlier_fraction}});
+  }
+  const nlohmann::json report = {
+      {"format", "keyshape-recon-report"},
+      {"version", 1},
+      {"refine", config.refine},
+      {"voxel_size_m", config.tsdf.voxel_size_m},
+      {"truncation_m", config.tsdf.truncation_m},
+      {"max_depth_m", config.tsdf.max_depth_m},
+      {"frames", frames},
+      {"failed_frames", failed},
+      {"timings_s", {{"integrate", result.integrate_s}, {"track", result.track_s}, {"mesh", result.mesh_s}}},
+      {"blocks", result.volume.blocks().size()},
+      {"voxels", result.volume.VoxelCount()},
+      {"bytes_per_voxel", result.volume.BytesPerVoxel()},
+      {"memory_mb", result.volume.BytesPerVoxel() * result.volume.VoxelCount() / 1e6},
+      {"mesh", {{"vertices", result.mesh.vertices.size()}, {"triangles", result.mesh.triangles.size()}}}};
+  WriteFileAtomic(staging / "report.json", report.dump(2) + "\n");
+  if (fs::exists(out, error)) {
+    const fs::path old = scan / ("recon.old-" + std::to_string(::getpid()));
+    fs::rename(out, old);
+    fs::rename(staging, out);
+    fs::remove_all(old, error);
+  } else {
+    fs::rename(staging, out);
+  }
+}
+
+TrajectoryError CompareTrajectories(const std::vector<Eigen::Isometry3d>& estimate,
+                                    const std::vector<Eigen::Isometry3d>& truth) {
+  KS_THROW_UNLESS(estimate.size() == truth.size() && estimate.size() >= 3, estimate.size(), truth.size());
+  Eigen::Matrix3Xd from(3, estimate.size()), to(3, truth.size());
+  for (size_t i = 0; i < estimate.size(); ++i) from.col(i) = estimate[i].translation(), to.col(i) = truth[i].translation();
+  Eigen::Isometry3d align(Eigen::umeyama(from, to, false));
+  TrajectoryError error;
+  for (size_t i = 0; i < estimate.size(); ++i) {
+    const Eigen::Isometry3d aligned = align * estimate[i];
+    error.ate_rmse_m += (aligned.translation() - truth[i].translation()).squaredNorm();
+    error.mean_rotation_deg += AngleDeg(aligned.linear().transpose() * truth[i].linear());
+  }
+  error.ate_rmse_m = std::sqrt(error.ate_rmse_m / estimate.size());
+  error.mean_rotation_deg /= estimate.size();
+  return error;
+}
+
+}  // namespace keyshape::reconstruct

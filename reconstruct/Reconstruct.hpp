@@ -1,0 +1,64 @@
+#pragma once
+/// `keyshape reconstruct`: a scan's frames fused into a TSDF, each frame first aligned to the model fused so far
+/// (frame-to-model ICP from the pose the arm reported), then the mesh, the refined poses and a report in SCAN/recon/.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "datasets/Progress.hpp"
+#include "datasets/Scan.hpp"
+#include "reconstruct/Icp.hpp"
+#include "reconstruct/MarchingCubes.hpp"
+#include "reconstruct/TsdfVolume.hpp"
+
+namespace keyshape::reconstruct {
+
+struct ReconstructConfig {
+  TsdfConfig tsdf;
+  std::string refine = "icp";  ///< none: fuse at the scan's poses; icp: align every frame to the model first
+  IcpConfig icp;
+  MeshingConfig meshing;
+  int model_downscale = 2;           ///< the model is ray cast for tracking at 1/this of the image size
+  double max_failed_fraction = 0.5;  ///< more frames than this failing to align fails the scan
+
+  void Validate() const;
+};
+
+struct FrameReport {
+  int index = 0;
+  bool aligned = true;          ///< false: kept at the pose predicted from the arm's motion and not fused
+  double rms_m = 0;
+  double inlier_fraction = 0;
+  int correspondences = 0;
+  double correction_m = 0;      ///< how far ICP moved the camera from its prediction
+  double correction_deg = 0;
+  double seconds = 0;
+};
+
+struct Reconstruction {
+  std::vector<Eigen::Isometry3d> poses;  ///< refined T_world_camera per frame
+  std::vector<FrameReport> frames;
+  TsdfVolume volume;
+  TriangleMesh mesh;
+  double integrate_s = 0, track_s = 0, mesh_s = 0;
+};
+
+/// Reconstructs the scan. Throws InputError naming the scan when more than max_failed_fraction of its frames fail
+/// to align, or a frame cannot be read.
+Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& config, const ProgressCallback& progress = {});
+
+/// Writes SCAN/recon/ (poses_refined.txt, scene.ply, scene.tsdf, report.json) through SCAN/recon.partial/, replacing
+/// an earlier recon/ only when complete.
+void WriteReconstruction(const std::filesystem::path& scan, const Reconstruction& result, const ReconstructConfig& config);
+
+/// Absolute trajectory error after the rigid alignment (Horn/Umeyama, no scale) of `estimate` onto `truth`, as TUM's
+/// evaluate_ate: RMSE of positions (m), and the mean rotation error (degrees) after the same alignment.
+struct TrajectoryError {
+  double ate_rmse_m = 0;
+  double mean_rotation_deg = 0;
+};
+TrajectoryError CompareTrajectories(const std::vector<Eigen::Isometry3d>& estimate,
+                                    const std::vector<Eigen::Isometry3d>& truth);
+
+}  // namespace keyshape::reconstruct

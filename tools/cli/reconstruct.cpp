@@ -1,0 +1,57 @@
+// `keyshape reconstruct SCAN`: flags -> ReconstructConfig -> Reconstruct -> SCAN/recon/.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "reconstruct/Reconstruct.hpp"
+#include "tools/cli/Cli.hpp"
+
+namespace keyshape::cli {
+namespace {
+
+struct ReconstructFlags {
+  std::string scan;
+  reconstruct::ReconstructConfig config;
+};
+
+void RunReconstruct(ReconstructFlags& flags) {
+  ValidateFlags(flags.config);
+  const ScanReader scan(flags.scan);
+  reconstruct::Reconstruction result;
+  {
+    Progress progress("reconstruct");
+    result = reconstruct::Reconstruct(scan, flags.config, std::ref(progress));
+  }
+  reconstruct::WriteReconstruction(flags.scan, result, flags.config);
+  int failed = 0;
+  for (const auto& frame : result.frames) failed += frame.aligned ? 0 : 1;
+  std::printf("reconstructed %d frames (%d failed to align) into %s/recon: %zu triangles, %zu voxels, %.1f B/voxel\n",
+              scan.size(), failed, flags.scan.c_str(), result.mesh.triangles.size(), result.volume.VoxelCount(),
+              result.volume.BytesPerVoxel());
+  std::printf("time: integrate %.2f s, track %.2f s, mesh %.2f s\n", result.integrate_s, result.track_s, result.mesh_s);
+}
+
+}  // namespace
+
+void AddReconstructCommand(CLI::App& app) {
+  auto flags = std::make_shared<ReconstructFlags>();
+  auto& c = flags->config;
+  CLI::App* sub = app.add_subcommand("reconstruct", "Refine a scan's poses and fuse it into a TSDF and a mesh (SCAN/recon/)");
+  sub->add_option("SCAN", flags->scan, "Scan folder")->required();
+  sub->add_option("--voxel-size", c.tsdf.voxel_size_m, "Voxel edge in metres (tabletop objects: 0.002-0.004)")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--truncation", c.tsdf.truncation_m, "Half-width of the TSDF band in metres (about 4 voxels)")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--max-depth", c.tsdf.max_depth_m, "Ignore depth beyond this many metres")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--refine", c.refine, "Pose refinement: none (fuse at the scan's poses) or icp (frame-to-model)")
+      ->check(CLI::IsMember({"none", "icp"}))
+      ->capture_default_str();
+  sub->add_option("--threads", c.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->callback([flags] { RunReconstruct(*flags); });
+}
+
+}  // namespace keyshape::cli
