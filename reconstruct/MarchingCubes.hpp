@@ -10,7 +10,7 @@
 namespace keyshape::reconstruct {
 
 struct MeshingConfig {
-  float min_weight = 0.5f;  ///< voxels with less accumulated weight count as unobserved
+  float min_weight = 0.1f;  ///< voxels with less accumulated weight count as unobserved (one reading weighs 1/64..1)
   int threads = 0;          ///< 0: one per core
 };
 

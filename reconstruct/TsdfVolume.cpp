@@ -12,6 +12,19 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr float kTsdfScale = 32767.f;
+constexpr int kAllocationStride = 4;
+
+/// Round to nearest for |x| <= 32767 without a libm call (std::lround is one, per voxel).
+int16_t RoundToInt16(float x) { return static_cast<int16_t>(x + (x >= 0 ? 0.5f : -0.5f)); }
+
+/// The block index packed in a BlockKey (sign-extending each 21-bit field).
+BlockIndex KeyBlock(uint64_t key) {
+  auto field = [key](int shift) {
+    const int value = static_cast<int>((key >> shift) & ((1u << 21) - 1));
+    return value >= (1 << 20) ? value - (1 << 21) : value;
+  };
+  return {field(0), field(21), field(42)};
+}
 constexpr float kWeightScale = 256.f;
 
 int Threads(int requested) {
@@ -55,7 +68,8 @@ cv::Mat UsableDepth(const cv::Mat& depth_m, const TsdfConfig& config) {
 float NoiseWeight(float z) {
   auto sigma = [](float d) { return 0.0012f + 0.0019f * (d - 0.4f) * (d - 0.4f); };
   const float ratio = sigma(0.5f) / sigma(z);
-  return std::min(1.f, ratio * ratio);
+  // At least 1/64: a far reading still counts (and survives the weight's 1/256 steps).
+  return std::clamp(ratio * ratio, 1.f / 64, 1.f);
 }
 
 }  // namespace
@@ -134,16 +148,15 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f t = T_world_camera.translation().cast<float>();
 
-  // 1. Blocks the truncation band of every second pixel passes through (blocks span ten pixels or more at the
-  //    working distances, so no block is missed), deduplicated per row, then allocated serially.
+  // 1. Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
+  //    5 mm voxels, so none is missed), deduplicated per thread, then looked up and allocated serially.
   std::vector<std::vector<uint64_t>> keys(threads);
-  std::vector<std::vector<BlockIndex>> indices(threads);
   ParallelFor(threads, threads, [&](int begin, int end) {
     for (int part = begin; part < end; ++part) {
-      for (int v = part * depth.rows / threads; v < (part + 1) * depth.rows / threads; v += 2) {
+      for (int v = part * depth.rows / threads; v < (part + 1) * depth.rows / threads; v += kAllocationStride) {
         const float* row = depth.ptr<float>(v);
         uint64_t last = ~0ull;
-        for (int u = 0; u < depth.cols; u += 2) {
+        for (int u = 0; u < depth.cols; u += kAllocationStride) {
           if (row[u] == 0) continue;
           const Eigen::Vector3f ray(static_cast<float>((u - camera.cx_px) / camera.fx_px),
                                     static_cast<float>((v - camera.cy_px) / camera.fy_px), 1.f);
@@ -151,23 +164,24 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
           for (int s = 0; s <= steps; ++s) {
             const float z = row[u] - trunc + 2 * trunc * s / steps;
             const Eigen::Vector3f p = R * (ray * z) + t;
-            const BlockIndex index((p / block_m).array().floor().cast<int>());
-            const uint64_t key = BlockKey(index);
+            const uint64_t key = BlockKey(BlockIndex((p / block_m).array().floor().cast<int>()));
             if (key == last) continue;
             last = key;
             keys[part].push_back(key);
-            indices[part].push_back(index);
           }
         }
       }
+      std::sort(keys[part].begin(), keys[part].end());
+      keys[part].erase(std::unique(keys[part].begin(), keys[part].end()), keys[part].end());
     }
   });
+  std::vector<uint64_t> all = std::move(keys[0]);
+  for (int part = 1; part < threads; ++part) all.insert(all.end(), keys[part].begin(), keys[part].end());
+  std::sort(all.begin(), all.end());
+  all.erase(std::unique(all.begin(), all.end()), all.end());
   std::vector<int> active;
-  for (int part = 0; part < threads; ++part) {
-    for (size_t k = 0; k < keys[part].size(); ++k) active.push_back(AllocateBlock(indices[part][k]));
-  }
-  std::sort(active.begin(), active.end());
-  active.erase(std::unique(active.begin(), active.end()), active.end());
+  active.reserve(all.size());
+  for (const uint64_t key : all) active.push_back(AllocateBlock(KeyBlock(key)));
 
   // 2. Every voxel of those blocks: projective signed distance, running weighted average.
   const Eigen::Isometry3f T_camera_world = T_world_camera.inverse().cast<float>();
@@ -198,11 +212,8 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
             if (sdf < -trunc) continue;
             const float observed = std::min(1.f, sdf / trunc), w = NoiseWeight(d);
             const float weight = voxel->weight / kWeightScale, total = weight + w;
-            voxel->tsdf = static_cast<int16_t>(std::lround((weight * (voxel->tsdf / kTsdfScale) + w * observed) / total *
-                                                           kTsdfScale));
-            // Colour only near the surface: a voxel's colour is what its centre projects onto, which is off the
-            // surface point it stands for by the parallax of its distance to the surface.
-            if (colour && std::abs(sdf) < 0.5f * vs) {
+            voxel->tsdf = RoundToInt16((weight * (voxel->tsdf / kTsdfScale) + w * observed) / total * kTsdfScale);
+            if (colour) {
               const uint8_t* bgr = frame.color_bgr.ptr<uint8_t>(v) + 3 * u;
               for (int k = 0; k < 3; ++k) {
                 voxel->rgb[k] = static_cast<uint8_t>((weight * voxel->rgb[k] + w * bgr[2 - k]) / total + 0.5f);
