@@ -22,8 +22,9 @@ inline constexpr int kBlockSide = 8;
 inline constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
 
 struct TsdfConfig {
-  float voxel_size_m = 0.004f;
-  float truncation_m = 0.016f;    ///< half-width of the band around the surface that is integrated
+  float voxel_size_m = 0.003f;    ///< 2-4 mm for tabletop objects
+  float truncation_m = 0.009f;    ///< half-width of the band around the surface that is integrated; keep it near
+                                  ///< 3 voxels: a band wider than a wall (a mug's 2-6 mm) blurs both its faces
   float min_depth_m = 0.1f;
   float max_depth_m = 1.5f;       ///< readings beyond are ignored
   float max_weight = 64.f;        ///< cap of a voxel's accumulated weight: old frames fade after this many

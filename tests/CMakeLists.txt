@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 include(GoogleTest)
 
 # Tests that read ../shared/data skip (GTEST_SKIP) when it is absent, as in a user's fresh clone.
@@ -47,5 +48,6 @@ keyshape_add_test(test_sim
 
 keyshape_add_test(test_reconstruct
   reconstruct/test_tsdf.cpp
+  reconstruct/test_reconstruct.cpp
   common/Fixtures.cpp
-  LIBS keyshape::reconstruct)
+  LIBS keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)

@@ -12,9 +12,11 @@ namespace {
 struct ReconstructFlags {
   std::string scan;
   reconstruct::ReconstructConfig config;
+  double motion_sigma_mm = reconstruct::IcpConfig{}.prior_sigma_m * 1e3;
 };
 
 void RunReconstruct(ReconstructFlags& flags) {
+  flags.config.icp.prior_sigma_m = flags.motion_sigma_mm * 1e-3;
   ValidateFlags(flags.config);
   const ScanReader scan(flags.scan);
   reconstruct::Reconstruction result;
@@ -49,6 +51,14 @@ void AddReconstructCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--refine", c.refine, "Pose refinement: none (fuse at the scan's poses) or icp (frame-to-model)")
       ->check(CLI::IsMember({"none", "icp"}))
+      ->capture_default_str();
+  sub->add_option("--motion-sigma-mm", flags->motion_sigma_mm,
+                  "How far the scan's poses may be off per frame, mm: the prior ICP keeps where geometry is "
+                  "ambiguous (a plane, a body of revolution); 0: no prior")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--motion-sigma-deg", c.icp.prior_sigma_deg, "The same for rotation, degrees")
+      ->check(kPositive)
       ->capture_default_str();
   sub->add_option("--threads", c.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->callback([flags] { RunReconstruct(*flags); });

@@ -1,0 +1,205 @@
+// Reconstruction of simulated mug scans against the simulator's truth: the fused surface at true poses, ICP from
+// noisy kinematic poses, outputs on disk, and failure on frames that cannot be aligned.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/Rasterizer.hpp"
+#include "reconstruct/Reconstruct.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tools/sim/Simulate.hpp"
+
+namespace keyshape::reconstruct {
+namespace {
+namespace fs = std::filesystem;
+
+/// Nearest-point queries over a point set through a hash grid of `cell_m` cells (exact within one cell).
+class PointGrid {
+ public:
+  PointGrid(std::vector<Eigen::Vector3f> points, float cell_m) : points_(std::move(points)), cell_(cell_m) {
+    for (size_t i = 0; i < points_.size(); ++i) cells_[Key(Cell(points_[i]))].push_back(static_cast<int>(i));
+  }
+  /// Distance to the nearest point, or `cell_m` when none is within a cell.
+  float Distance(const Eigen::Vector3f& p) const {
+    float best = cell_;
+    const Eigen::Vector3i c = Cell(p);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = cells_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (const int i : it->second) best = std::min(best, (points_[i] - p).norm());
+        }
+    return best;
+  }
+
+ private:
+  Eigen::Vector3i Cell(const Eigen::Vector3f& p) const { return (p / cell_).array().floor().cast<int>(); }
+  static int64_t Key(const Eigen::Vector3i& c) {
+    return (int64_t(c.x()) & 0x1fffff) | ((int64_t(c.y()) & 0x1fffff) << 21) | ((int64_t(c.z()) & 0x1fffff) << 42);
+  }
+  std::vector<Eigen::Vector3f> points_;
+  float cell_;
+  std::unordered_map<int64_t, std::vector<int>> cells_;
+};
+
+/// About `count` points spread over the mesh's area.
+std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count) {
+  double area = 0;
+  for (const auto& t : mesh.triangles) {
+    area += 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
+  }
+  std::vector<Eigen::Vector3f> points;
+  sim::Rng rng(1);
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]], c = mesh.vertices[t[2]];
+    const double expected = 0.5 * (b - a).cross(c - a).norm() / area * count;
+    for (int k = 0; k < static_cast<int>(expected) + (rng.Uniform() < expected - std::floor(expected)); ++k) {
+      float u = static_cast<float>(rng.Uniform()), v = static_cast<float>(rng.Uniform());
+      if (u + v > 1) u = 1 - u, v = 1 - v;
+      points.push_back(a + u * (b - a) + v * (c - a));
+    }
+  }
+  return points;
+}
+
+sim::SimulateConfig MugScan(double pose_noise_mm, double pose_noise_deg, sim::NoiseModel noise) {
+  sim::SimulateConfig config;
+  config.frames = 30;
+  config.width = 320;
+  config.height = 240;
+  config.seed = 11;
+  config.noise = noise;
+  config.pose_noise = {.translation_mm = pose_noise_mm, .rotation_deg = pose_noise_deg};
+  return config;
+}
+
+TEST(Reconstruct, TruePosesGiveTheTrueSurface) {
+  const fs::path dir = test::TempDir();
+  Simulate(MugScan(0, 0, sim::NoiseModel::kNone), dir);
+  const fs::path scan = dir / "mug_0000";
+  ReconstructConfig config;
+  config.refine = "none";
+  config.tsdf.voxel_size_m = 0.003f;
+  config.tsdf.truncation_m = 0.008f;  // under 3 voxels: thinner than most mug walls are not
+  const Reconstruction result = Reconstruct(ScanReader(scan), config);
+  const float voxel = config.tsdf.voxel_size_m;
+  const TriangleMesh truth = ReadMesh(scan / "truth/object.ply");
+  // Accuracy: mesh vertices around the object lie within half a voxel of the true surface on average.
+  const PointGrid truth_surface(SampleSurface(truth, 300000), 2 * voxel);
+  const Eigen::AlignedBox3f box(truth.Bounds().min() - Eigen::Vector3f::Constant(0.01f),
+                                truth.Bounds().max() + Eigen::Vector3f::Constant(0.01f));
+  double sum = 0;
+  int near = 0;
+  for (const auto& v : result.mesh.vertices) {
+    if (!box.contains(v) || v.z() < 0.003f) continue;
+    sum += std::min(truth_surface.Distance(v), v.z());  // the true scene: the object and the table top (z = 0)
+    ++near;
+  }
+  ASSERT_GT(near, 1000);
+  EXPECT_LT(sum / near, 0.5 * voxel);
+  // Completeness: of the object's surface the frames saw (true depth at the true visible mask), 95 % lies within
+  // two voxels of the mesh.
+  const PointGrid mesh_points(result.mesh.vertices, 2 * voxel);
+  const ScanReader reader(scan);
+  const auto truth_poses = ReadTumTrajectory(scan / "truth/poses.txt");
+  int seen = 0, covered = 0;
+  for (int i = 0; i < reader.size(); i += 3) {
+    const RenderedView view = Render({{&truth, 1}}, reader.info().camera, truth_poses[i].T_world_camera, {.color = false});
+    for (int v = 0; v < view.depth_m.rows; v += 2) {
+      for (int u = 0; u < view.depth_m.cols; u += 2) {
+        const float d = view.depth_m.at<float>(v, u);
+        if (d <= 0) continue;
+        const Eigen::Vector3f p =
+            (truth_poses[i].T_world_camera * reader.info().camera.Unproject({u, v}, d)).cast<float>();
+        if (p.z() < 0.003f) continue;  // the bottom edge, hidden by the table
+        ++seen;
+        covered += mesh_points.Distance(p) <= 2 * voxel;
+      }
+    }
+  }
+  ASSERT_GT(seen, 1000);
+  EXPECT_GE(covered, 0.95 * seen) << covered << " of " << seen;
+}
+
+TEST(Reconstruct, IcpCorrectsTheArmsRotationErrorAndWritesItsOutputs) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig simulate = MugScan(5, 1, sim::NoiseModel::kKinect);
+  simulate.width = 640;
+  simulate.height = 480;
+  Simulate(simulate, dir);
+  const fs::path scan = dir / "mug_0000";
+  ReconstructConfig config;
+  config.tsdf.voxel_size_m = 0.004f;
+  config.tsdf.truncation_m = 0.016f;
+  const ScanReader reader(scan);
+  const Reconstruction result = Reconstruct(reader, config);
+  std::vector<Eigen::Isometry3d> truth;
+  for (const auto& p : ReadTumTrajectory(scan / "truth/poses.txt")) truth.push_back(p.T_world_camera);
+  const TrajectoryError before = CompareTrajectories(reader.poses(), truth);
+  const TrajectoryError after = CompareTrajectories(result.poses, truth);
+  // ICP removes most of the rotation error; translation is not better than the input yet (issue 4 stays open on
+  // it: a table and a mug leave motions that geometry cannot see), so that bound only guards against a regression.
+  EXPECT_LT(after.mean_rotation_deg, before.mean_rotation_deg / 2) << before.mean_rotation_deg;
+  EXPECT_LT(after.ate_rmse_m, 1.5 * before.ate_rmse_m) << before.ate_rmse_m;
+  for (const auto& frame : result.frames) EXPECT_TRUE(frame.aligned) << frame.index;
+  WriteReconstruction(scan, result, config);
+  for (const char* file : {"poses_refined.txt", "scene.ply", "scene.tsdf", "report.json"}) {
+    EXPECT_TRUE(fs::is_regular_file(scan / "recon" / file)) << file;
+  }
+  EXPECT_FALSE(fs::exists(scan / "recon.partial"));
+  const auto report = nlohmann::json::parse(ReadFileBytes(scan / "recon/report.json"));
+  EXPECT_EQ(report["frames"].size(), 30u);
+  EXPECT_LT(report["bytes_per_voxel"].get<double>(), 8.5);
+  EXPECT_EQ(ReadTumTrajectory(scan / "recon/poses_refined.txt").size(), 30u);
+}
+
+TEST(Reconstruct, AScanWhoseFramesCannotBeAlignedFails) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig config = MugScan(0, 0, sim::NoiseModel::kNone);
+  config.frames = 4;
+  Simulate(config, dir);
+  const fs::path scan = dir / "mug_0000";
+  for (int i = 1; i < 4; ++i) {  // frames 1-3 see nothing
+    WriteFileAtomic(DepthPath(scan, i), EncodeDepthPng(cv::Mat(240, 320, CV_32FC1, cv::Scalar(0)), 1000));
+  }
+  try {
+    Reconstruct(ScanReader(scan), {});
+    FAIL() << "no error";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("3 of 4 frames failed to align"), std::string::npos) << error.what();
+  }
+  ReconstructConfig bad;
+  bad.refine = "magic";
+  EXPECT_THROW(bad.Validate(), std::invalid_argument);
+}
+
+TEST(Reconstruct, TrajectoryErrorIgnoresARigidOffset) {
+  std::vector<Eigen::Isometry3d> truth, moved;
+  Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();
+  offset.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  offset.translation() = Eigen::Vector3d(0.1, -0.2, 0.05);
+  for (int i = 0; i < 20; ++i) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    pose.linear() = Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    pose.translation() = Eigen::Vector3d(std::cos(0.3 * i), std::sin(0.3 * i), 0.01 * i);
+    truth.push_back(pose);
+    moved.push_back(offset * pose);
+  }
+  const TrajectoryError error = CompareTrajectories(moved, truth);
+  EXPECT_NEAR(error.ate_rmse_m, 0, 1e-9);
+  EXPECT_NEAR(error.mean_rotation_deg, 0, 1e-6);
+  moved[5].translation().x() += 0.02;
+  EXPECT_NEAR(CompareTrajectories(moved, truth).ate_rmse_m, 0.02 / std::sqrt(20.0), 2e-3);
+}
+
+}  // namespace
+}  // namespace keyshape::reconstruct
