@@ -89,7 +89,7 @@ TEST(Reconstruct, TruePosesGiveTheTrueSurface) {
   ReconstructConfig config;
   config.refine = "none";
   config.tsdf.voxel_size_m = 0.003f;
-  config.tsdf.truncation_m = 0.008f;  // under 3 voxels: thinner than most mug walls are not
+  config.tsdf.truncation_m = 0.008f;  // under 3 voxels: a wider band blurs the two faces of a thin wall
   const Reconstruction result = Reconstruct(ScanReader(scan), config);
   const float voxel = config.tsdf.voxel_size_m;
   const TriangleMesh truth = ReadMesh(scan / "truth/object.ply");

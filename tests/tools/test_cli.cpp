@@ -46,7 +46,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 }
 
 TEST(Cli, HelpForEverySubcommand) {
-  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate"}) {
+  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -60,7 +60,8 @@ TEST(Cli, BadUsageExitsTwo) {
         "scan import --format tum --in x --out y --depth-scale -5", "scan import --format tum --in x --out y --intrinsics 1,2",
         "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag", "simulate --category cup --out x",
         "simulate --frames 0 --out x", "simulate --noise lidar --out x", "simulate", "simulate --category mesh:a.obj --sheet x.png",
-        "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj"}) {
+        "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj", "reconstruct",
+        "reconstruct s --refine full", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -248,6 +249,21 @@ TEST(Cli, SimulateThenScanInfo) {
   EXPECT_EQ(cv::imread((dir / "sheet.png").string()).cols, 1024);
   result = RunKeyshape("simulate --category mug --list-parameters");
   EXPECT_NE(result.out.find("| `height_m` | 0.07 | 0.13 | m |"), std::string::npos) << result.out;
+}
+
+TEST(Cli, SimulateThenReconstruct) {
+  const auto dir = test::TempDir();
+  ASSERT_EQ(RunKeyshape("simulate --category mug --frames 4 --width 320 --height 240 --out " + (dir / "sim").string()).code, 0);
+  const fs::path scan = dir / "sim" / "mug_0000";
+  RunResult result = RunKeyshape("reconstruct " + scan.string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("reconstructed 4 frames (0 failed to align)"), std::string::npos) << result.out;
+  for (const char* file : {"poses_refined.txt", "scene.ply", "scene.tsdf", "report.json"}) {
+    EXPECT_TRUE(fs::is_regular_file(scan / "recon" / file)) << file;
+  }
+  result = RunKeyshape("reconstruct " + (dir / "missing").string());
+  EXPECT_EQ(result.code, 1);
+  EXPECT_NE(result.err.find("missing"), std::string::npos) << result.err;
 }
 
 TEST(Cli, ExistingOutputIsNeverDamaged) {
