@@ -62,16 +62,20 @@ Eigen::Vector3d Unproject(const CameraIntrinsics& c, double u, double v, double 
   return {(u - c.cx_px) / c.fx_px * depth, (v - c.cy_px) / c.fy_px * depth, depth};
 }
 
-/// Points at every `stride`-th pixel with a normal from their neighbours' depth, at most `max_points`.
+/// Points at every `stride`-th pixel with a normal from the depth 4 pixels away on each side (adjacent pixels are too
+/// close: Kinect noise at 1 m is as large as their spacing), at most `max_points`.
 std::vector<FramePoint> FramePoints(const cv::Mat& depth, const CameraIntrinsics& camera, int stride, int max_points) {
+  constexpr int kStep = 4;
   std::vector<FramePoint> points;
-  for (int v = stride; v + 1 < depth.rows; v += stride) {
-    for (int u = stride; u + 1 < depth.cols; u += stride) {
-      const float d = depth.at<float>(v, u), l = depth.at<float>(v, u - 1), r = depth.at<float>(v, u + 1),
-                  up = depth.at<float>(v - 1, u), down = depth.at<float>(v + 1, u);
+  for (int v = kStep; v + kStep < depth.rows; v += stride) {
+    for (int u = kStep; u + kStep < depth.cols; u += stride) {
+      const float d = depth.at<float>(v, u), l = depth.at<float>(v, u - kStep), r = depth.at<float>(v, u + kStep),
+                  up = depth.at<float>(v - kStep, u), down = depth.at<float>(v + kStep, u);
       if (d <= 0 || l <= 0 || r <= 0 || up <= 0 || down <= 0) continue;
-      const Eigen::Vector3d dx = Unproject(camera, u + 1, v, r) - Unproject(camera, u - 1, v, l);
-      const Eigen::Vector3d dy = Unproject(camera, u, v + 1, down) - Unproject(camera, u, v - 1, up);
+      const float jump = 0.05f * d;  // a neighbour across a depth edge would tilt the normal
+      if (std::abs(l - d) > jump || std::abs(r - d) > jump || std::abs(up - d) > jump || std::abs(down - d) > jump) continue;
+      const Eigen::Vector3d dx = Unproject(camera, u + kStep, v, r) - Unproject(camera, u - kStep, v, l);
+      const Eigen::Vector3d dy = Unproject(camera, u, v + kStep, down) - Unproject(camera, u, v - kStep, up);
       Eigen::Vector3d n = dy.cross(dx);
       if (n.norm() < 1e-12) continue;
       n.normalize();
@@ -92,11 +96,14 @@ struct Correspondence {
   Eigen::Vector3d x, m, n;  // world
 };
 
+/// Projective data association; `overlap` counts the points that land on the model at all.
 std::vector<Correspondence> Associate(const std::vector<FramePoint>& points, const Eigen::Isometry3d& T_world_camera,
                                       const RaycastView& model, const CameraIntrinsics& model_camera,
-                                      const Eigen::Isometry3d& T_world_model, double max_distance, double min_cos) {
+                                      const Eigen::Isometry3d& T_world_model, double max_distance, double min_cos,
+                                      int* overlap = nullptr) {
   const Eigen::Isometry3d T_model_world = T_world_model.inverse();
   std::vector<Correspondence> out;
+  if (overlap != nullptr) *overlap = 0;
   for (const FramePoint& point : points) {
     const Eigen::Vector3d x = T_world_camera * point.p, y = T_model_world * x;
     if (y.z() <= 0) continue;
@@ -105,6 +112,7 @@ std::vector<Correspondence> Associate(const std::vector<FramePoint>& points, con
     if (u < 0 || v < 0 || u >= model_camera.width || v >= model_camera.height) continue;
     const float d = model.depth_m.at<float>(v, u);
     if (d <= 0) continue;
+    if (overlap != nullptr) ++*overlap;
     const cv::Vec3f nm = model.normals_camera.at<cv::Vec3f>(v, u);
     const Eigen::Vector3d m = T_world_model * Unproject(model_camera, u, v, d);
     const Eigen::Vector3d n = T_world_model.linear() * Eigen::Vector3d(nm[0], nm[1], nm[2]);
@@ -181,7 +189,9 @@ Alignment AlignToModel(const RgbdFrame& frame, const CameraIntrinsics& camera, c
       if (correction.translation().norm() < 1e-5 && Eigen::AngleAxisd(correction.linear()).angle() < 1e-5) break;
     }
   }
-  pairs = Associate(points, result.T_world_camera, model, model_camera, T_world_model, config.max_distance_m, min_cos);
+  int overlap = 0;
+  pairs = Associate(points, result.T_world_camera, model, model_camera, T_world_model, config.max_distance_m, min_cos,
+                    &overlap);
   double sum = 0;
   int inliers = 0;
   for (const auto& pair : pairs) {
@@ -191,7 +201,8 @@ Alignment AlignToModel(const RgbdFrame& frame, const CameraIntrinsics& camera, c
     ++inliers;
   }
   result.correspondences = inliers;
-  result.inlier_fraction = points.empty() ? 0 : static_cast<double>(inliers) / points.size();
+  // Of the points the model covers: early in a scan the model covers only part of the view.
+  result.inlier_fraction = overlap == 0 ? 0 : static_cast<double>(inliers) / overlap;
   result.rms_m = inliers > 0 ? std::sqrt(sum / inliers) : 0;
   result.ok = inliers >= 20 && result.inlier_fraction >= config.min_inlier_fraction && result.rms_m <= config.max_rms_m;
   return result;

@@ -20,11 +20,11 @@ struct IcpConfig {
   float max_distance_m = 0.03f;       ///< a correspondence farther apart than this is dropped (at the finest level)
   float max_normal_angle_deg = 35;    ///< ... or whose normals differ by more
   float huber_m = 0.004f;             ///< scale of the Huber loss on point-to-plane distances
-  double min_inlier_fraction = 0.25;  ///< of the frame's usable points; below it the frame failed to align
+  double min_inlier_fraction = 0.3;   /// of the frame's points that land on the model; below it the frame failed
   double max_rms_m = 0.006;           ///< RMS point-to-plane residual above which the frame failed to align
   int max_points = 6000;              ///< per level, spread evenly over the frame
-  double prior_sigma_m = 0.001;       ///< uncertainty of the initial (predicted) pose per frame; 0: no prior
-  double prior_sigma_deg = 0.1;
+  double prior_sigma_m = 0.0005;      ///< uncertainty of the initial (predicted) pose per frame; 0: no prior
+  double prior_sigma_deg = 0.05;
   double point_sigma_m = 0.0015;      ///< noise of one point-to-plane distance, which weighs the prior against them
 
   void Validate() const;
@@ -35,7 +35,7 @@ struct Alignment {
   bool ok = false;
   Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
   double rms_m = 0;               ///< RMS point-to-plane distance of the inliers at the finest level
-  double inlier_fraction = 0;     ///< inliers / usable frame points at the finest level
+  double inlier_fraction = 0;     ///< inliers / frame points landing on the model, at the finest level
   int correspondences = 0;
 };
 
