@@ -1,8 +1,9 @@
 #include "reconstruct/MarchingCubes.hpp"
 
+#include "reconstruct/internal/Parallel.hpp"
+
 #include <array>
 #include <cmath>
-#include <thread>
 
 namespace keyshape::reconstruct {
 namespace {
@@ -106,15 +107,6 @@ struct EdgeVertices {
   std::vector<std::array<uint8_t, 3>> colors;
 };
 
-template <typename Body>
-void ParallelBlocks(int n, int threads, const Body& body) {
-  threads = std::max(1, std::min(threads, n));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back([&, t] { body(t, n * t / threads, n * (t + 1) / threads); });
-  body(0, 0, n / threads);
-  for (auto& thread : pool) thread.join();
-}
-
 const Voxel* VoxelIn(const TsdfVolume& volume, const std::array<int, 8>& slots, const Eigen::Vector3i& local) {
   const int slot = (local.x() >> 3) | ((local.y() >> 3) << 1) | ((local.z() >> 3) << 2);
   if (slots[slot] < 0) return nullptr;
@@ -152,10 +144,10 @@ EdgeVertices BlockEdgeVertices(const TsdfVolume& volume, const Block& block, con
 TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) {
   const auto& blocks = volume.blocks();
   const int n = static_cast<int>(blocks.size());
-  const int threads = config.threads > 0 ? config.threads : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int threads = internal::ThreadCount(config.threads);
   std::vector<std::array<int, 8>> slots(n);
   std::vector<EdgeVertices> edges(n);
-  ParallelBlocks(n, threads, [&](int, int begin, int end) {
+  internal::ParallelFor(n, threads, [&](int, int begin, int end) {
     for (int b = begin; b < end; ++b) {
       slots[b] = NeighbourSlots(volume, blocks[b]);
       edges[b] = BlockEdgeVertices(volume, blocks[b], slots[b], config.min_weight);
@@ -171,7 +163,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
     std::copy(edges[b].colors.begin(), edges[b].colors.end(), mesh.vertex_colors.begin() + offset[b]);
   }
   std::vector<std::vector<Eigen::Vector3i>> triangles(threads);
-  ParallelBlocks(n, threads, [&](int thread, int begin, int end) {
+  internal::ParallelFor(n, threads, [&](int thread, int begin, int end) {
     for (int b = begin; b < end; ++b) {
       for (int i = 0; i < kBlockVoxels; ++i) {
         const Eigen::Vector3i local(i & 7, (i >> 3) & 7, i >> 6);

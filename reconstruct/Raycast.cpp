@@ -1,10 +1,10 @@
 // Trilinear lookup and ray casting of a TsdfVolume.
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "datasets/Error.hpp"
 #include "reconstruct/TsdfVolume.hpp"
+#include "reconstruct/internal/Parallel.hpp"
 
 namespace keyshape::reconstruct {
 namespace {
@@ -122,8 +122,7 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
                    cv::Mat(camera.height, camera.width, CV_8UC3, cv::Scalar(0, 0, 0))};
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f origin = T_world_camera.translation().cast<float>();
-  const int threads = std::max(1, config_.threads > 0 ? config_.threads : static_cast<int>(std::thread::hardware_concurrency()));
-  auto rows = [&](int first, int last) {
+  internal::ParallelFor(camera.height, internal::ThreadCount(config_.threads), [&](int, int first, int last) {
     CachedLookup lookup(*this);
     for (int v = first; v < last; ++v) {
       for (int u = 0; u < camera.width; ++u) {
@@ -140,11 +139,7 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
                       static_cast<uint8_t>(hit.rgb[0] + 0.5f));
       }
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(rows, camera.height * t / threads, camera.height * (t + 1) / threads);
-  rows(0, camera.height / threads);
-  for (auto& thread : pool) thread.join();
+  });
   return view;
 }
 

@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <thread>
 
 #include "datasets/Error.hpp"
+#include "reconstruct/internal/Parallel.hpp"
 
 namespace keyshape::reconstruct {
 namespace fs = std::filesystem;
@@ -26,20 +26,6 @@ BlockIndex KeyBlock(uint64_t key) {
   return {field(0), field(21), field(42)};
 }
 constexpr float kWeightScale = 256.f;
-
-int Threads(int requested) {
-  return requested > 0 ? requested : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-}
-
-/// Runs body(begin, end) over [0, n) split in contiguous chunks, one per thread.
-template <typename Body>
-void ParallelFor(int n, int threads, const Body& body) {
-  threads = std::max(1, std::min(threads, n));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back([&, t] { body(n * t / threads, n * (t + 1) / threads); });
-  body(0, n / threads);
-  for (auto& thread : pool) thread.join();
-}
 
 /// Depth with unusable readings zeroed: out of range, or on a discontinuity (a 4-neighbour jumps by more than
 /// edge_jump of the depth), where a reading mixes foreground and background.
@@ -143,7 +129,7 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
                                               frame.color_bgr.size() == frame.depth_m.size()));
   KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
   const cv::Mat depth = UsableDepth(frame.depth_m, config_);
-  const int threads = Threads(config_.threads);
+  const int threads = internal::ThreadCount(config_.threads);
   const float block_m = config_.voxel_size_m * kBlockSide, trunc = config_.truncation_m;
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f t = T_world_camera.translation().cast<float>();
@@ -151,7 +137,7 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   // 1. Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
   //    5 mm voxels, so none is missed), deduplicated per thread, then looked up and allocated serially.
   std::vector<std::vector<uint64_t>> keys(threads);
-  ParallelFor(threads, threads, [&](int begin, int end) {
+  internal::ParallelFor(threads, threads, [&](int, int begin, int end) {
     for (int part = begin; part < end; ++part) {
       for (int v = part * depth.rows / threads; v < (part + 1) * depth.rows / threads; v += kAllocationStride) {
         const float* row = depth.ptr<float>(v);
@@ -190,7 +176,7 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   const float vs = config_.voxel_size_m, fx = static_cast<float>(camera.fx_px), fy = static_cast<float>(camera.fy_px),
               cx = static_cast<float>(camera.cx_px), cy = static_cast<float>(camera.cy_px);
   const bool colour = !frame.color_bgr.empty();
-  ParallelFor(static_cast<int>(active.size()), threads, [&](int begin, int end) {
+  internal::ParallelFor(static_cast<int>(active.size()), threads, [&](int, int begin, int end) {
     for (int a = begin; a < end; ++a) {
       Block& block = blocks_[active[a]];
       const Eigen::Vector3f origin = (block.index * kBlockSide).cast<float>() * vs + Eigen::Vector3f::Constant(0.5f * vs);
