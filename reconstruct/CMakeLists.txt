@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(keyshape_reconstruct
   Icp.cpp
   MarchingCubes.cpp
+  PoseGraph.cpp
   Raycast.cpp
   Reconstruct.cpp
   TsdfFile.cpp

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Pose.hpp"
+#include "reconstruct/PoseGraph.hpp"
 
 namespace keyshape::reconstruct {
 namespace fs = std::filesystem;
@@ -47,12 +49,61 @@ RgbdFrame Prepared(const ScanReader& scan, int index, const TsdfConfig& tsdf) {
   return frame;
 }
 
+/// Pairs of frames far apart in the scan whose cameras see the same place, most distant in the scan first.
+std::vector<std::pair<int, int>> LoopCandidates(const std::vector<Eigen::Isometry3d>& poses, const ReconstructConfig& c) {
+  std::vector<std::pair<int, int>> pairs;
+  const int n = static_cast<int>(poses.size());
+  for (int gap = n - 1; gap >= c.loop_min_gap; --gap) {
+    for (int i = 0; i + gap < n; ++i) {
+      const Eigen::Isometry3d& a = poses[i];
+      const Eigen::Isometry3d& b = poses[i + gap];
+      const double angle = std::acos(std::clamp(a.linear().col(2).dot(b.linear().col(2)), -1.0, 1.0)) * 180 / std::numbers::pi;
+      if ((a.translation() - b.translation()).norm() < c.loop_max_distance_m && angle < c.loop_max_angle_deg) {
+        pairs.emplace_back(i, i + gap);
+      }
+    }
+  }
+  // Spread the chosen pairs over the scan rather than taking many neighbours of one long gap.
+  std::vector<std::pair<int, int>> chosen;
+  const size_t stride = std::max<size_t>(1, pairs.size() / std::max(1, c.max_loops));
+  for (size_t k = 0; k < pairs.size() && static_cast<int>(chosen.size()) < c.max_loops; k += stride) chosen.push_back(pairs[k]);
+  return chosen;
+}
+
+/// The pose graph of --refine full: tracking's relative poses between neighbours, loop closures from aligning
+/// frame j to a model of frame i alone; returns the optimised poses.
+std::vector<Eigen::Isometry3d> CloseLoops(const ScanReader& scan, const ReconstructConfig& config,
+                                          const std::vector<Eigen::Isometry3d>& poses, Reconstruction& result) {
+  const CameraIntrinsics camera = scan.info().camera.Undistorted();
+  const CameraIntrinsics model_camera = Downscaled(camera, config.model_downscale);
+  std::vector<PoseEdge> edges;
+  for (size_t i = 0; i + 1 < poses.size(); ++i) {
+    edges.push_back({static_cast<int>(i), static_cast<int>(i + 1), poses[i].inverse() * poses[i + 1], 0.0005, 0.001});
+  }
+  IcpConfig icp = config.icp;
+  icp.prior_sigma_m = 0;  // the pose graph weighs the arm's motion through the sequential edges
+  const auto candidates = LoopCandidates(poses, config);
+  result.loop_candidates = static_cast<int>(candidates.size());
+  for (const auto& [i, j] : candidates) {
+    TsdfVolume single(config.tsdf);
+    single.Integrate(Prepared(scan, i, config.tsdf), camera, poses[i]);
+    const RaycastView model = single.Raycast(model_camera, poses[j]);
+    const Alignment a = AlignToModel(Prepared(scan, j, config.tsdf), camera, model, model_camera, poses[j], poses[j], icp);
+    if (!a.ok || a.inlier_fraction < 0.5) continue;
+    edges.push_back({i, j, poses[i].inverse() * a.T_world_camera, 0.001, 0.002});
+    ++result.loop_edges;
+  }
+  return OptimizePoseGraph(poses, edges).poses;
+}
+
 }  // namespace
 
 void ReconstructConfig::Validate() const {
   tsdf.Validate();
   icp.Validate();
-  KS_THROW_UNLESS(refine == "none" || refine == "icp", "refine must be none or icp", refine);
+  KS_THROW_UNLESS(refine == "none" || refine == "icp" || refine == "full", "refine must be none, icp or full", refine);
+  KS_THROW_UNLESS(loop_min_gap >= 2 && loop_max_distance_m > 0 && loop_max_angle_deg > 0 && max_loops >= 0,
+                  loop_min_gap, loop_max_distance_m, loop_max_angle_deg, max_loops);
   KS_THROW_UNLESS(model_downscale >= 1 && model_downscale <= 8, model_downscale);
   KS_THROW_UNLESS(max_failed_fraction >= 0 && max_failed_fraction <= 1, max_failed_fraction);
 }
@@ -71,7 +122,7 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
     report.index = i;
     // The first frame anchors the map; later ones start from the last refined pose moved as the arm moved.
     Eigen::Isometry3d pose = i == 0 ? reported[0] : result.poses.back() * reported[i - 1].inverse() * reported[i];
-    if (config.refine == "icp" && i > 0) {
+    if (config.refine != "none" && i > 0) {
       const auto track = std::chrono::steady_clock::now();
       const RaycastView model = result.volume.Raycast(model_camera, pose);
       const Alignment alignment = AlignToModel(frame, camera, model, model_camera, pose, pose, config.icp);
@@ -102,6 +153,17 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
   if (failed > config.max_failed_fraction * scan.size()) {
     throw InputError(scan.path(), std::to_string(failed) + " of " + std::to_string(scan.size()) +
                                       " frames failed to align to the model (poses too far off, or too little geometry)");
+  }
+  if (config.refine == "full") {
+    const auto graph = std::chrono::steady_clock::now();
+    result.poses = CloseLoops(scan, config, result.poses, result);
+    result.graph_s = Seconds(graph);
+    const auto integrate = std::chrono::steady_clock::now();
+    result.volume = TsdfVolume(config.tsdf);
+    for (int i = 0; i < scan.size(); ++i) {
+      if (result.frames[i].aligned) result.volume.Integrate(Prepared(scan, i, config.tsdf), camera, result.poses[i]);
+    }
+    result.integrate_s += Seconds(integrate);
   }
   const auto meshing = std::chrono::steady_clock::now();
   result.mesh = ExtractMesh(result.volume, config.meshing);
@@ -136,7 +198,9 @@ void WriteReconstruction(const fs::path& scan, const Reconstruction& result, con
       {"max_depth_m", config.tsdf.max_depth_m},
       {"frames", frames},
       {"failed_frames", failed},
-      {"timings_s", {{"integrate", result.integrate_s}, {"track", result.track_s}, {"mesh", result.mesh_s}}},
+      {"timings_s", {{"integrate", result.integrate_s}, {"track", result.track_s}, {"pose_graph", result.graph_s},
+                     {"mesh", result.mesh_s}}},
+      {"loop_closures", {{"candidates", result.loop_candidates}, {"accepted", result.loop_edges}}},
       {"blocks", result.volume.blocks().size()},
       {"voxels", result.volume.VoxelCount()},
       {"bytes_per_voxel", result.volume.BytesPerVoxel()},

@@ -16,11 +16,16 @@ namespace keyshape::reconstruct {
 
 struct ReconstructConfig {
   TsdfConfig tsdf;
-  std::string refine = "icp";  ///< none: fuse at the scan's poses; icp: align every frame to the model first
+  std::string refine = "icp";  ///< none: fuse at the scan's poses; icp: align every frame to the model first;
+                               ///< full: icp, then a pose graph with loop closures, then fuse again
   IcpConfig icp;
   MeshingConfig meshing;
   int model_downscale = 2;           ///< the model is ray cast for tracking at 1/this of the image size
   double max_failed_fraction = 0.5;  ///< more frames than this failing to align fails the scan
+  int loop_min_gap = 8;              ///< full: frames at least this far apart in the scan are loop candidates ...
+  double loop_max_distance_m = 0.45; ///< ... when their cameras are this close
+  double loop_max_angle_deg = 60;    ///< ... and look this much alike
+  int max_loops = 60;
 
   void Validate() const;
 };
@@ -41,7 +46,8 @@ struct Reconstruction {
   std::vector<FrameReport> frames;
   TsdfVolume volume;
   TriangleMesh mesh;
-  double integrate_s = 0, track_s = 0, mesh_s = 0;
+  double integrate_s = 0, track_s = 0, mesh_s = 0, graph_s = 0;
+  int loop_candidates = 0, loop_edges = 0;  ///< full: pairs tried, and those aligned and added to the graph
 };
 
 /// Reconstructs the scan. Throws InputError naming the scan when more than max_failed_fraction of its frames fail

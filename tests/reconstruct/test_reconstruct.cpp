@@ -13,6 +13,7 @@
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/Rasterizer.hpp"
+#include "reconstruct/PoseGraph.hpp"
 #include "reconstruct/Reconstruct.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/sim/Simulate.hpp"
@@ -199,6 +200,49 @@ TEST(Reconstruct, TrajectoryErrorIgnoresARigidOffset) {
   EXPECT_NEAR(error.mean_rotation_deg, 0, 1e-6);
   moved[5].translation().x() += 0.02;
   EXPECT_NEAR(CompareTrajectories(moved, truth).ate_rmse_m, 0.02 / std::sqrt(20.0), 2e-3);
+}
+
+}  // namespace
+}  // namespace keyshape::reconstruct
+
+namespace keyshape::reconstruct {
+namespace {
+
+TEST(PoseGraph, ALoopClosureRemovesTheDriftOfNoisyOdometry) {
+  sim::Rng rng(3);
+  std::vector<Eigen::Isometry3d> truth;
+  for (int i = 0; i < 30; ++i) {
+    Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+    const double a = 2 * std::numbers::pi * i / 30;
+    pose.linear() = Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    pose.translation() = 0.5 * Eigen::Vector3d(std::cos(a), std::sin(a), 0.1);
+    truth.push_back(pose);
+  }
+  std::vector<PoseEdge> edges;
+  std::vector<Eigen::Isometry3d> chained{truth[0]};
+  for (int i = 0; i + 1 < 30; ++i) {
+    Eigen::Isometry3d noise = Eigen::Isometry3d::Identity();
+    noise.linear() = Eigen::AngleAxisd(0.004 * rng.Normal(), Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized())
+                         .toRotationMatrix();
+    noise.translation() = 0.002 * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+    const Eigen::Isometry3d measured = truth[i].inverse() * truth[i + 1] * noise;
+    edges.push_back({i, i + 1, measured, 0.002, 0.004});
+    chained.push_back(chained.back() * measured);
+  }
+  for (const int i : {5, 10, 15, 20, 25, 29}) edges.push_back({0, i, truth[0].inverse() * truth[i], 0.0002, 0.0004});
+  const PoseGraphResult result = OptimizePoseGraph(chained, edges);
+  ASSERT_EQ(result.poses.size(), 30u);
+  EXPECT_LT(result.final_cost, result.initial_cost);
+  EXPECT_TRUE(result.poses[0].isApprox(truth[0], 1e-12));  // the first pose is held
+  double before = 0, after = 0;  // RMS position errors
+  for (int i = 0; i < 30; ++i) {
+    before += (chained[i].translation() - truth[i].translation()).squaredNorm() / 30;
+    after += (result.poses[i].translation() - truth[i].translation()).squaredNorm() / 30;
+  }
+  before = std::sqrt(before), after = std::sqrt(after);
+  EXPECT_GT(before, 0.005);
+  EXPECT_LT(after, before / 3) << before;
+  EXPECT_THROW(OptimizePoseGraph(chained, {{0, 40, Eigen::Isometry3d::Identity()}}), std::invalid_argument);
 }
 
 }  // namespace

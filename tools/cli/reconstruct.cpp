@@ -49,8 +49,10 @@ void AddReconstructCommand(CLI::App& app) {
   sub->add_option("--max-depth", c.tsdf.max_depth_m, "Ignore depth beyond this many metres")
       ->check(kPositive)
       ->capture_default_str();
-  sub->add_option("--refine", c.refine, "Pose refinement: none (fuse at the scan's poses) or icp (frame-to-model)")
-      ->check(CLI::IsMember({"none", "icp"}))
+  sub->add_option("--refine", c.refine,
+                  "Pose refinement: none (fuse at the scan's poses), icp (frame-to-model), full (icp, then a pose graph "
+                  "with loop closures)")
+      ->check(CLI::IsMember({"none", "icp", "full"}))
       ->capture_default_str();
   sub->add_option("--motion-sigma-mm", flags->motion_sigma_mm,
                   "How far the scan's poses may be off per frame, mm: the prior ICP keeps where geometry is "
