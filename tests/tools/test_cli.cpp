@@ -61,7 +61,7 @@ TEST(Cli, BadUsageExitsTwo) {
         "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag", "simulate --category cup --out x",
         "simulate --frames 0 --out x", "simulate --noise lidar --out x", "simulate", "simulate --category mesh:a.obj --sheet x.png",
         "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj", "reconstruct",
-        "reconstruct s --refine full", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002"}) {
+        "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
