@@ -55,7 +55,8 @@ void TsdfVolume::Save(const std::filesystem::path& path) const {
   }
   Put(out, static_cast<uint64_t>(blocks_.size()));
   out.reserve(out.size() + blocks_.size() * (12 + sizeof(Block::voxels)));
-  for (const Block& block : blocks_) {
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    const Block& block = blocks_[b];
     for (int k = 0; k < 3; ++k) Put(out, static_cast<int32_t>(block.index[k]));
     out.append(reinterpret_cast<const char*>(block.voxels), sizeof(block.voxels));
   }

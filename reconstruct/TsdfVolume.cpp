@@ -94,10 +94,7 @@ TsdfVolume::TsdfVolume(const TsdfConfig& config) : config_(config) { config_.Val
 
 int TsdfVolume::AllocateBlock(const BlockIndex& index) {
   const auto [it, inserted] = lookup_.try_emplace(BlockKey(index), static_cast<int32_t>(blocks_.size()));
-  if (inserted) {
-    blocks_.emplace_back();
-    blocks_.back().index = index;
-  }
+  if (inserted) blocks_.Append().index = index;
   return it->second;
 }
 
@@ -116,7 +113,7 @@ double TsdfVolume::BytesPerVoxel() const {
   // A hash node holds key, value and next pointer; each bucket a pointer.
   const double table = lookup_.size() * (sizeof(uint64_t) + sizeof(int32_t) + 2 * sizeof(void*)) +
                        lookup_.bucket_count() * sizeof(void*);
-  return (blocks_.size() * sizeof(Block) + table) / static_cast<double>(VoxelCount());
+  return (blocks_.AllocatedBytes() + table) / static_cast<double>(VoxelCount());
 }
 
 void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camera,

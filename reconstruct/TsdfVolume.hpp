@@ -4,7 +4,7 @@
 /// and a versioned binary file.
 
 #include <cstdint>
-#include <deque>
+#include <memory>
 #include <filesystem>
 #include <optional>
 #include <unordered_map>
@@ -52,6 +52,27 @@ struct Block {
   Voxel voxels[kBlockVoxels];  ///< x fastest, then y, then z
 };
 
+/// Blocks in slabs of 32 (128 KB): one allocation per slab instead of per block, blocks never move, and at most
+/// 31 blocks of slack (a vector's doubling would hold up to as many as it uses).
+class BlockStore {
+ public:
+  size_t size() const { return size_; }
+  bool empty() const { return size_ == 0; }
+  Block& operator[](size_t i) { return slabs_[i / kSlab][i % kSlab]; }
+  const Block& operator[](size_t i) const { return slabs_[i / kSlab][i % kSlab]; }
+  /// Appends a zeroed block.
+  Block& Append() {
+    if (size_ % kSlab == 0) slabs_.emplace_back(new Block[kSlab]);
+    return (*this)[size_++];
+  }
+  size_t AllocatedBytes() const { return slabs_.size() * kSlab * sizeof(Block); }
+
+ private:
+  static constexpr size_t kSlab = 32;
+  std::vector<std::unique_ptr<Block[]>> slabs_;
+  size_t size_ = 0;
+};
+
 /// Images ray cast from the volume; 0 where the ray met no surface.
 struct RaycastView {
   cv::Mat depth_m;         ///< CV_32FC1
@@ -74,8 +95,8 @@ class TsdfVolume {
   std::optional<float> Sdf(const Eigen::Vector3f& point_world) const;
 
   const TsdfConfig& config() const { return config_; }
-  /// Allocated blocks; a deque, so that blocks never move and no doubling slack is held.
-  const std::deque<Block>& blocks() const { return blocks_; }
+  /// Allocated blocks, in allocation order.
+  const BlockStore& blocks() const { return blocks_; }
   /// The block at `index`, or nullptr.
   const Block* FindBlock(const BlockIndex& index) const;
   /// Position of the block at `index` in blocks(), or -1.
@@ -96,7 +117,7 @@ class TsdfVolume {
   int AllocateBlock(const BlockIndex& index);
 
   TsdfConfig config_;
-  std::deque<Block> blocks_;
+  BlockStore blocks_;
   std::unordered_map<uint64_t, int32_t> lookup_;
 };
 

@@ -120,7 +120,7 @@ TEST(Tsdf, SdfChangesSignAtTheSurface) {
     previous = *sdf;
   }
   EXPECT_FALSE(volume.Sdf(Eigen::Vector3f(5, 5, 5)).has_value());
-  EXPECT_LE(volume.BytesPerVoxel(), 8.5);
+  EXPECT_LE(volume.BytesPerVoxel(), 9.0);
 }
 
 TEST(Tsdf, FileRoundTripAndBadFiles) {
