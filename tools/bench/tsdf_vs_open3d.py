@@ -93,16 +93,13 @@ def surface_error(mesh_path, truth_path):
     """Mean distance (m) from mesh vertices within 1 cm of the true object (and above the table) to its surface."""
     import open3d as o3d
     truth = o3d.io.read_triangle_mesh(truth_path)
-    samples = np.asarray(truth.sample_points_uniformly(400000).points)
-    tree = o3d.geometry.KDTreeFlann(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(samples)))
+    truth_points = truth.sample_points_uniformly(400000)
+    samples = np.asarray(truth_points.points)
     vertices = np.asarray(o3d.io.read_triangle_mesh(mesh_path).vertices)
     low, high = samples.min(0) - 0.01, samples.max(0) + 0.01
     near = vertices[np.all((vertices > low) & (vertices < high), axis=1) & (vertices[:, 2] > 0.003)]
-    distances = []
-    for v in near:
-        _, _, d2 = tree.search_knn_vector_3d(v, 1)
-        distances.append(np.sqrt(d2[0]))
-    distances = np.array(distances)
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(near))
+    distances = np.asarray(cloud.compute_point_cloud_distance(truth_points))
     distances = distances[distances < 0.01]  # vertices of distractors or the table near the box are not the object
     return float(distances.mean()) if len(distances) else float("nan")
 
