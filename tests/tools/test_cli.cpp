@@ -186,6 +186,14 @@ std::vector<BadInput> BadInputs() {
        "cam.yaml: file not found", ""},
       {"rgb.txt with a broken line", [](auto& tum, auto&) { test::WriteText(tum / "rgb.txt", "# x\nabc rgb/1.png\n"); },
        kImport, "rgb.txt: line 2: expected \"timestamp filename\"", ""},
+      {"reconstruct: truncated depth PNG", [](auto&, auto& scan) {
+         const std::string png = test::ReadText(DepthPath(scan, 0));
+         test::WriteText(DepthPath(scan, 0), png.substr(0, png.size() / 2)); }, "reconstruct SCAN --refine none",
+       "000000.png (frame 0): corrupt PNG", "(frame 0)"},
+      {"reconstruct: poses file with a NaN", [](auto&, auto& scan) {
+         std::string poses = test::ReadText(scan / "poses.txt");
+         poses.replace(poses.find(' '), 1, " nan ");
+         test::WriteText(scan / "poses.txt", poses); }, "reconstruct SCAN", "poses.txt", ""},
       {"simulate: mesh file missing", [](const fs::path&, const fs::path&) {},
        "simulate --category mesh:TUM/mug.obj --frames 1 --out OUT", "mug.obj: mesh file not found", ""},
       {"simulate: not a mesh", [](const fs::path&, const fs::path&) {},
