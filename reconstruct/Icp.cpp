@@ -28,8 +28,8 @@ struct PointToPlane {
 };
 
 /// The arm's motion as a measurement: the corrected camera pose C * T_current against the pose predicted from the
-/// kinematics, in the predicted camera's frame, scaled by the prediction's uncertainty. Geometry and colour outweigh
-/// it wherever they constrain the pose; it holds the directions they leave free.
+/// kinematics, in the predicted camera's frame, scaled by the prediction's uncertainty. Geometry outweighs it
+/// wherever it constrains the pose; the prior holds the directions it leaves free.
 struct MotionPrior {
   Eigen::Matrix3d R_current, R_predicted;
   Eigen::Vector3d c_current, c_predicted;
@@ -58,10 +58,6 @@ struct FramePoint {
   Eigen::Vector3d p, n;
 };
 
-Eigen::Vector3d Unproject(const CameraIntrinsics& c, double u, double v, double depth) {
-  return {(u - c.cx_px) / c.fx_px * depth, (v - c.cy_px) / c.fy_px * depth, depth};
-}
-
 /// Points at every `stride`-th pixel with a normal from the depth 4 pixels away on each side (adjacent pixels are too
 /// close: Kinect noise at 1 m is as large as their spacing), at most `max_points`.
 std::vector<FramePoint> FramePoints(const cv::Mat& depth, const CameraIntrinsics& camera, int stride, int max_points) {
@@ -74,12 +70,12 @@ std::vector<FramePoint> FramePoints(const cv::Mat& depth, const CameraIntrinsics
       if (d <= 0 || l <= 0 || r <= 0 || up <= 0 || down <= 0) continue;
       const float jump = 0.05f * d;  // a neighbour across a depth edge would tilt the normal
       if (std::abs(l - d) > jump || std::abs(r - d) > jump || std::abs(up - d) > jump || std::abs(down - d) > jump) continue;
-      const Eigen::Vector3d dx = Unproject(camera, u + kStep, v, r) - Unproject(camera, u - kStep, v, l);
-      const Eigen::Vector3d dy = Unproject(camera, u, v + kStep, down) - Unproject(camera, u, v - kStep, up);
+      const Eigen::Vector3d dx = camera.Unproject({u + kStep, v}, r) - camera.Unproject({u - kStep, v}, l);
+      const Eigen::Vector3d dy = camera.Unproject({u, v + kStep}, down) - camera.Unproject({u, v - kStep}, up);
       Eigen::Vector3d n = dy.cross(dx);
       if (n.norm() < 1e-12) continue;
       n.normalize();
-      const Eigen::Vector3d p = Unproject(camera, u, v, d);
+      const Eigen::Vector3d p = camera.Unproject({u, v}, d);
       if (n.dot(p) > 0) n = -n;
       points.push_back({p, n});
     }
@@ -114,7 +110,7 @@ std::vector<Correspondence> Associate(const std::vector<FramePoint>& points, con
     if (d <= 0) continue;
     if (overlap != nullptr) ++*overlap;
     const cv::Vec3f nm = model.normals_camera.at<cv::Vec3f>(v, u);
-    const Eigen::Vector3d m = T_world_model * Unproject(model_camera, u, v, d);
+    const Eigen::Vector3d m = T_world_model * model_camera.Unproject({u, v}, d);
     const Eigen::Vector3d n = T_world_model.linear() * Eigen::Vector3d(nm[0], nm[1], nm[2]);
     if ((x - m).norm() > max_distance || n.dot(T_world_camera.linear() * point.n) < min_cos) continue;
     out.push_back({x, m, n});
@@ -124,10 +120,14 @@ std::vector<Correspondence> Associate(const std::vector<FramePoint>& points, con
 
 /// One solve of the correction for fixed correspondences and the motion prior; returns it as a rigid transform
 /// applied on the left.
-Eigen::Isometry3d SolveCorrection(const std::vector<Correspondence>& pairs, const Eigen::Isometry3d& T_current, const Eigen::Isometry3d& T_predicted,
-                                  const IcpConfig& config) {
+Eigen::Isometry3d SolveCorrection(const std::vector<Correspondence>& pairs, const Eigen::Isometry3d& T_current,
+                                  const Eigen::Isometry3d& T_predicted, const IcpConfig& config) {
   double correction[6] = {0, 0, 0, 0, 0, 0};
-  ceres::Problem problem;
+  // One loss for all point residuals, owned here: a new one per residual was thousands of allocations per solve.
+  ceres::HuberLoss huber(config.huber_m);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
   if (config.prior_sigma_m > 0) {
     auto* prior = new MotionPrior{T_current.linear(), T_predicted.linear(), T_current.translation(),
                                   T_predicted.translation(), config.prior_sigma_m,
@@ -136,7 +136,7 @@ Eigen::Isometry3d SolveCorrection(const std::vector<Correspondence>& pairs, cons
   }
   for (const auto& pair : pairs) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PointToPlane, 1, 6>(new PointToPlane{pair.x, pair.m, pair.n}),
-                             new ceres::HuberLoss(config.huber_m), correction);
+                             &huber, correction);
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;

@@ -32,37 +32,43 @@ class CachedLookup {
   bool looked_up_ = false;
 };
 
-std::optional<float> Trilinear(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size,
-                               float truncation) {
+/// Calls visit(voxel, weight) for the 8 voxels around a world point with their trilinear weights; voxel may be null.
+template <typename Visit>
+void ForEachCorner(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size, const Visit& visit) {
   const Eigen::Vector3f g = point_world / voxel_size - Eigen::Vector3f::Constant(0.5f);
   const Eigen::Vector3i base = g.array().floor().cast<int>();
   const Eigen::Vector3f f = g - base.cast<float>();
-  float sdf = 0;
   for (int corner = 0; corner < 8; ++corner) {
     const Eigen::Vector3i offset(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
-    const Voxel* voxel = lookup.Find(base + offset);
-    if (voxel == nullptr || voxel->weight == 0) return std::nullopt;
     const float w = (offset.x() ? f.x() : 1 - f.x()) * (offset.y() ? f.y() : 1 - f.y()) * (offset.z() ? f.z() : 1 - f.z());
-    sdf += w * SdfOf(*voxel, truncation);
+    visit(lookup.Find(base + offset), w);
   }
+}
+
+std::optional<float> Trilinear(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size,
+                               float truncation) {
+  float sdf = 0;
+  bool observed = true;
+  ForEachCorner(lookup, point_world, voxel_size, [&](const Voxel* voxel, float w) {
+    if (voxel == nullptr || voxel->weight == 0) {
+      observed = false;
+    } else {
+      sdf += w * SdfOf(*voxel, truncation);
+    }
+  });
+  if (!observed) return std::nullopt;
   return sdf;
 }
 
 /// Trilinear colour (RGB) at a world point over the 8 voxels around it that carry colour.
 Eigen::Vector3f TrilinearColor(CachedLookup& lookup, const Eigen::Vector3f& point_world, float voxel_size) {
-  const Eigen::Vector3f g = point_world / voxel_size - Eigen::Vector3f::Constant(0.5f);
-  const Eigen::Vector3i base = g.array().floor().cast<int>();
-  const Eigen::Vector3f f = g - base.cast<float>();
   Eigen::Vector3f rgb = Eigen::Vector3f::Zero();
   float total = 0;
-  for (int corner = 0; corner < 8; ++corner) {
-    const Eigen::Vector3i offset(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
-    const Voxel* voxel = lookup.Find(base + offset);
-    if (voxel == nullptr || voxel->weight == 0 || (voxel->rgb[0] | voxel->rgb[1] | voxel->rgb[2]) == 0) continue;
-    const float w = (offset.x() ? f.x() : 1 - f.x()) * (offset.y() ? f.y() : 1 - f.y()) * (offset.z() ? f.z() : 1 - f.z());
+  ForEachCorner(lookup, point_world, voxel_size, [&](const Voxel* voxel, float w) {
+    if (voxel == nullptr || voxel->weight == 0 || (voxel->rgb[0] | voxel->rgb[1] | voxel->rgb[2]) == 0) return;
     rgb += w * Eigen::Vector3f(voxel->rgb[0], voxel->rgb[1], voxel->rgb[2]);
     total += w;
-  }
+  });
   return total > 0 ? Eigen::Vector3f(rgb / total) : rgb;
 }
 

@@ -11,6 +11,7 @@
 #include "reconstruct/MarchingCubes.hpp"
 #include "reconstruct/TsdfVolume.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tools/sim/Camera.hpp"
 
 namespace keyshape::reconstruct {
 namespace {
@@ -22,11 +23,7 @@ Eigen::Isometry3d LookAtCentre(double azimuth, double elevation, double distance
   const Eigen::Vector3d eye = kCentre + distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
                                                                    std::cos(elevation) * std::sin(azimuth),
                                                                    std::sin(elevation));
-  const Eigen::Vector3d z = (kCentre - eye).normalized(), x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() << x, z.cross(x), z;
-  T.translation() = eye;
-  return T;
+  return sim::LookAt(eye, kCentre);
 }
 
 /// The sphere fused from 40 exact views all round it.
