@@ -3,6 +3,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(keyshape_reconstruct
   Icp.cpp
+  Integrate.cpp
   MarchingCubes.cpp
   PoseGraph.cpp
   Raycast.cpp

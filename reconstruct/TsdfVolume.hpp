@@ -7,7 +7,7 @@
 #include <memory>
 #include <filesystem>
 #include <optional>
-#include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -52,24 +52,64 @@ struct Block {
   Voxel voxels[kBlockVoxels];  ///< x fastest, then y, then z
 };
 
-/// Blocks in slabs of 32 (128 KB): one allocation per slab instead of per block, blocks never move, and at most
-/// 31 blocks of slack (a vector's doubling would hold up to as many as it uses).
+/// Blocks in slabs of a sixteenth of the blocks already there, from 32 blocks up to one 2 MB huge page (510 blocks,
+/// madvised for transparent huge pages): one allocation and, where the kernel grants the huge page, one page fault
+/// per slab instead of one per block; at most 6.25% slack; blocks never move.
 class BlockStore {
  public:
-  size_t size() const { return size_; }
-  bool empty() const { return size_ == 0; }
-  Block& operator[](size_t i) { return slabs_[i / kSlab][i % kSlab]; }
-  const Block& operator[](size_t i) const { return slabs_[i / kSlab][i % kSlab]; }
+  BlockStore() = default;
+  BlockStore(BlockStore&&) = default;
+  BlockStore& operator=(BlockStore&&) = default;
+
+  size_t size() const { return blocks_.size(); }
+  bool empty() const { return blocks_.empty(); }
+  Block& operator[](size_t i) { return *blocks_[i]; }
+  const Block& operator[](size_t i) const { return *blocks_[i]; }
   /// Appends a zeroed block.
-  Block& Append() {
-    if (size_ % kSlab == 0) slabs_.emplace_back(new Block[kSlab]);
-    return (*this)[size_++];
-  }
-  size_t AllocatedBytes() const { return slabs_.size() * kSlab * sizeof(Block); }
+  Block& Append();
+  size_t AllocatedBytes() const { return allocated_bytes_ + blocks_.capacity() * sizeof(Block*); }
 
  private:
-  static constexpr size_t kSlab = 32;
-  std::vector<std::unique_ptr<Block[]>> slabs_;
+  struct SlabDeleter {
+    void operator()(Block* slab) const;
+  };
+  std::vector<std::unique_ptr<Block, SlabDeleter>> slabs_;
+  std::vector<Block*> blocks_;
+  size_t slab_capacity_ = 0, free_in_slab_ = 0;
+  size_t allocated_bytes_ = 0;
+};
+
+/// Block index key -> block number, open addressing with linear probing (voxel hashing's table), kept at most half
+/// full. Lookups may run on several threads while nothing inserts.
+class BlockTable {
+ public:
+  /// The number stored for `key`, or -1.
+  int Find(uint64_t key) const {
+    if (slots_.empty()) return -1;
+    for (size_t i = Hash(key) & mask_;; i = (i + 1) & mask_) {
+      if (slots_[i].key == key) return slots_[i].number;
+      if (slots_[i].number < 0) return -1;
+    }
+  }
+  /// Stores `number` for `key` unless the key is there; returns the stored number and whether it was inserted.
+  std::pair<int, bool> Insert(uint64_t key, int number);
+  size_t size() const { return size_; }
+  size_t AllocatedBytes() const { return slots_.capacity() * sizeof(Slot); }
+
+ private:
+  struct Slot {
+    uint64_t key = 0;
+    int32_t number = -1;
+  };
+  static size_t Hash(uint64_t key) {  // splitmix64's finaliser
+    key = (key ^ (key >> 30)) * 0xbf58476d1ce4e5b9ull;
+    key = (key ^ (key >> 27)) * 0x94d049bb133111ebull;
+    return static_cast<size_t>(key ^ (key >> 31));
+  }
+  void Grow();
+
+  std::vector<Slot> slots_;
+  size_t mask_ = 0;
   size_t size_ = 0;
 };
 
@@ -118,7 +158,7 @@ class TsdfVolume {
 
   TsdfConfig config_;
   BlockStore blocks_;
-  std::unordered_map<uint64_t, int32_t> lookup_;
+  BlockTable lookup_;
 };
 
 /// Packs a block index into the hash key (21 bits per axis).

@@ -10,6 +10,7 @@
 #include "datasets/Rasterizer.hpp"
 #include "reconstruct/MarchingCubes.hpp"
 #include "reconstruct/TsdfVolume.hpp"
+#include "reconstruct/internal/Integrate.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/sim/Camera.hpp"
 
@@ -151,6 +152,52 @@ TEST(Tsdf, MarchingCubesTableIsConsistent) {
   EXPECT_EQ(MarchingCubesCase(1).size(), 1u);
   EXPECT_TRUE(MarchingCubesCase(0).empty());
   EXPECT_TRUE(MarchingCubesCase(255).empty());
+}
+
+// The AVX2 kernel is the scalar one eight voxels at a time: two coloured views fused into the same blocks by each
+// must agree voxel by voxel (up to one step of rounding where a pixel centre or a division lands differently).
+TEST(Tsdf, VectorKernelMatchesScalarKernel) {
+  if (internal::BestKernel() != internal::Kernel::kAvx2) GTEST_SKIP() << "this CPU has no AVX2: one kernel only";
+  TriangleMesh sphere = test::UvSphere(kCentre, kRadius, 128, 64);
+  sphere.vertex_colors.resize(sphere.vertices.size());
+  for (size_t i = 0; i < sphere.vertices.size(); ++i) {
+    sphere.vertex_colors[i] = {static_cast<uint8_t>(i * 7), static_cast<uint8_t>(i * 13), static_cast<uint8_t>(i)};
+  }
+  TsdfConfig config;
+  config.voxel_size_m = 0.004f;
+  config.truncation_m = 0.012f;
+  // Every block of a box around the sphere, so that voxels before, in and behind the band and outside the image
+  // are all met.
+  std::vector<Block> scalar, vector;
+  for (int z = -5; z <= 5; ++z) {
+    for (int y = -5; y <= 5; ++y) {
+      for (int x = -5; x <= 5; ++x) scalar.emplace_back().index = BlockIndex(x, y, z);
+    }
+  }
+  vector = scalar;
+  std::vector<Block*> a, b;
+  for (size_t i = 0; i < scalar.size(); ++i) a.push_back(&scalar[i]), b.push_back(&vector[i]);
+  const CameraIntrinsics camera = test::SmallCamera(160, 120);
+  for (const double azimuth : {0.3, 1.1}) {
+    const Eigen::Isometry3d pose = LookAtCentre(azimuth, 0.4, 0.35);
+    const RenderedView view = Render({{&sphere, 1}}, camera, pose, {.ambient = 1.0});
+    const internal::PreparedFrame frame = internal::PrepareFrame({view.color_bgr, view.depth_m}, camera, pose, config, 1);
+    internal::IntegrateBlocks(internal::Kernel::kScalar, frame, config, a.data(), 0, static_cast<int>(a.size()));
+    internal::IntegrateBlocks(internal::Kernel::kAvx2, frame, config, b.data(), 0, static_cast<int>(b.size()));
+  }
+  int observed = 0, differing = 0;
+  for (size_t i = 0; i < scalar.size(); ++i) {
+    for (int k = 0; k < kBlockVoxels; ++k) {
+      const Voxel &s = scalar[i].voxels[k], &v = vector[i].voxels[k];
+      observed += s.weight > 0;
+      const bool same = std::abs(s.tsdf - v.tsdf) <= 1 && std::abs(s.weight - v.weight) <= 1 &&
+                        std::abs(s.rgb[0] - v.rgb[0]) <= 1 && std::abs(s.rgb[1] - v.rgb[1]) <= 1 &&
+                        std::abs(s.rgb[2] - v.rgb[2]) <= 1;
+      differing += !same;
+    }
+  }
+  EXPECT_GT(observed, 20000);
+  EXPECT_LE(differing, observed / 1000) << "of " << observed;
 }
 
 TEST(Tsdf, ValidateAndBadFrames) {

@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: bench_tsdf SCAN VOXEL_M TRUNCATION_M MAX_DEPTH_M [MESH.ply]\n");
     return 2;
   }
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);  // as the keyshape binary does (tools/main.cpp)
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   const ScanReader scan(argv[1]);
   reconstruct::TsdfConfig config;
   config.voxel_size_m = std::stof(argv[2]);

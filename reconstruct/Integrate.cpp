@@ -1,0 +1,220 @@
+#include "reconstruct/internal/Integrate.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include "reconstruct/internal/Parallel.hpp"
+
+namespace keyshape::reconstruct::internal {
+namespace {
+
+constexpr float kTsdfScale = 32767.f;
+constexpr float kWeightScale = 256.f;
+
+/// Where a voxel's row starts in the camera frame, and the camera-frame step from one voxel to the next along x.
+struct RowGeometry {
+  Eigen::Vector3f origin_camera;
+  Eigen::Vector3f step_camera;
+};
+
+inline __attribute__((always_inline)) RowGeometry Row(const PreparedFrame& f, const Block& block, int y, int z, float voxel_size) {
+  const Eigen::Vector3f origin_world =
+      ((block.index * kBlockSide + Eigen::Vector3i(0, y, z)).cast<float>() + Eigen::Vector3f::Constant(0.5f)) *
+      voxel_size;
+  return {f.R_camera_world * origin_world + f.t_camera_world, f.R_camera_world.col(0) * voxel_size};
+}
+
+void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* const* blocks, int begin, int end) {
+  const float trunc = config.truncation_m, inv_trunc = 1.f / trunc;
+  const bool colour = !f.rgb.empty();
+  for (int a = begin; a < end; ++a) {
+    Block& block = *blocks[a];
+    for (int z = 0; z < kBlockSide; ++z) {
+      for (int y = 0; y < kBlockSide; ++y) {
+        const RowGeometry row = Row(f, block, y, z, config.voxel_size_m);
+        Voxel* voxel = &block.voxels[(z * kBlockSide + y) * kBlockSide];
+        for (int x = 0; x < kBlockSide; ++x, ++voxel) {
+          const Eigen::Vector3f p = row.origin_camera + static_cast<float>(x) * row.step_camera;
+          if (!(p.z() > config.min_depth_m)) continue;
+          const float inv_z = 1.f / p.z();
+          const int u = static_cast<int>(std::floor(f.fx * p.x() * inv_z + (f.cx + 0.5f)));
+          const int v = static_cast<int>(std::floor(f.fy * p.y() * inv_z + (f.cy + 0.5f)));
+          if (u < 0 || v < 0 || u >= f.width || v >= f.height) continue;
+          const float d = f.depth_m.ptr<float>(v)[u];
+          const float sdf = d - p.z();
+          if (!(d > 0) || sdf < -trunc) continue;
+          const float observed = std::min(1.f, sdf * inv_trunc), w = NoiseWeight(d);
+          const float weight = voxel->weight * (1 / kWeightScale), total = weight + w, inv_total = 1 / total;
+          voxel->tsdf = static_cast<int16_t>(std::nearbyint((weight * voxel->tsdf + w * observed * kTsdfScale) * inv_total));
+          if (colour) {
+            const uint32_t rgb = f.rgb[static_cast<size_t>(v) * f.width + u];
+            for (int k = 0; k < 3; ++k) {
+              const float seen = static_cast<float>((rgb >> (8 * k)) & 0xff);
+              voxel->rgb[k] = static_cast<uint8_t>((weight * voxel->rgb[k] + w * seen) * inv_total + 0.5f);
+            }
+          }
+          voxel->weight = static_cast<uint16_t>(std::min(total, config.max_weight) * kWeightScale);
+        }
+      }
+    }
+  }
+}
+
+#if defined(__x86_64__)
+/// The scalar kernel for a row of 8 voxels at once. A voxel is 8 bytes, so a row is one 64-byte line: loaded as two
+/// registers of four voxels, split into the (tsdf, weight) and the colour dwords, updated, blended under the mask of
+/// voxels that take the reading, interleaved back and stored.
+__attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, const TsdfConfig& config,
+                                                        Block* const* blocks, int begin, int end) {
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 fx = _mm256_set1_ps(f.fx), fy = _mm256_set1_ps(f.fy);
+  const __m256 cx = _mm256_set1_ps(f.cx + 0.5f), cy = _mm256_set1_ps(f.cy + 0.5f);
+  const __m256 min_depth = _mm256_set1_ps(config.min_depth_m), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1);
+  const __m256 minus_trunc = _mm256_set1_ps(-config.truncation_m), inv_trunc = _mm256_set1_ps(1 / config.truncation_m);
+  const __m256 max_weight = _mm256_set1_ps(config.max_weight);
+  const __m256i width = _mm256_set1_epi32(f.width), height = _mm256_set1_epi32(f.height);
+  const __m256i minus_one = _mm256_set1_epi32(-1), byte = _mm256_set1_epi32(0xff);
+  const float* depth = f.depth_m.ptr<float>();
+  const int* rgb_image = reinterpret_cast<const int*>(f.rgb.data());
+  const bool colour = !f.rgb.empty();
+  for (int a = begin; a < end; ++a) {
+    Block& block = *blocks[a];
+    for (int z = 0; z < kBlockSide; ++z) {
+      for (int y = 0; y < kBlockSide; ++y) {
+        const RowGeometry row = Row(f, block, y, z, config.voxel_size_m);
+        const __m256 px = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.x()), _mm256_set1_ps(row.origin_camera.x()));
+        const __m256 py = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.y()), _mm256_set1_ps(row.origin_camera.y()));
+        const __m256 pz = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.z()), _mm256_set1_ps(row.origin_camera.z()));
+        const __m256 in_front = _mm256_cmp_ps(pz, min_depth, _CMP_GT_OQ);
+        if (_mm256_movemask_ps(in_front) == 0) continue;
+        const __m256 inv_z = _mm256_div_ps(one, pz);
+        const __m256i u = _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_fmadd_ps(_mm256_mul_ps(fx, px), inv_z, cx)));
+        const __m256i v = _mm256_cvttps_epi32(_mm256_floor_ps(_mm256_fmadd_ps(_mm256_mul_ps(fy, py), inv_z, cy)));
+        const __m256i inside = _mm256_and_si256(
+            _mm256_and_si256(_mm256_cmpgt_epi32(u, minus_one), _mm256_cmpgt_epi32(width, u)),
+            _mm256_and_si256(_mm256_cmpgt_epi32(v, minus_one), _mm256_cmpgt_epi32(height, v)));
+        __m256 take = _mm256_and_ps(in_front, _mm256_castsi256_ps(inside));
+        if (_mm256_movemask_ps(take) == 0) continue;
+        const __m256i pixel = _mm256_and_si256(_mm256_add_epi32(_mm256_mullo_epi32(v, width), u), _mm256_castps_si256(take));
+        const __m256 d = _mm256_mask_i32gather_ps(zero, depth, pixel, take, 4);
+        const __m256 sdf = _mm256_sub_ps(d, pz);
+        take = _mm256_and_ps(take, _mm256_and_ps(_mm256_cmp_ps(d, zero, _CMP_GT_OQ),
+                                                 _mm256_cmp_ps(sdf, minus_trunc, _CMP_GE_OQ)));
+        if (_mm256_movemask_ps(take) == 0) continue;
+
+        const __m256 observed = _mm256_min_ps(one, _mm256_mul_ps(sdf, inv_trunc));
+        const __m256 dz = _mm256_sub_ps(d, _mm256_set1_ps(0.4f));
+        const __m256 sigma = _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(0.0019f), dz), dz, _mm256_set1_ps(0.0012f));
+        const __m256 ratio = _mm256_div_ps(_mm256_set1_ps(0.00121900f), sigma);
+        const __m256 w = _mm256_max_ps(_mm256_set1_ps(1.f / 64), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio)));
+
+        Voxel* voxels = &block.voxels[(z * kBlockSide + y) * kBlockSide];
+        const __m256 lo = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(voxels)));
+        const __m256 hi = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(voxels + 4)));
+        const __m256i packed = _mm256_castpd_si256(
+            _mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(2, 0, 2, 0))), 0xD8));
+        const __m256i colours = _mm256_castpd_si256(
+            _mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(3, 1, 3, 1))), 0xD8));
+        const __m256 old_tsdf = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(packed, 16), 16));
+        const __m256 weight = _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_srli_epi32(packed, 16)), _mm256_set1_ps(1 / kWeightScale));
+        const __m256 total = _mm256_add_ps(weight, w);
+        const __m256 inv_total = _mm256_div_ps(one, total);
+        const __m256i tsdf = _mm256_cvtps_epi32(_mm256_mul_ps(
+            _mm256_fmadd_ps(weight, old_tsdf, _mm256_mul_ps(_mm256_mul_ps(w, observed), _mm256_set1_ps(kTsdfScale))),
+            inv_total));
+        const __m256i new_weight =
+            _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_min_ps(total, max_weight), _mm256_set1_ps(kWeightScale)));
+        const __m256i new_packed =
+            _mm256_or_si256(_mm256_and_si256(tsdf, _mm256_set1_epi32(0xffff)), _mm256_slli_epi32(new_weight, 16));
+        __m256i new_colours = colours;
+        if (colour) {
+          const __m256i seen = _mm256_mask_i32gather_epi32(_mm256_setzero_si256(), rgb_image, pixel,
+                                                            _mm256_castps_si256(take), 4);
+          new_colours = _mm256_andnot_si256(_mm256_set1_epi32(0xffffff), colours);
+          for (int k = 0; k < 3; ++k) {
+            const __m256 old_c = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(colours, 8 * k), byte));
+            const __m256 seen_c = _mm256_cvtepi32_ps(_mm256_and_si256(_mm256_srli_epi32(seen, 8 * k), byte));
+            const __m256 c = _mm256_fmadd_ps(_mm256_fmadd_ps(weight, old_c, _mm256_mul_ps(w, seen_c)), inv_total,
+                                             _mm256_set1_ps(0.5f));
+            new_colours = _mm256_or_si256(new_colours, _mm256_slli_epi32(_mm256_cvttps_epi32(c), 8 * k));
+          }
+        }
+        const __m256i mask = _mm256_castps_si256(take);
+        const __m256i out_packed = _mm256_blendv_epi8(packed, new_packed, mask);
+        const __m256i out_colours = _mm256_blendv_epi8(colours, new_colours, mask);
+        // Voxel order 0 1 2 3 | 4 5 6 7 in both; unpack gives (0 1 | 4 5) and (2 3 | 6 7) interleaved.
+        const __m256i first = _mm256_unpacklo_epi32(out_packed, out_colours);
+        const __m256i second = _mm256_unpackhi_epi32(out_packed, out_colours);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(voxels), _mm256_permute2x128_si256(first, second, 0x20));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(voxels + 4), _mm256_permute2x128_si256(first, second, 0x31));
+      }
+    }
+  }
+}
+#endif
+
+}  // namespace
+
+PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camera,
+                           const Eigen::Isometry3d& T_world_camera, const TsdfConfig& config, int threads) {
+  PreparedFrame f;
+  f.width = camera.width;
+  f.height = camera.height;
+  f.fx = static_cast<float>(camera.fx_px);
+  f.fy = static_cast<float>(camera.fy_px);
+  f.cx = static_cast<float>(camera.cx_px);
+  f.cy = static_cast<float>(camera.cy_px);
+  const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
+  f.R_camera_world = T_camera_world.linear().cast<float>();
+  f.t_camera_world = T_camera_world.translation().cast<float>();
+  const cv::Mat& depth_m = frame.depth_m;
+  f.depth_m = cv::Mat(depth_m.size(), CV_32FC1, cv::Scalar(0));
+  const bool colour = !frame.color_bgr.empty();
+  if (colour) f.rgb.resize(static_cast<size_t>(f.width) * f.height);
+  ParallelFor(depth_m.rows, threads, [&](int, int begin, int end) {
+    for (int v = begin; v < end; ++v) {
+      const float* row = depth_m.ptr<float>(v);
+      const float* up = depth_m.ptr<float>(std::max(0, v - 1));
+      const float* down = depth_m.ptr<float>(std::min(depth_m.rows - 1, v + 1));
+      float* out = f.depth_m.ptr<float>(v);
+      // Branchless, so that the compiler vectorises it; the border columns compare with themselves.
+      const int last = depth_m.cols - 1;
+      const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
+      for (int u = 0; u <= last; ++u) {
+        const float d = row[u], limit = edge_jump * d;
+        const float left = row[u > 0 ? u - 1 : 0], right = row[u < last ? u + 1 : last];
+        const bool usable = (d >= min_depth) & (d <= max_depth) & (std::abs(left - d) <= limit) &
+                            (std::abs(right - d) <= limit) & (std::abs(up[u] - d) <= limit) &
+                            (std::abs(down[u] - d) <= limit);
+        out[u] = usable ? d : 0.f;
+      }
+      if (!colour) continue;
+      const uint8_t* bgr = frame.color_bgr.ptr<uint8_t>(v);
+      uint32_t* rgb = f.rgb.data() + static_cast<size_t>(v) * f.width;
+      for (int u = 0; u < depth_m.cols; ++u, bgr += 3) rgb[u] = bgr[2] | bgr[1] << 8 | bgr[0] << 16;
+    }
+  });
+  return f;
+}
+
+Kernel BestKernel() {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) return Kernel::kAvx2;
+#endif
+  return Kernel::kScalar;
+}
+
+void IntegrateBlocks(Kernel kernel, const PreparedFrame& frame, const TsdfConfig& config, Block* const* blocks,
+                     int begin, int end) {
+#if defined(__x86_64__)
+  if (kernel == Kernel::kAvx2) return IntegrateAvx2(frame, config, blocks, begin, end);
+#endif
+  IntegrateScalar(frame, config, blocks, begin, end);
+}
+
+}  // namespace keyshape::reconstruct::internal

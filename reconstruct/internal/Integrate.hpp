@@ -1,0 +1,53 @@
+#pragma once
+/// The per-voxel part of TSDF integration: one frame, prepared once, fused into a list of blocks. Two kernels compute
+/// the same update: a portable scalar one and an AVX2 one that takes a row of 8 voxels at a time (the CPU is asked at
+/// run time; tests compare the two voxel by voxel).
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "reconstruct/TsdfVolume.hpp"
+
+namespace keyshape::reconstruct::internal {
+
+/// A frame ready for the kernels: usable depth (0 where not integrated), colour packed as R | G << 8 | B << 16, the
+/// camera and the world-to-camera transform.
+struct PreparedFrame {
+  cv::Mat depth_m;  ///< CV_32FC1
+  std::vector<uint32_t> rgb;  ///< empty when the frame has no colour
+  int width = 0, height = 0;
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  Eigen::Matrix3f R_camera_world = Eigen::Matrix3f::Identity();
+  Eigen::Vector3f t_camera_world = Eigen::Vector3f::Zero();
+};
+
+/// Zeroes readings out of [min_depth, max_depth] and on depth discontinuities (a 4-neighbour jumps by more than
+/// edge_jump of the depth: such a reading mixes foreground and background) and packs the colour; rows in parallel.
+PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camera,
+                           const Eigen::Isometry3d& T_world_camera, const TsdfConfig& config, int threads);
+
+/// Inverse-variance weight of a reading at depth z under the Kinect v1 noise model (Nguyen et al. 2012), relative to
+/// a reading at 0.5 m, clamped to [1/64, 1] so that a far reading still counts (and survives the weight's 1/256
+/// steps). The AVX2 kernel evaluates the same expression.
+inline float NoiseWeight(float z) {
+  const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
+  const float ratio = 0.00121900f / sigma;  // sigma(0.5 m) / sigma(z)
+  const float w = ratio * ratio;
+  return w < 1.f / 64 ? 1.f / 64 : (w > 1.f ? 1.f : w);
+}
+
+enum class Kernel { kScalar, kAvx2 };
+
+/// The fastest kernel this CPU runs.
+Kernel BestKernel();
+
+/// Fuses the frame into every voxel of `blocks[begin, end)`: projective signed distance d - z of the voxel centre,
+/// truncated to [-1, 1] of the band (voxels farther than the band behind the surface are left alone), folded into
+/// the voxel's running weighted average with the reading's NoiseWeight, weight capped at max_weight.
+void IntegrateBlocks(Kernel kernel, const PreparedFrame& frame, const TsdfConfig& config, Block* const* blocks,
+                     int begin, int end);
+
+}  // namespace keyshape::reconstruct::internal
