@@ -184,8 +184,14 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
 
   // 2. Every voxel of those blocks, with the fastest kernel this CPU has.
   const internal::Kernel kernel = internal::BestKernel();
-  internal::ParallelFor(static_cast<int>(active.size()), threads, [&](int, int begin, int end) {
-    internal::IntegrateBlocks(kernel, prepared, config_, active.data(), begin, end);
+  // Chunks of 64 blocks dealt out in turn: the blocks are in image row order, and one half of an image can hold far
+  // more surface than the other.
+  constexpr int kChunk = 64;
+  const int count = static_cast<int>(active.size()), chunks = (count + kChunk - 1) / kChunk;
+  internal::ParallelFor(threads, threads, [&](int thread, int, int) {
+    for (int c = thread; c < chunks; c += threads) {
+      internal::IntegrateBlocks(kernel, prepared, config_, active.data(), c * kChunk, std::min(count, (c + 1) * kChunk));
+    }
   });
 }
 
