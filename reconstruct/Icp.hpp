@@ -16,16 +16,22 @@ namespace keyshape::reconstruct {
 
 struct IcpConfig {
   std::vector<int> strides{8, 4, 2};  ///< pixel strides of the frame's points, coarse to fine
-  int iterations_per_level = 6;       ///< re-associations per level
+  int iterations_per_level = 4;       ///< re-associations per level
   float max_distance_m = 0.03f;       ///< a correspondence farther apart than this is dropped (at the finest level)
   float max_normal_angle_deg = 35;    ///< ... or whose normals differ by more
   float huber_m = 0.004f;             ///< scale of the Huber loss on point-to-plane distances
   double min_inlier_fraction = 0.3;   /// of the frame's points that land on the model; below it the frame failed
   double max_rms_m = 0.006;           ///< RMS point-to-plane residual above which the frame failed to align
   int max_points = 6000;              ///< per level, spread evenly over the frame
-  double prior_sigma_m = 0.0005;      ///< uncertainty of the initial (predicted) pose per frame; 0: no prior
-  double prior_sigma_deg = 0.05;
+  double prior_sigma_m = 0.001;       ///< uncertainty of the initial (predicted) pose per frame; 0: no prior
+  double prior_sigma_deg = 0.2;
   double point_sigma_m = 0.0015;      ///< noise of one point-to-plane distance, which weighs the prior against them
+  /// Photometric term (when frame and model have colour): the model's textured surface points must see the same
+  /// intensity (0..1) in the frame. It holds what geometry leaves free on a table: sliding along the plane and
+  /// turning about a round object's axis. This is the noise of one intensity difference; 0: geometry only.
+  double photometric_sigma = 0.03;
+  int max_photometric_points = 2000;  ///< textured model pixels, spread evenly over the model view
+  double min_gradient = 0.02;         ///< intensity change per model pixel below which a pixel carries no texture
 
   void Validate() const;
 };
@@ -37,6 +43,7 @@ struct Alignment {
   double rms_m = 0;               ///< RMS point-to-plane distance of the inliers at the finest level
   double inlier_fraction = 0;     ///< inliers / frame points landing on the model, at the finest level
   int correspondences = 0;
+  int photometric_points = 0;     ///< textured model points compared with the frame at the finest level
 };
 
 /// Aligns `frame` (depth CV_32F metres, 0 = none; colour optional; camera `camera`) to `model`, ray cast with `model_camera` from

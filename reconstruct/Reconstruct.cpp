@@ -130,6 +130,7 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
       report.rms_m = alignment.rms_m;
       report.inlier_fraction = alignment.inlier_fraction;
       report.correspondences = alignment.correspondences;
+      report.photometric_points = alignment.photometric_points;
       if (alignment.ok) {
         const Eigen::Isometry3d change = pose.inverse() * alignment.T_world_camera;
         report.correction_m = change.translation().norm();
@@ -185,6 +186,7 @@ void WriteReconstruction(const fs::path& scan, const Reconstruction& result, con
   for (const FrameReport& f : result.frames) {
     frames.push_back({{"index", f.index}, {"aligned", f.aligned}, {"rms_mm", f.rms_m * 1e3},
                       {"inlier_fraction", f.inlier_fraction}, {"correspondences", f.correspondences},
+                      {"photometric_points", f.photometric_points},
                       {"correction_mm", f.correction_m * 1e3}, {"correction_deg", f.correction_deg},
                       {"ms", f.seconds * 1e3}});
     if (!f.aligned) failed.push_back({{"index", f.index}, {"rms_mm", f.rms_m * 1e3}, {"inlier_fraction", f.inlier_fraction}});

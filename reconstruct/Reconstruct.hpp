@@ -36,6 +36,7 @@ struct FrameReport {
   double rms_m = 0;
   double inlier_fraction = 0;
   int correspondences = 0;
+  int photometric_points = 0;   ///< textured model points compared with the frame's intensity
   double correction_m = 0;      ///< how far ICP moved the camera from its prediction
   double correction_deg = 0;
   double seconds = 0;

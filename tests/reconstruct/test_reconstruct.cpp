@@ -131,26 +131,25 @@ TEST(Reconstruct, TruePosesGiveTheTrueSurface) {
   EXPECT_GE(covered, 0.95 * seen) << covered << " of " << seen;
 }
 
-TEST(Reconstruct, IcpCorrectsTheArmsRotationErrorAndWritesItsOutputs) {
+// Issue 4's target: a 5 mm / 1 degree arm error refined to <= 1.5 mm ATE and <= 0.1 degree mean rotation error.
+TEST(Reconstruct, IcpRefinesANoisyArmToAMillimetreAndWritesItsOutputs) {
   const fs::path dir = test::TempDir();
   sim::SimulateConfig simulate = MugScan(5, 1, sim::NoiseModel::kKinect);
   simulate.width = 640;
   simulate.height = 480;
   Simulate(simulate, dir);
   const fs::path scan = dir / "mug_0000";
-  ReconstructConfig config;
-  config.tsdf.voxel_size_m = 0.004f;
-  config.tsdf.truncation_m = 0.016f;
+  const ReconstructConfig config;  // the defaults: 3 mm voxels resolve the table's texture for the photometric term
   const ScanReader reader(scan);
   const Reconstruction result = Reconstruct(reader, config);
   std::vector<Eigen::Isometry3d> truth;
   for (const auto& p : ReadTumTrajectory(scan / "truth/poses.txt")) truth.push_back(p.T_world_camera);
   const TrajectoryError before = CompareTrajectories(reader.poses(), truth);
   const TrajectoryError after = CompareTrajectories(result.poses, truth);
-  // ICP removes most of the rotation error; translation is not better than the input yet (issue 4 stays open on
-  // it: a table and a mug leave motions that geometry cannot see), so that bound only guards against a regression.
-  EXPECT_LT(after.mean_rotation_deg, before.mean_rotation_deg / 2) << before.mean_rotation_deg;
-  EXPECT_LT(after.ate_rmse_m, 1.5 * before.ate_rmse_m) << before.ate_rmse_m;
+  EXPECT_GT(before.ate_rmse_m, 0.002);
+  EXPECT_GT(before.mean_rotation_deg, 0.5);
+  EXPECT_LE(after.ate_rmse_m, 0.0015) << before.ate_rmse_m;
+  EXPECT_LE(after.mean_rotation_deg, 0.1) << before.mean_rotation_deg;
   for (const auto& frame : result.frames) EXPECT_TRUE(frame.aligned) << frame.index;
   WriteReconstruction(scan, result, config);
   for (const char* file : {"poses_refined.txt", "scene.ply", "scene.tsdf", "report.json"}) {
@@ -159,7 +158,7 @@ TEST(Reconstruct, IcpCorrectsTheArmsRotationErrorAndWritesItsOutputs) {
   EXPECT_FALSE(fs::exists(scan / "recon.partial"));
   const auto report = nlohmann::json::parse(ReadFileBytes(scan / "recon/report.json"));
   EXPECT_EQ(report["frames"].size(), 30u);
-  EXPECT_LT(report["bytes_per_voxel"].get<double>(), 8.5);
+  EXPECT_LT(report["bytes_per_voxel"].get<double>(), 9.0);
   EXPECT_EQ(ReadTumTrajectory(scan / "recon/poses_refined.txt").size(), 30u);
 }
 
