@@ -11,6 +11,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/Import.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/Rasterizer.hpp"
 #include "reconstruct/PoseGraph.hpp"
@@ -160,6 +161,42 @@ TEST(Reconstruct, IcpRefinesANoisyArmToAMillimetreAndWritesItsOutputs) {
   EXPECT_EQ(report["frames"].size(), 30u);
   EXPECT_LT(report["bytes_per_voxel"].get<double>(), 9.0);
   EXPECT_EQ(ReadTumTrajectory(scan / "recon/poses_refined.txt").size(), 30u);
+}
+
+// The TUM fr3 cabinet keyframes (real Kinect frames, up to 4.8 cm apart), every pose moved from the ground truth by
+// 2 cm and 2 degrees in random directions. Issue 4 asks for <= 2 cm ATE; this reaches 17-34 mm depending on the draw
+// (16 mm from the exact ground truth, which itself disagrees with the frames' depth by a centimetre or more between
+// neighbours), so the bounds here guard the rotation gain and against divergence; the issue stays open on the rest.
+TEST(Reconstruct, RealTumKeyframesFromPerturbedGroundTruth) {
+  const auto folder = test::RealData("tum_fr3_cabinet_keyframes");
+  KS_SKIP_WITHOUT(folder);
+  const fs::path scan = test::TempDir() / "tum";
+  ImportScan(PlanImport({.format = "tum", .input = folder, .poses_file = "truth_cam_poses.txt", .associate = "index"}),
+             scan);
+  const std::vector<StampedPose> truth = ReadTumTrajectory(scan / "poses.txt");
+  std::vector<StampedPose> perturbed = truth;
+  sim::Rng rng(1);
+  auto direction = [&rng] { return Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized(); };
+  for (StampedPose& pose : perturbed) {
+    pose.T_world_camera.linear() = Eigen::AngleAxisd(2 * std::numbers::pi / 180, direction()).toRotationMatrix() *
+                                   pose.T_world_camera.linear();
+    pose.T_world_camera.translation() += 0.02 * direction();
+  }
+  WriteTumTrajectory(scan / "poses.txt", perturbed);
+  ReconstructConfig config;
+  config.tsdf.voxel_size_m = 0.01f;
+  config.tsdf.truncation_m = 0.03f;
+  config.tsdf.max_depth_m = 3.0f;
+  const ScanReader reader(scan);
+  const Reconstruction result = Reconstruct(reader, config);
+  std::vector<Eigen::Isometry3d> truth_poses;
+  for (const auto& p : truth) truth_poses.push_back(p.T_world_camera);
+  const TrajectoryError before = CompareTrajectories(reader.poses(), truth_poses);
+  const TrajectoryError after = CompareTrajectories(result.poses, truth_poses);
+  EXPECT_GT(before.ate_rmse_m, 0.015);
+  EXPECT_LT(after.ate_rmse_m, 0.04) << before.ate_rmse_m;
+  EXPECT_LT(after.mean_rotation_deg, 0.75 * before.mean_rotation_deg) << before.mean_rotation_deg;
+  for (const auto& frame : result.frames) EXPECT_TRUE(frame.aligned) << frame.index;
 }
 
 TEST(Reconstruct, AScanWhoseFramesCannotBeAlignedFails) {

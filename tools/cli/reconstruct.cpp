@@ -62,6 +62,11 @@ void AddReconstructCommand(CLI::App& app) {
   sub->add_option("--motion-sigma-deg", c.icp.prior_sigma_deg, "The same for rotation, degrees")
       ->check(kPositive)
       ->capture_default_str();
+  sub->add_option("--photometric-sigma", c.icp.photometric_sigma,
+                  "Noise of one intensity difference (0..1) in ICP's photometric term, which holds the motions geometry "
+                  "leaves free on a textured table; 0: geometry only")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--threads", c.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->callback([flags] { RunReconstruct(*flags); });
 }
