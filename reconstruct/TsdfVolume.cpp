@@ -1,10 +1,12 @@
 #include "reconstruct/TsdfVolume.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <tuple>
 
 #include <sys/mman.h>
 
@@ -138,6 +140,9 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
                                               frame.color_bgr.size() == frame.depth_m.size()));
   KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
   const int threads = internal::ThreadCount(config_.threads);
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  const auto start = Clock::now();
   const internal::PreparedFrame prepared = internal::PrepareFrame(frame, camera, T_world_camera, config_, threads);
   const cv::Mat& depth = prepared.depth_m;
   const float block_m = config_.voxel_size_m * kBlockSide, trunc = config_.truncation_m;
@@ -145,13 +150,21 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   const Eigen::Vector3f t = T_world_camera.translation().cast<float>();
 
   // 1. Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
-  //    5 mm voxels, so none is missed), listed per thread in row order, then looked up and allocated serially.
+  //    5 mm voxels, so none is missed): listed and looked up per thread in image row order (a small cache of recent
+  //    keys drops most repeats), then the new ones allocated serially.
+  const auto allocate = Clock::now();
+  timings_.prepare_s += std::chrono::duration<double>(allocate - start).count();
   const int steps = static_cast<int>(std::ceil(2 * trunc / (0.5f * block_m)));
-  std::vector<std::vector<uint64_t>> keys(threads);
+  struct Seen {
+    uint64_t key;
+    int number;  // -1: not allocated yet
+  };
+  std::vector<std::vector<Seen>> seen(threads);
   internal::ParallelFor(depth.rows / kAllocationStride, threads, [&](int part, int begin, int end) {
+    constexpr size_t kRecent = 1024;
+    std::vector<uint64_t> recent(kRecent, ~0ull);
     for (int v = begin * kAllocationStride; v < end * kAllocationStride; v += kAllocationStride) {
       const float* row = depth.ptr<float>(v);
-      uint64_t last = ~0ull;
       for (int u = 0; u < depth.cols; u += kAllocationStride) {
         if (row[u] == 0) continue;
         const Eigen::Vector3f ray(static_cast<float>((u - camera.cx_px) / camera.fx_px),
@@ -160,21 +173,26 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
           const float z = row[u] - trunc + 2 * trunc * s / steps;
           const Eigen::Vector3f p = R * (ray * z) + t;
           const uint64_t key = BlockKey(BlockIndex((p / block_m).array().floor().cast<int>()));
-          if (key == last) continue;
-          last = key;
-          keys[part].push_back(key);
+          uint64_t& slot = recent[(key * 0x9e3779b97f4a7c15ull) >> 54];
+          if (slot == key) continue;
+          slot = key;
+          seen[part].push_back({key, lookup_.Find(key)});  // nothing inserts until all threads are done
         }
       }
     }
   });
   std::vector<Block*> active;
   std::vector<uint8_t> listed(blocks_.size());
-  for (const auto& part : keys) {
-    for (const uint64_t key : part) {
-      const auto [number, inserted] = lookup_.Insert(key, static_cast<int>(blocks_.size()));
-      if (inserted) {
-        blocks_.Append().index = KeyBlock(key);
-        listed.push_back(0);
+  for (const auto& part : seen) {
+    for (const auto& [key, found] : part) {
+      int number = found;
+      if (number < 0) {
+        bool inserted = false;
+        std::tie(number, inserted) = lookup_.Insert(key, static_cast<int>(blocks_.size()));
+        if (inserted) {
+          blocks_.Append().index = KeyBlock(key);
+          listed.push_back(0);
+        }
       }
       if (listed[number]) continue;
       listed[number] = 1;
@@ -182,7 +200,10 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
     }
   }
 
+  timings_.allocate_s += since(allocate);
+
   // 2. Every voxel of those blocks, with the fastest kernel this CPU has.
+  const auto fuse = Clock::now();
   const internal::Kernel kernel = internal::BestKernel();
   // Chunks of 64 blocks dealt out in turn: the blocks are in image row order, and one half of an image can hold far
   // more surface than the other.
@@ -193,6 +214,8 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
       internal::IntegrateBlocks(kernel, prepared, config_, active.data(), c * kChunk, std::min(count, (c + 1) * kChunk));
     }
   });
+  timings_.fuse_s += since(fuse);
+  ++timings_.frames;
 }
 
 }  // namespace keyshape::reconstruct

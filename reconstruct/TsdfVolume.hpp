@@ -120,6 +120,14 @@ struct RaycastView {
   cv::Mat color_bgr;       ///< CV_8UC3
 };
 
+/// Where integration time went, summed over the frames fused so far.
+struct IntegrationTimings {
+  int frames = 0;
+  double prepare_s = 0;   ///< depth filtering and colour packing
+  double allocate_s = 0;  ///< finding and allocating the blocks of the truncation band
+  double fuse_s = 0;      ///< the per-voxel update
+};
+
 class TsdfVolume {
  public:
   explicit TsdfVolume(const TsdfConfig& config = {});
@@ -135,6 +143,7 @@ class TsdfVolume {
   std::optional<float> Sdf(const Eigen::Vector3f& point_world) const;
 
   const TsdfConfig& config() const { return config_; }
+  const IntegrationTimings& timings() const { return timings_; }
   /// Allocated blocks, in allocation order.
   const BlockStore& blocks() const { return blocks_; }
   /// The block at `index`, or nullptr.
@@ -159,6 +168,7 @@ class TsdfVolume {
   TsdfConfig config_;
   BlockStore blocks_;
   BlockTable lookup_;
+  IntegrationTimings timings_;
 };
 
 /// Packs a block index into the hash key (21 bits per axis).

@@ -36,8 +36,11 @@ int main(int argc, char** argv) {
   const TriangleMesh mesh = reconstruct::ExtractMesh(volume);
   const double mesh_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (argc > 5) WriteMesh(argv[5], mesh);
-  std::printf("{\"frames\": %d, \"integrate_ms_per_frame\": %.3f, \"mesh_ms\": %.3f, \"voxels\": %zu, "
+  const reconstruct::IntegrationTimings& t = volume.timings();
+  std::printf("{\"frames\": %d, \"integrate_ms_per_frame\": %.3f, \"prepare_ms_per_frame\": %.3f, "
+              "\"allocate_ms_per_frame\": %.3f, \"fuse_ms_per_frame\": %.3f, \"mesh_ms\": %.3f, \"voxels\": %zu, "
               "\"bytes_per_voxel\": %.2f, \"triangles\": %zu}\n",
-              scan.size(), 1e3 * integrate_s / scan.size(), 1e3 * mesh_s, volume.VoxelCount(), volume.BytesPerVoxel(),
+              scan.size(), 1e3 * integrate_s / scan.size(), 1e3 * t.prepare_s / t.frames, 1e3 * t.allocate_s / t.frames,
+              1e3 * t.fuse_s / t.frames, 1e3 * mesh_s, volume.VoxelCount(), volume.BytesPerVoxel(),
               mesh.triangles.size());
 }
