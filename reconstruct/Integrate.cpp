@@ -51,7 +51,7 @@ void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* co
           const float weight = voxel->weight * (1 / kWeightScale), total = weight + w, inv_total = 1 / total;
           voxel->tsdf = static_cast<int16_t>(std::nearbyint((weight * voxel->tsdf + w * observed * kTsdfScale) * inv_total));
           if (colour) {
-            const uint32_t rgb = f.rgb[static_cast<size_t>(v) * f.width + u];
+            const uint32_t rgb = f.rgb.ptr<uint32_t>(v)[u];
             for (int k = 0; k < 3; ++k) {
               const float seen = static_cast<float>((rgb >> (8 * k)) & 0xff);
               voxel->rgb[k] = static_cast<uint8_t>((weight * voxel->rgb[k] + w * seen) * inv_total + 0.5f);
@@ -79,7 +79,7 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
   const __m256i width = _mm256_set1_epi32(f.width), height = _mm256_set1_epi32(f.height);
   const __m256i minus_one = _mm256_set1_epi32(-1), byte = _mm256_set1_epi32(0xff);
   const float* depth = f.depth_m.ptr<float>();
-  const int* rgb_image = reinterpret_cast<const int*>(f.rgb.data());
+  const int* rgb_image = f.rgb.empty() ? nullptr : f.rgb.ptr<int>();
   const bool colour = !f.rgb.empty();
   for (int a = begin; a < end; ++a) {
     Block& block = *blocks[a];
@@ -172,30 +172,32 @@ PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camer
   f.R_camera_world = T_camera_world.linear().cast<float>();
   f.t_camera_world = T_camera_world.translation().cast<float>();
   const cv::Mat& depth_m = frame.depth_m;
-  f.depth_m = cv::Mat(depth_m.size(), CV_32FC1, cv::Scalar(0));
+  f.depth_m = cv::Mat(depth_m.size(), CV_32FC1);
   const bool colour = !frame.color_bgr.empty();
-  if (colour) f.rgb.resize(static_cast<size_t>(f.width) * f.height);
+  if (colour) f.rgb = cv::Mat(depth_m.size(), CV_32SC1);
+  const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
+  auto usable = [=](float d, float left, float right, float up, float down) {
+    const float limit = edge_jump * d;
+    return (d >= min_depth) & (d <= max_depth) & (std::abs(left - d) <= limit) & (std::abs(right - d) <= limit) &
+           (std::abs(up - d) <= limit) & (std::abs(down - d) <= limit);
+  };
+  const int last = depth_m.cols - 1;
   ParallelFor(depth_m.rows, threads, [&](int, int begin, int end) {
     for (int v = begin; v < end; ++v) {
-      const float* row = depth_m.ptr<float>(v);
-      const float* up = depth_m.ptr<float>(std::max(0, v - 1));
-      const float* down = depth_m.ptr<float>(std::min(depth_m.rows - 1, v + 1));
-      float* out = f.depth_m.ptr<float>(v);
+      const float* __restrict row = depth_m.ptr<float>(v);
+      const float* __restrict up = depth_m.ptr<float>(std::max(0, v - 1));
+      const float* __restrict down = depth_m.ptr<float>(std::min(depth_m.rows - 1, v + 1));
+      float* __restrict out = f.depth_m.ptr<float>(v);
       // Branchless, so that the compiler vectorises it; the border columns compare with themselves.
-      const int last = depth_m.cols - 1;
-      const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
-      for (int u = 0; u <= last; ++u) {
-        const float d = row[u], limit = edge_jump * d;
-        const float left = row[u > 0 ? u - 1 : 0], right = row[u < last ? u + 1 : last];
-        const bool usable = (d >= min_depth) & (d <= max_depth) & (std::abs(left - d) <= limit) &
-                            (std::abs(right - d) <= limit) & (std::abs(up[u] - d) <= limit) &
-                            (std::abs(down[u] - d) <= limit);
-        out[u] = usable ? d : 0.f;
+      out[0] = usable(row[0], row[0], row[std::min(1, last)], up[0], down[0]) ? row[0] : 0.f;
+      for (int u = 1; u < last; ++u) {
+        out[u] = usable(row[u], row[u - 1], row[u + 1], up[u], down[u]) ? row[u] : 0.f;
       }
+      if (last > 0) out[last] = usable(row[last], row[last - 1], row[last], up[last], down[last]) ? row[last] : 0.f;
       if (!colour) continue;
-      const uint8_t* bgr = frame.color_bgr.ptr<uint8_t>(v);
-      uint32_t* rgb = f.rgb.data() + static_cast<size_t>(v) * f.width;
-      for (int u = 0; u < depth_m.cols; ++u, bgr += 3) rgb[u] = bgr[2] | bgr[1] << 8 | bgr[0] << 16;
+      const uint8_t* __restrict bgr = frame.color_bgr.ptr<uint8_t>(v);
+      uint32_t* __restrict rgb = f.rgb.ptr<uint32_t>(v);
+      for (int u = 0; u <= last; ++u) rgb[u] = bgr[3 * u + 2] | bgr[3 * u + 1] << 8 | bgr[3 * u] << 16;
     }
   });
   return f;

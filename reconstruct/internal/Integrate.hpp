@@ -17,7 +17,7 @@ namespace keyshape::reconstruct::internal {
 /// camera and the world-to-camera transform.
 struct PreparedFrame {
   cv::Mat depth_m;  ///< CV_32FC1
-  std::vector<uint32_t> rgb;  ///< empty when the frame has no colour
+  cv::Mat rgb;      ///< CV_32SC1, R | G << 8 | B << 16; empty when the frame has no colour
   int width = 0, height = 0;
   float fx = 0, fy = 0, cx = 0, cy = 0;
   Eigen::Matrix3f R_camera_world = Eigen::Matrix3f::Identity();
