@@ -178,8 +178,10 @@ PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camer
   const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
   auto usable = [=](float d, float left, float right, float up, float down) {
     const float limit = edge_jump * d;
-    return (d >= min_depth) & (d <= max_depth) & (std::abs(left - d) <= limit) & (std::abs(right - d) <= limit) &
-           (std::abs(up - d) <= limit) & (std::abs(down - d) <= limit);
+    // Only the far side of a jump is dropped: a reading behind a nearer neighbour is where mixed and flying pixels
+    // sit, while the near side is the object's silhouette. A neighbour without depth (a Kinect shadow) is no jump.
+    return (d >= min_depth) & (d <= max_depth) & !((left > 0) & (d - left > limit)) & !((right > 0) & (d - right > limit)) &
+           !((up > 0) & (d - up > limit)) & !((down > 0) & (d - down > limit));
   };
   const int last = depth_m.cols - 1;
   ParallelFor(depth_m.rows, threads, [&](int, int begin, int end) {

@@ -28,8 +28,8 @@ struct TsdfConfig {
   float min_depth_m = 0.1f;
   float max_depth_m = 1.5f;       ///< readings beyond are ignored
   float max_weight = 64.f;        ///< cap of a voxel's accumulated weight: old frames fade after this many
-  float edge_jump = 0.05f;        ///< a pixel whose neighbour's depth differs by more than this share of its own
-                                  ///< depth lies on a discontinuity and is not integrated
+  float edge_jump = 0.05f;        ///< a pixel with a neighbour nearer by more than this share of its depth lies on
+                                  ///< the far side of a discontinuity and is not integrated
   int threads = 0;                ///< 0: one per core
 
   void Validate() const;

@@ -24,8 +24,9 @@ struct PreparedFrame {
   Eigen::Vector3f t_camera_world = Eigen::Vector3f::Zero();
 };
 
-/// Zeroes readings out of [min_depth, max_depth] and on depth discontinuities (a 4-neighbour jumps by more than
-/// edge_jump of the depth: such a reading mixes foreground and background) and packs the colour; rows in parallel.
+/// Zeroes readings out of [min_depth, max_depth] and on the far side of depth discontinuities (a 4-neighbour nearer
+/// by more than edge_jump of the depth: such readings mix foreground and background) and packs the colour; rows in
+/// parallel.
 PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camera,
                            const Eigen::Isometry3d& T_world_camera, const TsdfConfig& config, int threads);
 

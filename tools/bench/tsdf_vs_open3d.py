@@ -79,6 +79,8 @@ def run_open3d(scan, path_name, voxel, truncation, max_depth, mesh_out):
             blocks = grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, scale, max_depth, truncation / voxel)
             grid.integrate(blocks, depth, color, intrinsic, extrinsic, scale, max_depth, truncation / voxel)
             integrate += time.perf_counter() - start
+        # Integration's figure first: extract_triangle_mesh can abort the process (see DESIGN.md).
+        print(json.dumps({"integrate_ms_per_frame": 1e3 * integrate / len(frames)}), flush=True)
         start = time.perf_counter()
         mesh = grid.extract_triangle_mesh()
         mesh_s = time.perf_counter() - start
@@ -128,6 +130,9 @@ def main():
                                 str(args.truncation), str(args.max_depth), meshes[name]], capture_output=True, text=True)
         if child.returncode != 0:
             results[name] = {"failed": (child.stderr.strip().splitlines() or ["exit %d" % child.returncode])[-1]}
+            lines = child.stdout.strip().splitlines()
+            if lines:  # it got as far as integrating
+                results[name].update(json.loads(lines[-1]))
         else:
             results[name] = json.loads(child.stdout.strip().splitlines()[-1])
     truth = os.path.join(args.scan, "truth", "object.ply")
@@ -135,22 +140,25 @@ def main():
         for name, path in meshes.items():
             if "failed" not in results[name]:
                 results[name]["object_surface_error_mm"] = 1e3 * surface_error(path, truth)
-    open3d_paths = [r for n, r in results.items() if n != "keyshape" and "failed" not in r]
+    integrated = [r for n, r in results.items() if n != "keyshape" and "integrate_ms_per_frame" in r]
+    meshed = [r for n, r in results.items() if n != "keyshape" and "failed" not in r]
     print("scan %s, voxel %.4f m, truncation %.4f m, max depth %.2f m, %d frames" %
           (args.scan, args.voxel, args.truncation, args.max_depth, results["keyshape"]["frames"]))
     print("%-16s %14s %12s %12s %18s" % ("", "integrate ms/f", "mesh ms", "triangles", "object error mm"))
     for name, r in results.items():
         if "failed" in r:
-            print("%-16s failed: %s" % (name, r["failed"]))
+            integrate = "%.1f" % r["integrate_ms_per_frame"] if "integrate_ms_per_frame" in r else "-"
+            print("%-16s %14s   failed: %s" % (name, integrate, r["failed"][:100]))
             continue
         print("%-16s %14.1f %12.1f %12d %18s" % (name, r["integrate_ms_per_frame"], r["mesh_ms"], r["triangles"],
                                                  "%.2f" % r["object_surface_error_mm"] if "object_surface_error_mm" in r else "-"))
-    if open3d_paths:
-        best_integrate = min(r["integrate_ms_per_frame"] for r in open3d_paths)
-        best_mesh = min(r["mesh_ms"] for r in open3d_paths)
-        k = results["keyshape"]
-        print("ratio keyshape / faster Open3D: integration %.3f, mesh extraction %.3f" %
-              (k["integrate_ms_per_frame"] / best_integrate, k["mesh_ms"] / best_mesh))
+    k = results["keyshape"]
+    if integrated:
+        print("ratio keyshape / faster Open3D: integration %.3f" %
+              (k["integrate_ms_per_frame"] / min(r["integrate_ms_per_frame"] for r in integrated)))
+    if meshed:
+        note = "" if len(meshed) == len(integrated) else " (of the paths that extracted a mesh)"
+        print("ratio keyshape / faster Open3D: mesh extraction %.3f%s" % (k["mesh_ms"] / min(r["mesh_ms"] for r in meshed), note))
     print(json.dumps(results))
 
 
