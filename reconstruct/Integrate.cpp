@@ -176,13 +176,22 @@ PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camer
   const bool colour = !frame.color_bgr.empty();
   if (colour) f.rgb = cv::Mat(depth_m.size(), CV_32SC1);
   const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
+  // Far side of a jump: a reading behind a nearer neighbour is where mixed and flying pixels sit. Beside a pixel
+  // without depth (a Kinect shadow, a dropout, or nothing at all) a reading is kept unless the surface there is seen
+  // at grazing incidence (its other neighbour more than 3 pixel footprints away in depth, beyond about 70 degrees),
+  // where the projective distance is far from the true one; the near side of a jump, an outline, is kept.
+  const float grazing = 3.f / static_cast<float>(std::min(camera.fx_px, camera.fy_px));
+  auto side = [=](float d, float a, float b, float limit) {  // neighbours a and b on one axis
+    const bool far_side = ((a > 0) & (d - a > limit)) | ((b > 0) & (d - b > limit));
+    const bool edge_a = (a <= 0) & ((b <= 0) | (std::abs(b - d) > grazing * d));
+    const bool edge_b = (b <= 0) & ((a <= 0) | (std::abs(a - d) > grazing * d));
+    return !(far_side | edge_a | edge_b);
+  };
   auto usable = [=](float d, float left, float right, float up, float down) {
     const float limit = edge_jump * d;
-    // Only the far side of a jump is dropped: a reading behind a nearer neighbour is where mixed and flying pixels
-    // sit, while the near side is the object's silhouette. A neighbour without depth (a Kinect shadow) is no jump.
-    return (d >= min_depth) & (d <= max_depth) & !((left > 0) & (d - left > limit)) & !((right > 0) & (d - right > limit)) &
-           !((up > 0) & (d - up > limit)) & !((down > 0) & (d - down > limit));
+    return (d >= min_depth) & (d <= max_depth) & side(d, left, right, limit) & side(d, up, down, limit);
   };
+
   const int last = depth_m.cols - 1;
   ParallelFor(depth_m.rows, threads, [&](int, int begin, int end) {
     for (int v = begin; v < end; ++v) {
