@@ -43,7 +43,7 @@ void AddReconstructCommand(CLI::App& app) {
   sub->add_option("--voxel-size", c.tsdf.voxel_size_m, "Voxel edge in metres (tabletop objects: 0.002-0.004)")
       ->check(kPositive)
       ->capture_default_str();
-  sub->add_option("--truncation", c.tsdf.truncation_m, "Half-width of the TSDF band in metres (about 4 voxels)")
+  sub->add_option("--truncation", c.tsdf.truncation_m, "Half-width of the TSDF band in metres (about 3 voxels)")
       ->check(kPositive)
       ->capture_default_str();
   sub->add_option("--max-depth", c.tsdf.max_depth_m, "Ignore depth beyond this many metres")
