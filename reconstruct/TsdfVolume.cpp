@@ -7,6 +7,7 @@
 #include <cstring>
 #include <new>
 #include <tuple>
+#include <type_traits>
 
 #include <sys/mman.h>
 
@@ -63,27 +64,41 @@ void TsdfConfig::Validate() const {
 
 TsdfVolume::TsdfVolume(const TsdfConfig& config) : config_(config) { config_.Validate(); }
 
-void BlockStore::SlabDeleter::operator()(Block* slab) const { std::free(slab); }
+void BlockStore::SlabDeleter::operator()(Block* slab) const { munmap(slab, bytes); }
 
 Block& BlockStore::Append() {
   if (free_in_slab_ == 0) {
-    constexpr size_t kHugePage = 2 << 20;
+    constexpr size_t kHugePage = 2 << 20, kPage = 4096;
     // A sixteenth of what is there (at most 6.25% slack), from 32 blocks up to what fits a huge page.
     const size_t count = std::clamp(blocks_.size() / 16, size_t{32}, kHugePage / sizeof(Block));
-    const size_t bytes = count * sizeof(Block);
-    void* memory = nullptr;
+    Block* slab = nullptr;
+    size_t mapped = 0;
     if (count == kHugePage / sizeof(Block)) {
-      memory = std::aligned_alloc(kHugePage, kHugePage);
-      if (memory != nullptr) madvise(memory, kHugePage, MADV_HUGEPAGE);  // a hint: without it, 4 KB pages
+      // A 2 MB-aligned 2 MB range marked for a transparent huge page: one fault maps it all, where granted.
+      void* memory = mmap(nullptr, 2 * kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (memory == MAP_FAILED) throw std::bad_alloc();
+      char* start = static_cast<char*>(memory);
+      char* aligned = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(start) + kHugePage - 1) & ~(kHugePage - 1));
+      if (aligned > start) munmap(start, aligned - start);
+      if (aligned + kHugePage < start + 2 * kHugePage) munmap(aligned + kHugePage, start + 2 * kHugePage - aligned - kHugePage);
+      madvise(aligned, kHugePage, MADV_HUGEPAGE);  // a hint: without it, 4 KB pages
+      slab = reinterpret_cast<Block*>(aligned);
+      mapped = kHugePage;
     } else {
-      memory = std::malloc(bytes);
+      // Populated in the kernel at once, rather than by a page fault per block.
+      mapped = (count * sizeof(Block) + kPage - 1) / kPage * kPage;
+      void* memory = mmap(nullptr, mapped, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+      if (memory == MAP_FAILED) throw std::bad_alloc();
+      slab = static_cast<Block*>(memory);
     }
-    if (memory == nullptr) throw std::bad_alloc();
-    slabs_.emplace_back(static_cast<Block*>(memory));
-    allocated_bytes_ += bytes;
+    slabs_.emplace_back(slab, SlabDeleter{mapped});
+    allocated_bytes_ += mapped;
     slab_capacity_ = free_in_slab_ = count;
   }
-  Block* block = new (slabs_.back().get() + (slab_capacity_ - free_in_slab_--)) Block();
+  // Anonymous mappings are zero-filled and Block is an implicit-lifetime aggregate whose zero state is all-zero
+  // bytes: a new block needs no further writes, only its index.
+  static_assert(std::is_aggregate_v<Block> && std::is_trivially_destructible_v<Block>);
+  Block* block = slabs_.back().get() + (slab_capacity_ - free_in_slab_--);
   blocks_.push_back(block);
   return *block;
 }

@@ -71,6 +71,7 @@ class BlockStore {
 
  private:
   struct SlabDeleter {
+    size_t bytes = 0;  ///< of the mapping
     void operator()(Block* slab) const;
   };
   std::vector<std::unique_ptr<Block, SlabDeleter>> slabs_;
