@@ -118,7 +118,9 @@ TEST(Tsdf, SdfChangesSignAtTheSurface) {
     previous = *sdf;
   }
   EXPECT_FALSE(volume.Sdf(Eigen::Vector3f(5, 5, 5)).has_value());
-  EXPECT_LE(volume.BytesPerVoxel(), 9.0);
+  // 8 B per voxel, plus the table and the slack of a small volume (32-block slabs rounded up to whole pages); a
+  // large one stays near 8.2 (reconstruct's test and README).
+  EXPECT_LE(volume.BytesPerVoxel(), 9.5);
 }
 
 TEST(Tsdf, FileRoundTripAndBadFiles) {
