@@ -176,20 +176,14 @@ PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camer
   const bool colour = !frame.color_bgr.empty();
   if (colour) f.rgb = cv::Mat(depth_m.size(), CV_32SC1);
   const float min_depth = config.min_depth_m, max_depth = config.max_depth_m, edge_jump = config.edge_jump;
-  // Far side of a jump: a reading behind a nearer neighbour is where mixed and flying pixels sit. Beside a pixel
-  // without depth (a Kinect shadow, a dropout, or nothing at all) a reading is kept unless the surface there is seen
-  // at grazing incidence (its other neighbour more than 3 pixel footprints away in depth, beyond about 70 degrees),
-  // where the projective distance is far from the true one; the near side of a jump, an outline, is kept.
-  const float grazing = 3.f / static_cast<float>(std::min(camera.fx_px, camera.fy_px));
-  auto side = [=](float d, float a, float b, float limit) {  // neighbours a and b on one axis
-    const bool far_side = ((a > 0) & (d - a > limit)) | ((b > 0) & (d - b > limit));
-    const bool edge_a = (a <= 0) & ((b <= 0) | (std::abs(b - d) > grazing * d));
-    const bool edge_b = (b <= 0) & ((a <= 0) | (std::abs(a - d) > grazing * d));
-    return !(far_side | edge_a | edge_b);
-  };
+  // Depth jumps are kept by default: on a Kinect-type sensor both sides are real surface, the object's outline and
+  // what lies behind it (a mug's inner wall below its rim), and readings beside dropouts and shadows are good ones
+  // (measured on simulated mug scans: dropping either loses surface and adds error). With edge_jump > 0 the far
+  // side of a jump is left out, for sensors that mix depths across edges (time of flight).
+  auto far_side = [=](float d, float n) { return (edge_jump > 0) & (n > 0) & (d - n > edge_jump * d); };
   auto usable = [=](float d, float left, float right, float up, float down) {
-    const float limit = edge_jump * d;
-    return (d >= min_depth) & (d <= max_depth) & side(d, left, right, limit) & side(d, up, down, limit);
+    const bool behind = far_side(d, left) | far_side(d, right) | far_side(d, up) | far_side(d, down);
+    return (d >= min_depth) & (d <= max_depth) & !behind;
   };
 
   const int last = depth_m.cols - 1;

@@ -58,7 +58,7 @@ void TsdfConfig::Validate() const {
                   truncation_m, voxel_size_m);
   KS_THROW_UNLESS(min_depth_m >= 0 && max_depth_m > min_depth_m, min_depth_m, max_depth_m);
   KS_THROW_UNLESS(max_weight >= 1 && max_weight < 255, max_weight);
-  KS_THROW_UNLESS(edge_jump > 0, edge_jump);
+  KS_THROW_UNLESS(edge_jump >= 0, edge_jump);
   KS_THROW_UNLESS(threads >= 0, threads);
 }
 

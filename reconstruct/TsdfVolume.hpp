@@ -28,8 +28,9 @@ struct TsdfConfig {
   float min_depth_m = 0.1f;
   float max_depth_m = 1.5f;       ///< readings beyond are ignored
   float max_weight = 64.f;        ///< cap of a voxel's accumulated weight: old frames fade after this many
-  float edge_jump = 0.05f;        ///< a pixel with a neighbour nearer by more than this share of its depth lies on
-                                  ///< the far side of a discontinuity and is not integrated
+  float edge_jump = 0;            ///< > 0: a pixel with a neighbour nearer by more than this share of its depth
+                                  ///< (the far side of a jump, where time-of-flight sensors mix depths) is not
+                                  ///< integrated; 0: jumps are kept (Kinect-type sensors)
   int threads = 0;                ///< 0: one per core
 
   void Validate() const;

@@ -24,17 +24,19 @@ struct PreparedFrame {
   Eigen::Vector3f t_camera_world = Eigen::Vector3f::Zero();
 };
 
-/// Zeroes readings out of [min_depth, max_depth] and on the far side of depth discontinuities (a 4-neighbour nearer
-/// by more than edge_jump of the depth: such readings mix foreground and background) and packs the colour; rows in
-/// parallel.
+/// Zeroes readings out of [min_depth, max_depth] and (edge_jump > 0) on the far side of depth jumps; packs the
+/// colour; rows in parallel.
 PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camera,
                            const Eigen::Isometry3d& T_world_camera, const TsdfConfig& config, int threads);
 
 /// Inverse-variance weight of a reading at depth z under the Kinect v1 noise model (Nguyen et al. 2012), relative to
 /// a reading at 0.5 m, clamped to [1/64, 1] so that a far reading still counts (and survives the weight's 1/256
 /// steps). The AVX2 kernel evaluates the same expression.
+/// Standard deviation of a Kinect v1 reading at depth z (Nguyen et al. 2012), metres.
+inline float DepthSigma(float z) { return 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f); }
+
 inline float NoiseWeight(float z) {
-  const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
+  const float sigma = DepthSigma(z);
   const float ratio = 0.00121900f / sigma;  // sigma(0.5 m) / sigma(z)
   const float w = ratio * ratio;
   return w < 1.f / 64 ? 1.f / 64 : (w > 1.f ? 1.f : w);

@@ -75,13 +75,17 @@ TEST(Tsdf, SphereMeshIsClosedAndWithinHalfAVoxel) {
   EXPECT_EQ(mesh.vertex_colors[0], (std::array<uint8_t, 3>{200, 100, 50}));
 }
 
+// A view not used for fusion: ray cast depth and normals against the sphere's, away from its outline. Outlines
+// of the fused views are integrated (as Open3D does; on real scans that surface helps), so a few pixels where
+// grazing readings met may be off by up to a voxel; 95 % must be within half a voxel and 11 degrees.
 TEST(Tsdf, RaycastFindsTheSphereAtItsDepth) {
   const TsdfVolume& volume = SphereVolume();
   const CameraIntrinsics camera = test::SmallCamera(80, 60);
-  const Eigen::Isometry3d pose = LookAtCentre(0.3, 0.2, 0.45);  // a view not used for fusion
+  const Eigen::Isometry3d pose = LookAtCentre(0.3, 0.2, 0.45);
   const RaycastView view = volume.Raycast(camera, pose);
   const Eigen::Vector3d centre_camera = pose.inverse() * kCentre;
-  int hits = 0;
+  const double voxel = volume.config().voxel_size_m;
+  int hits = 0, close = 0, aligned = 0;
   for (int v = 0; v < camera.height; ++v) {
     for (int u = 0; u < camera.width; ++u) {
       const Eigen::Vector3d ray((u - camera.cx_px) / camera.fx_px, (v - camera.cy_px) / camera.fy_px, 1.0);
@@ -90,14 +94,18 @@ TEST(Tsdf, RaycastFindsTheSphereAtItsDepth) {
       const float depth = view.depth_m.at<float>(v, u);
       if (disc < 0.1 * kRadius * kRadius) continue;  // near the silhouette
       ASSERT_GT(depth, 0) << u << "," << v;
-      EXPECT_NEAR(depth, (along - std::sqrt(disc)) * d.z(), 0.5 * volume.config().voxel_size_m);
+      const double error = std::abs(depth - (along - std::sqrt(disc)) * d.z());
+      EXPECT_LT(error, voxel) << u << "," << v;
+      close += error <= 0.5 * voxel;
       const cv::Vec3f n = view.normals_camera.at<cv::Vec3f>(v, u);
       const Eigen::Vector3d expected = (depth / d.z() * d - centre_camera).normalized();
-      EXPECT_GT(Eigen::Vector3d(n[0], n[1], n[2]).dot(expected), 0.98);
+      aligned += Eigen::Vector3d(n[0], n[1], n[2]).dot(expected) > 0.98;
       ++hits;
     }
   }
   EXPECT_GT(hits, 300);
+  EXPECT_GE(close, hits * 95 / 100) << hits;
+  EXPECT_GE(aligned, hits * 95 / 100) << hits;
 }
 
 TEST(Tsdf, SdfChangesSignAtTheSurface) {
