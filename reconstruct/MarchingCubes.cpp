@@ -182,6 +182,24 @@ void BlockVertices(const Neighbourhood& n, const Block& block, float voxel_size,
   }
 }
 
+/// Removes the vertices no triangle uses: a sign change between two observed voxels whose cubes all touch an
+/// unobserved voxel (the edge of what was seen) has a vertex but no triangle.
+void DropUnusedVertices(TriangleMesh& mesh) {
+  std::vector<int> remap(mesh.vertices.size(), -1);
+  for (const auto& t : mesh.triangles) remap[t[0]] = remap[t[1]] = remap[t[2]] = 0;
+  int kept = 0;
+  for (size_t i = 0; i < remap.size(); ++i) {
+    if (remap[i] < 0) continue;
+    remap[i] = kept;
+    mesh.vertices[kept] = mesh.vertices[i];
+    mesh.vertex_colors[kept] = mesh.vertex_colors[i];
+    ++kept;
+  }
+  mesh.vertices.resize(kept);
+  mesh.vertex_colors.resize(kept);
+  for (auto& t : mesh.triangles) t = Eigen::Vector3i(remap[t[0]], remap[t[1]], remap[t[2]]);
+}
+
 }  // namespace
 
 TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) {
@@ -254,6 +272,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
   for (const auto& part : triangles) total += part.size();
   mesh.triangles.reserve(total);
   for (const auto& part : triangles) mesh.triangles.insert(mesh.triangles.end(), part.begin(), part.end());
+  DropUnusedVertices(mesh);
   mesh.vertex_normals = ComputeVertexNormals(mesh);
   return mesh;
 }
