@@ -64,35 +64,51 @@ void TsdfConfig::Validate() const {
 
 TsdfVolume::TsdfVolume(const TsdfConfig& config) : config_(config) { config_.Validate(); }
 
-void BlockStore::SlabDeleter::operator()(Block* slab) const { munmap(slab, bytes); }
+void SlabDeleter::operator()(Block* slab) const { munmap(slab, bytes); }
+
+namespace {
+constexpr size_t kHugePage = 2 << 20, kPage = 4096;
+}  // namespace
+
+size_t BlockStore::NextSlabCount() const {
+  // A sixteenth of what is there (at most 6.25% slack), from 32 blocks up to what fits a huge page.
+  return std::clamp(blocks_.size() / 16, size_t{32}, kHugePage / sizeof(Block));
+}
+
+BlockStore::Slab BlockStore::MapSlab(size_t count) {
+  if (count == kHugePage / sizeof(Block)) {
+    // A 2 MB-aligned 2 MB range marked for a transparent huge page: one fault maps it all, where granted.
+    void* memory = mmap(nullptr, 2 * kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (memory == MAP_FAILED) throw std::bad_alloc();
+    char* start = static_cast<char*>(memory);
+    char* aligned = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(start) + kHugePage - 1) & ~(kHugePage - 1));
+    if (aligned > start) munmap(start, aligned - start);
+    if (aligned + kHugePage < start + 2 * kHugePage) munmap(aligned + kHugePage, start + 2 * kHugePage - aligned - kHugePage);
+    madvise(aligned, kHugePage, MADV_HUGEPAGE);  // a hint: without it, 4 KB pages
+    return Slab(reinterpret_cast<Block*>(aligned), SlabDeleter{kHugePage});
+  }
+  // Populated in the kernel at once, rather than by a page fault per block.
+  const size_t mapped = (count * sizeof(Block) + kPage - 1) / kPage * kPage;
+  void* memory = mmap(nullptr, mapped, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
+  if (memory == MAP_FAILED) throw std::bad_alloc();
+  return Slab(static_cast<Block*>(memory), SlabDeleter{mapped});
+}
+
+void BlockStore::PrepareSpare() {
+  if (spare_) return;
+  spare_count_ = NextSlabCount();
+  spare_ = MapSlab(spare_count_);
+  volatile char* bytes = reinterpret_cast<char*>(spare_.get());
+  for (size_t offset = 0; offset < spare_.get_deleter().bytes; offset += kPage) bytes[offset] = 0;  // fault in
+}
 
 Block& BlockStore::Append() {
   if (free_in_slab_ == 0) {
-    constexpr size_t kHugePage = 2 << 20, kPage = 4096;
-    // A sixteenth of what is there (at most 6.25% slack), from 32 blocks up to what fits a huge page.
-    const size_t count = std::clamp(blocks_.size() / 16, size_t{32}, kHugePage / sizeof(Block));
-    Block* slab = nullptr;
-    size_t mapped = 0;
-    if (count == kHugePage / sizeof(Block)) {
-      // A 2 MB-aligned 2 MB range marked for a transparent huge page: one fault maps it all, where granted.
-      void* memory = mmap(nullptr, 2 * kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      if (memory == MAP_FAILED) throw std::bad_alloc();
-      char* start = static_cast<char*>(memory);
-      char* aligned = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(start) + kHugePage - 1) & ~(kHugePage - 1));
-      if (aligned > start) munmap(start, aligned - start);
-      if (aligned + kHugePage < start + 2 * kHugePage) munmap(aligned + kHugePage, start + 2 * kHugePage - aligned - kHugePage);
-      madvise(aligned, kHugePage, MADV_HUGEPAGE);  // a hint: without it, 4 KB pages
-      slab = reinterpret_cast<Block*>(aligned);
-      mapped = kHugePage;
-    } else {
-      // Populated in the kernel at once, rather than by a page fault per block.
-      mapped = (count * sizeof(Block) + kPage - 1) / kPage * kPage;
-      void* memory = mmap(nullptr, mapped, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_POPULATE, -1, 0);
-      if (memory == MAP_FAILED) throw std::bad_alloc();
-      slab = static_cast<Block*>(memory);
-    }
-    slabs_.emplace_back(slab, SlabDeleter{mapped});
-    allocated_bytes_ += mapped;
+    size_t count = spare_count_;
+    Slab slab = std::move(spare_);
+    if (!slab) slab = MapSlab(count = NextSlabCount());
+    allocated_bytes_ += slab.get_deleter().bytes;
+    slabs_.push_back(std::move(slab));
     slab_capacity_ = free_in_slab_ = count;
   }
   // Anonymous mappings are zero-filled and Block is an implicit-lifetime aggregate whose zero state is all-zero
@@ -176,6 +192,8 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   };
   std::vector<std::vector<Seen>> seen(threads);
   internal::ParallelFor(depth.rows / kAllocationStride, threads, [&](int part, int begin, int end) {
+    // The last thread also faults in the next slab, off the serial allocation below.
+    if (part == threads - 1) blocks_.PrepareSpare();
     constexpr size_t kRecent = 1024;
     std::vector<uint64_t> recent(kRecent, ~0ull);
     for (int v = begin * kAllocationStride; v < end * kAllocationStride; v += kAllocationStride) {

@@ -56,6 +56,12 @@ struct Block {
 /// Blocks in slabs of a sixteenth of the blocks already there, from 32 blocks up to one 2 MB huge page (510 blocks,
 /// madvised for transparent huge pages): one allocation and, where the kernel grants the huge page, one page fault
 /// per slab instead of one per block; at most 6.25% slack; blocks never move.
+/// Unmaps a slab of BlockStore.
+struct SlabDeleter {
+  size_t bytes = 0;  ///< of the mapping
+  void operator()(Block* slab) const;
+};
+
 class BlockStore {
  public:
   BlockStore() = default;
@@ -68,14 +74,21 @@ class BlockStore {
   const Block& operator[](size_t i) const { return *blocks_[i]; }
   /// Appends a zeroed block.
   Block& Append();
+  /// Maps the next slab and faults its pages in now (where that costs nothing else, such as beside other threads'
+  /// work), so that the Append calls that fill it do not; no-op when a spare slab is ready.
+  void PrepareSpare();
   size_t AllocatedBytes() const { return allocated_bytes_ + blocks_.capacity() * sizeof(Block*); }
 
  private:
-  struct SlabDeleter {
-    size_t bytes = 0;  ///< of the mapping
-    void operator()(Block* slab) const;
-  };
-  std::vector<std::unique_ptr<Block, SlabDeleter>> slabs_;
+
+  using Slab = std::unique_ptr<Block, SlabDeleter>;
+  /// A new slab of `count` blocks, zero-filled.
+  static Slab MapSlab(size_t count);
+  size_t NextSlabCount() const;
+
+  std::vector<Slab> slabs_;
+  Slab spare_;
+  size_t spare_count_ = 0;
   std::vector<Block*> blocks_;
   size_t slab_capacity_ = 0, free_in_slab_ = 0;
   size_t allocated_bytes_ = 0;
