@@ -5,7 +5,7 @@ Prints integration ms/frame and mesh-extraction time of keyshape, Open3D's Scala
 VoxelBlockGrid (CPU), the ratios to the faster Open3D path, and, for a simulated scan, the surface error of each
 mesh against the true object (mean distance of mesh vertices near the object to its true surface).
 
-  tools/bench/tsdf_vs_open3d.py SCAN [--voxel 0.005] [--truncation 0.02] [--max-depth 3.0]
+  tools/bench/tsdf_vs_open3d.py SCAN [--voxel 0.005] [--truncation 0.02] [--max-depth 3.0] [--repeat 3]
 
 Open3D is a reference here, never a dependency of keyshape. Each Open3D path runs in its own process, because
 VoxelBlockGrid.extract_triangle_mesh can abort (see DESIGN.md).
@@ -106,6 +106,17 @@ def surface_error(mesh_path, truth_path):
     return float(distances.mean()) if len(distances) else float("nan")
 
 
+def median_run(runs):
+    """The first run's fields with each timing replaced by its median over the runs."""
+    result = dict(runs[0])
+    for key in ("integrate_ms_per_frame", "mesh_ms", "prepare_ms_per_frame", "allocate_ms_per_frame", "fuse_ms_per_frame"):
+        values = sorted(r[key] for r in runs if key in r)
+        if values:
+            result[key] = values[len(values) // 2]
+    result["runs"] = len(runs)
+    return result
+
+
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         run_open3d(sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6]), sys.argv[7])
@@ -115,26 +126,30 @@ def main():
     parser.add_argument("--voxel", type=float, default=0.005)
     parser.add_argument("--truncation", type=float, default=0.02)
     parser.add_argument("--max-depth", type=float, default=3.0)
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each path, interleaved; medians are reported")
     args = parser.parse_args()
     work = tempfile.mkdtemp(prefix="tsdf-bench-")
-    results = {}
-    meshes = {}
-    meshes["keyshape"] = os.path.join(work, "keyshape.ply")
-    out = subprocess.run([os.path.join(ROOT, "build", "bench", "bench_tsdf"), args.scan, str(args.voxel),
-                          str(args.truncation), str(args.max_depth), meshes["keyshape"]],
-                         capture_output=True, text=True, check=True)
-    results["keyshape"] = json.loads(out.stdout)
-    for name in ("scalable", "voxelblockgrid"):
-        meshes[name] = os.path.join(work, name + ".ply")
-        child = subprocess.run([sys.executable, __file__, "--child", args.scan, name, str(args.voxel),
-                                str(args.truncation), str(args.max_depth), meshes[name]], capture_output=True, text=True)
-        if child.returncode != 0:
-            results[name] = {"failed": (child.stderr.strip().splitlines() or ["exit %d" % child.returncode])[-1]}
-            lines = child.stdout.strip().splitlines()
-            if lines:  # it got as far as integrating
-                results[name].update(json.loads(lines[-1]))
-        else:
-            results[name] = json.loads(child.stdout.strip().splitlines()[-1])
+    runs = {"keyshape": [], "scalable": [], "voxelblockgrid": []}
+    meshes = {name: os.path.join(work, name + ".ply") for name in runs}
+    # Interleaved, so that a slow spell of a shared machine falls on every path alike.
+    for _ in range(max(1, args.repeat)):
+        out = subprocess.run([os.path.join(ROOT, "build", "bench", "bench_tsdf"), args.scan, str(args.voxel),
+                              str(args.truncation), str(args.max_depth), meshes["keyshape"]],
+                             capture_output=True, text=True, check=True)
+        runs["keyshape"].append(json.loads(out.stdout))
+        for name in ("scalable", "voxelblockgrid"):
+            child = subprocess.run([sys.executable, __file__, "--child", args.scan, name, str(args.voxel),
+                                    str(args.truncation), str(args.max_depth), meshes[name]], capture_output=True,
+                                   text=True)
+            if child.returncode != 0:
+                result = {"failed": (child.stderr.strip().splitlines() or ["exit %d" % child.returncode])[-1]}
+                lines = child.stdout.strip().splitlines()
+                if lines:  # it got as far as integrating
+                    result.update(json.loads(lines[-1]))
+            else:
+                result = json.loads(child.stdout.strip().splitlines()[-1])
+            runs[name].append(result)
+    results = {name: median_run(r) for name, r in runs.items()}
     truth = os.path.join(args.scan, "truth", "object.ply")
     if os.path.exists(truth):
         for name, path in meshes.items():
@@ -142,8 +157,8 @@ def main():
                 results[name]["object_surface_error_mm"] = 1e3 * surface_error(path, truth)
     integrated = [r for n, r in results.items() if n != "keyshape" and "integrate_ms_per_frame" in r]
     meshed = [r for n, r in results.items() if n != "keyshape" and "failed" not in r]
-    print("scan %s, voxel %.4f m, truncation %.4f m, max depth %.2f m, %d frames" %
-          (args.scan, args.voxel, args.truncation, args.max_depth, results["keyshape"]["frames"]))
+    print("scan %s, voxel %.4f m, truncation %.4f m, max depth %.2f m, %d frames, medians of %d interleaved runs" %
+          (args.scan, args.voxel, args.truncation, args.max_depth, results["keyshape"]["frames"], args.repeat))
     print("%-16s %14s %12s %12s %18s" % ("", "integrate ms/f", "mesh ms", "triangles", "object error mm"))
     for name, r in results.items():
         if "failed" in r:
