@@ -161,30 +161,15 @@ double TsdfVolume::BytesPerVoxel() const {
   return static_cast<double>(blocks_.AllocatedBytes() + lookup_.AllocatedBytes()) / static_cast<double>(VoxelCount());
 }
 
-void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camera,
-                           const Eigen::Isometry3d& T_world_camera) {
-  camera.Validate();
-  KS_THROW_UNLESS(!camera.HasDistortion(), "integrate undistorted frames (UndistortImage)");
-  KS_THROW_UNLESS(frame.depth_m.type() == CV_32FC1 && frame.depth_m.cols == camera.width &&
-                      frame.depth_m.rows == camera.height, frame.depth_m.cols, frame.depth_m.rows);
-  KS_THROW_UNLESS(frame.color_bgr.empty() || (frame.color_bgr.type() == CV_8UC3 &&
-                                              frame.color_bgr.size() == frame.depth_m.size()));
-  KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
-  const int threads = internal::ThreadCount(config_.threads);
-  using Clock = std::chrono::steady_clock;
-  auto since = [](Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  const auto start = Clock::now();
-  const internal::PreparedFrame prepared = internal::PrepareFrame(frame, camera, T_world_camera, config_, threads);
+std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepared, const CameraIntrinsics& camera,
+                                           const Eigen::Isometry3d& T_world_camera, int threads) {
   const cv::Mat& depth = prepared.depth_m;
   const float block_m = config_.voxel_size_m * kBlockSide, trunc = config_.truncation_m;
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f t = T_world_camera.translation().cast<float>();
-
-  // 1. Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
-  //    5 mm voxels, so none is missed): listed and looked up per thread in image row order (a small cache of recent
-  //    keys drops most repeats), then the new ones allocated serially.
-  const auto allocate = Clock::now();
-  timings_.prepare_s += std::chrono::duration<double>(allocate - start).count();
+  // Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
+  // 5 mm voxels, so none is missed): listed and looked up per thread in image row order (a small cache of recent
+  // keys drops most repeats), then the new ones allocated serially.
   const int steps = static_cast<int>(std::ceil(2 * trunc / (0.5f * block_m)));
   struct Seen {
     uint64_t key;
@@ -233,9 +218,29 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
     }
   }
 
+  return active;
+}
+
+void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camera,
+                           const Eigen::Isometry3d& T_world_camera) {
+  camera.Validate();
+  KS_THROW_UNLESS(!camera.HasDistortion(), "integrate undistorted frames (UndistortImage)");
+  KS_THROW_UNLESS(frame.depth_m.type() == CV_32FC1 && frame.depth_m.cols == camera.width &&
+                      frame.depth_m.rows == camera.height, frame.depth_m.cols, frame.depth_m.rows);
+  KS_THROW_UNLESS(frame.color_bgr.empty() || (frame.color_bgr.type() == CV_8UC3 &&
+                                              frame.color_bgr.size() == frame.depth_m.size()));
+  KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
+  const int threads = internal::ThreadCount(config_.threads);
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  const auto start = Clock::now();
+  const internal::PreparedFrame prepared = internal::PrepareFrame(frame, camera, T_world_camera, config_, threads);
+  const auto allocate = Clock::now();
+  timings_.prepare_s += std::chrono::duration<double>(allocate - start).count();
+  const std::vector<Block*> active = BandBlocks(prepared, camera, T_world_camera, threads);
   timings_.allocate_s += since(allocate);
 
-  // 2. Every voxel of those blocks, with the fastest kernel this CPU has.
+  // Every voxel of those blocks, with the fastest kernel this CPU has.
   const auto fuse = Clock::now();
   const internal::Kernel kernel = internal::BestKernel();
   // Chunks of 64 blocks dealt out in turn: the blocks are in image row order, and one half of an image can hold far

@@ -17,6 +17,9 @@
 #include "datasets/Scan.hpp"
 
 namespace keyshape::reconstruct {
+namespace internal {
+struct PreparedFrame;
+}  // namespace internal
 
 inline constexpr int kBlockSide = 8;
 inline constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
@@ -179,6 +182,9 @@ class TsdfVolume {
 
  private:
   int AllocateBlock(const BlockIndex& index);
+  /// The blocks the frame's truncation band passes through, allocated where new.
+  std::vector<Block*> BandBlocks(const internal::PreparedFrame& prepared, const CameraIntrinsics& camera,
+                                 const Eigen::Isometry3d& T_world_camera, int threads);
 
   TsdfConfig config_;
   BlockStore blocks_;
