@@ -271,6 +271,23 @@ Eigen::Isometry3d SolveCorrection(const std::vector<Correspondence>& pairs,
   return T;
 }
 
+/// Inliers (within 3 Huber scales of their plane), their RMS distance and share of the points the model covers
+/// (early in a scan the model covers only part of the view), and whether the alignment passes.
+void Score(const std::vector<Correspondence>& pairs, int overlap, const IcpConfig& config, Alignment& result) {
+  double sum = 0;
+  int inliers = 0;
+  for (const auto& pair : pairs) {
+    const double r = pair.n.dot(pair.x - pair.m);
+    if (std::abs(r) > 3 * config.huber_m) continue;
+    sum += r * r;
+    ++inliers;
+  }
+  result.correspondences = inliers;
+  result.inlier_fraction = overlap == 0 ? 0 : static_cast<double>(inliers) / overlap;
+  result.rms_m = inliers > 0 ? std::sqrt(sum / inliers) : 0;
+  result.ok = inliers >= 20 && result.inlier_fraction >= config.min_inlier_fraction && result.rms_m <= config.max_rms_m;
+}
+
 }  // namespace
 
 void IcpConfig::Validate() const {
@@ -325,20 +342,8 @@ Alignment AlignToModel(const RgbdFrame& frame, const CameraIntrinsics& camera, c
   int overlap = 0;
   pairs = Associate(points, result.T_world_camera, model, model_camera, T_world_model, config.max_distance_m, min_cos,
                     &overlap);
-  double sum = 0;
-  int inliers = 0;
-  for (const auto& pair : pairs) {
-    const double r = pair.n.dot(pair.x - pair.m);
-    if (std::abs(r) > 3 * config.huber_m) continue;
-    sum += r * r;
-    ++inliers;
-  }
-  result.correspondences = inliers;
+  Score(pairs, overlap, config, result);
   result.photometric_points = static_cast<int>(visible.size());
-  // Of the points the model covers: early in a scan the model covers only part of the view.
-  result.inlier_fraction = overlap == 0 ? 0 : static_cast<double>(inliers) / overlap;
-  result.rms_m = inliers > 0 ? std::sqrt(sum / inliers) : 0;
-  result.ok = inliers >= 20 && result.inlier_fraction >= config.min_inlier_fraction && result.rms_m <= config.max_rms_m;
   return result;
 }
 
