@@ -14,9 +14,11 @@
 #include "datasets/Import.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/Rasterizer.hpp"
+#include "reconstruct/Icp.hpp"
 #include "reconstruct/PoseGraph.hpp"
 #include "reconstruct/Reconstruct.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tools/sim/Camera.hpp"
 #include "tools/sim/Simulate.hpp"
 
 namespace keyshape::reconstruct {
@@ -197,6 +199,68 @@ TEST(Reconstruct, RealTumKeyframesFromPerturbedGroundTruth) {
   EXPECT_LT(after.ate_rmse_m, 0.04) << before.ate_rmse_m;
   EXPECT_LT(after.mean_rotation_deg, 0.75 * before.mean_rotation_deg) << before.mean_rotation_deg;
   for (const auto& frame : result.frames) EXPECT_TRUE(frame.aligned) << frame.index;
+}
+
+/// A 0.6 m square on z = 0 whose vertex colours carry a 2-3 cm pattern: flat geometry, rich texture.
+TriangleMesh TexturedPlane() {
+  constexpr int kSide = 241;
+  TriangleMesh plane;
+  for (int j = 0; j < kSide; ++j) {
+    for (int i = 0; i < kSide; ++i) {
+      const float x = -0.3f + 0.6f * i / (kSide - 1), y = -0.3f + 0.6f * j / (kSide - 1);
+      plane.vertices.emplace_back(x, y, 0.f);
+      const double c = 128 + 60 * std::sin(x * 260) + 60 * std::sin(y * 210 + 0.7 * std::sin(x * 90));
+      plane.vertex_colors.push_back({static_cast<uint8_t>(c), static_cast<uint8_t>(255 - c), 100});
+    }
+  }
+  for (int j = 0; j + 1 < kSide; ++j) {
+    for (int i = 0; i + 1 < kSide; ++i) {
+      const int a = j * kSide + i;
+      plane.triangles.emplace_back(a, a + 1, a + kSide + 1);
+      plane.triangles.emplace_back(a, a + kSide + 1, a + kSide);
+    }
+  }
+  return plane;
+}
+
+// Sliding over a plane and turning about its normal leave point-to-plane distances unchanged: only the texture
+// tells them. ICP with the photometric term must recover a 6 mm / 0.5 degree in-plane error; without it the error
+// must stay.
+TEST(Reconstruct, PhotometricTermRecoversMotionOverATexturedPlane) {
+  const TriangleMesh plane = TexturedPlane();
+  const CameraIntrinsics camera = test::SmallCamera(320, 240);
+  TsdfVolume volume;
+  for (int k = 0; k < 5; ++k) {
+    const Eigen::Isometry3d pose = sim::LookAt(Eigen::Vector3d(0.08 * std::cos(k), 0.08 * std::sin(k), 0.45),
+                                               Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
+    const RenderedView view = Render({{&plane, 1}}, camera, pose, {.ambient = 1.0});
+    volume.Integrate({view.color_bgr, view.depth_m}, camera, pose);
+  }
+  const Eigen::Isometry3d truth = sim::LookAt(Eigen::Vector3d(0.03, -0.02, 0.42), Eigen::Vector3d(0.01, 0, 0),
+                                              Eigen::Vector3d::UnitY());
+  const RenderedView view = Render({{&plane, 1}}, camera, truth, {.ambient = 1.0});
+  Eigen::Isometry3d start = truth;
+  start.translation() += Eigen::Vector3d(0.006, 0, 0);
+  start.linear() = Eigen::AngleAxisd(0.5 * std::numbers::pi / 180, Eigen::Vector3d::UnitZ()) * start.linear();
+  const RaycastView model = volume.Raycast(camera, start);
+  IcpConfig config;
+  config.prior_sigma_m = 0;  // no prior: what is recovered comes from the frame
+  auto error = [&](const Alignment& a) {
+    const Eigen::Isometry3d e = a.T_world_camera * truth.inverse();
+    return std::pair{(a.T_world_camera.translation() - truth.translation()).norm(),
+                     Eigen::AngleAxisd(e.linear()).angle() * 180 / std::numbers::pi};
+  };
+  const Alignment with = AlignToModel({view.color_bgr, view.depth_m}, camera, model, camera, start, start, config);
+  ASSERT_TRUE(with.ok);
+  EXPECT_GT(with.photometric_points, 500);
+  const auto [with_m, with_deg] = error(with);
+  EXPECT_LT(with_m, 0.001);
+  EXPECT_LT(with_deg, 0.1);
+  config.photometric_sigma = 0;
+  const Alignment without = AlignToModel({view.color_bgr, view.depth_m}, camera, model, camera, start, start, config);
+  const auto [without_m, without_deg] = error(without);
+  EXPECT_GT(without_m, 0.003);
+  EXPECT_EQ(without.photometric_points, 0);
 }
 
 TEST(Reconstruct, AScanWhoseFramesCannotBeAlignedFails) {
