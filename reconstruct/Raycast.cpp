@@ -38,10 +38,17 @@ void ForEachCorner(CachedLookup& lookup, const Eigen::Vector3f& point_world, flo
   const Eigen::Vector3f g = point_world / voxel_size - Eigen::Vector3f::Constant(0.5f);
   const Eigen::Vector3i base = g.array().floor().cast<int>();
   const Eigen::Vector3f f = g - base.cast<float>();
+  // All 8 inside one block (two in three): one lookup, then fixed offsets.
+  const bool one_block = (base.x() & 7) < 7 && (base.y() & 7) < 7 && (base.z() & 7) < 7;
+  const Voxel* first = one_block ? lookup.Find(base) : nullptr;
   for (int corner = 0; corner < 8; ++corner) {
     const Eigen::Vector3i offset(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
     const float w = (offset.x() ? f.x() : 1 - f.x()) * (offset.y() ? f.y() : 1 - f.y()) * (offset.z() ? f.z() : 1 - f.z());
-    visit(lookup.Find(base + offset), w);
+    if (one_block) {
+      visit(first == nullptr ? nullptr : first + (offset.z() * kBlockSide + offset.y()) * kBlockSide + offset.x(), w);
+    } else {
+      visit(lookup.Find(base + offset), w);
+    }
   }
 }
 
@@ -80,22 +87,32 @@ struct Hit {
 
 /// March from the near limit: big steps through unallocated blocks, steps of the distance the TSDF promises
 /// inside the band, and a linear interpolation at the first + to - crossing.
-Hit CastRay(const TsdfVolume& volume, CachedLookup& lookup, const Eigen::Vector3f& origin, const Eigen::Vector3f& ray) {
+Hit CastRay(const TsdfVolume& volume, CachedLookup& lookup, const Eigen::AlignedBox3f& bounds,
+            const Eigen::Vector3f& origin, const Eigen::Vector3f& ray) {
   const TsdfConfig& c = volume.config();
   const float vs = c.voxel_size_m, block_m = vs * kBlockSide, scale = ray.norm();
-  float t = c.min_depth_m, previous_t = 0;
-  std::optional<float> previous;
-  while (t < c.max_depth_m) {
+  // Only the stretch of the ray inside the allocated blocks' bounds (slab test).
+  float t = c.min_depth_m, t_end = c.max_depth_m;
+  for (int axis = 0; axis < 3; ++axis) {
+    const float inverse = 1.f / ray[axis];
+    float near = (bounds.min()[axis] - origin[axis]) * inverse, far = (bounds.max()[axis] - origin[axis]) * inverse;
+    if (near > far) std::swap(near, far);
+    if (std::isfinite(near)) t = std::max(t, near);
+    if (std::isfinite(far)) t_end = std::min(t_end, far);
+  }
+  float previous_t = 0, previous = 0;  // the last sample, when has_previous
+  bool has_previous = false;
+  while (t < t_end) {
     const Eigen::Vector3f p = origin + t * ray;
     const Voxel* voxel = lookup.Find((p / vs).array().floor().cast<int>());
     if (voxel == nullptr || voxel->weight == 0) {
-      previous.reset();
+      has_previous = false;
       t += (voxel == nullptr ? 0.5f * block_m : vs) / scale;
       continue;
     }
     const std::optional<float> sdf = Trilinear(lookup, p, vs, c.truncation_m);
-    if (sdf && previous && *previous > 0 && *sdf <= 0) {
-      const float hit_t = previous_t + (t - previous_t) * (*previous / (*previous - *sdf));
+    if (sdf && has_previous && previous > 0 && *sdf <= 0) {
+      const float hit_t = previous_t + (t - previous_t) * (previous / (previous - *sdf));
       const Eigen::Vector3f q = origin + hit_t * ray;
       Hit hit{hit_t, Eigen::Vector3f::Zero(), TrilinearColor(lookup, q, vs)};
       for (int axis = 0; axis < 3; ++axis) {
@@ -106,7 +123,8 @@ Hit CastRay(const TsdfVolume& volume, CachedLookup& lookup, const Eigen::Vector3
       hit.normal_world.normalize();
       return hit;
     }
-    previous = sdf;
+    has_previous = sdf.has_value();
+    previous = sdf.value_or(0);
     previous_t = t;
     t += std::max(vs, sdf ? 0.8f * std::abs(*sdf) : vs) / scale;
   }
@@ -128,6 +146,14 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
                    cv::Mat(camera.height, camera.width, CV_8UC3, cv::Scalar(0, 0, 0))};
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f origin = T_world_camera.translation().cast<float>();
+  Eigen::AlignedBox3f bounds;  // of the allocated blocks, metres
+  const float block_m = config_.voxel_size_m * kBlockSide;
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    const Eigen::Vector3f corner = blocks_[b].index.cast<float>() * block_m;
+    bounds.extend(corner);
+    bounds.extend(corner + Eigen::Vector3f::Constant(block_m));
+  }
+  if (bounds.isEmpty()) return view;
   internal::ParallelFor(camera.height, internal::ThreadCount(config_.threads), [&](int, int first, int last) {
     CachedLookup lookup(*this);
     for (int v = first; v < last; ++v) {
@@ -135,7 +161,7 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
         // A ray whose camera z component is 1: the ray parameter is the depth.
         const Eigen::Vector3f ray = R * Eigen::Vector3f(static_cast<float>((u - camera.cx_px) / camera.fx_px),
                                                         static_cast<float>((v - camera.cy_px) / camera.fy_px), 1.f);
-        const Hit hit = CastRay(*this, lookup, origin, ray);
+        const Hit hit = CastRay(*this, lookup, bounds, origin, ray);
         if (hit.depth_m <= 0) continue;
         view.depth_m.at<float>(v, u) = hit.depth_m;
         const Eigen::Vector3f n = R.transpose() * hit.normal_world;

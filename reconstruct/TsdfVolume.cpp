@@ -32,15 +32,6 @@ BlockIndex KeyBlock(uint64_t key) {
 
 }  // namespace
 
-BlockIndex BlockOf(const Eigen::Vector3i& voxel) {
-  // Arithmetic shift: floor division by 8 for negative indices too.
-  return {voxel.x() >> 3, voxel.y() >> 3, voxel.z() >> 3};
-}
-
-int VoxelOffset(const Eigen::Vector3i& voxel) {
-  return ((voxel.z() & 7) * kBlockSide + (voxel.y() & 7)) * kBlockSide + (voxel.x() & 7);
-}
-
 const Voxel* TsdfVolume::FindVoxel(const Eigen::Vector3i& voxel) const {
   const Block* block = FindBlock(BlockOf(voxel));
   return block == nullptr ? nullptr : &block->voxels[VoxelOffset(voxel)];

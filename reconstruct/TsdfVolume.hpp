@@ -195,9 +195,12 @@ class TsdfVolume {
 /// Packs a block index into the hash key (21 bits per axis).
 uint64_t BlockKey(const BlockIndex& index);
 
-/// The block holding global voxel `voxel`, and the voxel's offset in it (x fastest).
-BlockIndex BlockOf(const Eigen::Vector3i& voxel);
-int VoxelOffset(const Eigen::Vector3i& voxel);
+/// The block holding global voxel `voxel` (arithmetic shift: floor division by 8 for negative indices too), and the
+/// voxel's offset in it (x fastest).
+inline BlockIndex BlockOf(const Eigen::Vector3i& voxel) { return {voxel.x() >> 3, voxel.y() >> 3, voxel.z() >> 3}; }
+inline int VoxelOffset(const Eigen::Vector3i& voxel) {
+  return ((voxel.z() & 7) * kBlockSide + (voxel.y() & 7)) * kBlockSide + (voxel.x() & 7);
+}
 
 /// A voxel's TSDF in metres and its weight.
 inline float SdfOf(const Voxel& v, float truncation_m) { return v.tsdf * (truncation_m / 32767.f); }
