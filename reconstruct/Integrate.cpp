@@ -15,30 +15,34 @@ namespace {
 constexpr float kTsdfScale = 32767.f;
 constexpr float kWeightScale = 256.f;
 
-/// Where a voxel's row starts in the camera frame, and the camera-frame step from one voxel to the next along x.
-struct RowGeometry {
-  Eigen::Vector3f origin_camera;
-  Eigen::Vector3f step_camera;
+/// A block's first voxel centre in the camera frame and the camera-frame steps of one voxel along the world axes:
+/// the rows' start points follow with two multiply-adds each.
+struct BlockGeometry {
+  Eigen::Vector3f origin, step_x, step_y, step_z;
+  inline __attribute__((always_inline)) BlockGeometry(const PreparedFrame& f, const Block& block, float voxel_size)
+      : origin(f.R_camera_world * (((block.index * kBlockSide).cast<float>() + Eigen::Vector3f::Constant(0.5f)) *
+                                   voxel_size) + f.t_camera_world),
+        step_x(f.R_camera_world.col(0) * voxel_size),
+        step_y(f.R_camera_world.col(1) * voxel_size),
+        step_z(f.R_camera_world.col(2) * voxel_size) {}
+  /// Where the row of voxels (y, z) of the block starts.
+  Eigen::Vector3f Row(int y, int z) const {
+    return origin + static_cast<float>(y) * step_y + static_cast<float>(z) * step_z;
+  }
 };
-
-inline __attribute__((always_inline)) RowGeometry Row(const PreparedFrame& f, const Block& block, int y, int z, float voxel_size) {
-  const Eigen::Vector3f origin_world =
-      ((block.index * kBlockSide + Eigen::Vector3i(0, y, z)).cast<float>() + Eigen::Vector3f::Constant(0.5f)) *
-      voxel_size;
-  return {f.R_camera_world * origin_world + f.t_camera_world, f.R_camera_world.col(0) * voxel_size};
-}
 
 void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* const* blocks, int begin, int end) {
   const float trunc = config.truncation_m, inv_trunc = 1.f / trunc;
   const bool colour = !f.rgb.empty();
   for (int a = begin; a < end; ++a) {
     Block& block = *blocks[a];
+    const BlockGeometry geometry(f, block, config.voxel_size_m);
     for (int z = 0; z < kBlockSide; ++z) {
       for (int y = 0; y < kBlockSide; ++y) {
-        const RowGeometry row = Row(f, block, y, z, config.voxel_size_m);
+        const Eigen::Vector3f start = geometry.Row(y, z);
         Voxel* voxel = &block.voxels[(z * kBlockSide + y) * kBlockSide];
         for (int x = 0; x < kBlockSide; ++x, ++voxel) {
-          const Eigen::Vector3f p = row.origin_camera + static_cast<float>(x) * row.step_camera;
+          const Eigen::Vector3f p = start + static_cast<float>(x) * geometry.step_x;
           if (!(p.z() > config.min_depth_m)) continue;
           const float inv_z = 1.f / p.z();
           const int u = static_cast<int>(std::floor(f.fx * p.x() * inv_z + (f.cx + 0.5f)));
@@ -83,12 +87,15 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
   const bool colour = !f.rgb.empty();
   for (int a = begin; a < end; ++a) {
     Block& block = *blocks[a];
+    const BlockGeometry geometry(f, block, config.voxel_size_m);
+    const __m256 step_x = _mm256_set1_ps(geometry.step_x.x()), step_y = _mm256_set1_ps(geometry.step_x.y()),
+                 step_z = _mm256_set1_ps(geometry.step_x.z());
     for (int z = 0; z < kBlockSide; ++z) {
       for (int y = 0; y < kBlockSide; ++y) {
-        const RowGeometry row = Row(f, block, y, z, config.voxel_size_m);
-        const __m256 px = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.x()), _mm256_set1_ps(row.origin_camera.x()));
-        const __m256 py = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.y()), _mm256_set1_ps(row.origin_camera.y()));
-        const __m256 pz = _mm256_fmadd_ps(lane, _mm256_set1_ps(row.step_camera.z()), _mm256_set1_ps(row.origin_camera.z()));
+        const Eigen::Vector3f start = geometry.Row(y, z);
+        const __m256 px = _mm256_fmadd_ps(lane, step_x, _mm256_set1_ps(start.x()));
+        const __m256 py = _mm256_fmadd_ps(lane, step_y, _mm256_set1_ps(start.y()));
+        const __m256 pz = _mm256_fmadd_ps(lane, step_z, _mm256_set1_ps(start.z()));
         const __m256 in_front = _mm256_cmp_ps(pz, min_depth, _CMP_GT_OQ);
         if (_mm256_movemask_ps(in_front) == 0) continue;
         const __m256 inv_z = _mm256_div_ps(one, pz);
