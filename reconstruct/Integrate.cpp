@@ -12,9 +12,6 @@
 namespace keyshape::reconstruct::internal {
 namespace {
 
-constexpr float kTsdfScale = 32767.f;
-constexpr float kWeightScale = 256.f;
-
 /// A block's first voxel centre in the camera frame and the camera-frame steps of one voxel along the world axes:
 /// the rows' start points follow with two multiply-adds each.
 struct BlockGeometry {
@@ -69,7 +66,7 @@ void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* co
 }
 
 #if defined(__x86_64__)
-/// The scalar kernel for a row of 8 voxels at once. A voxel is 8 bytes, so a row is one 64-byte line: loaded as two
+/// The scalar kernel's update for a row of 8 voxels at once. A voxel is 8 bytes, so a row is one 64-byte line: loaded as two
 /// registers of four voxels, split into the (tsdf, weight) and the colour dwords, updated, blended under the mask of
 /// voxels that take the reading, interleaved back and stored.
 __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, const TsdfConfig& config,
@@ -88,14 +85,15 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
   for (int a = begin; a < end; ++a) {
     Block& block = *blocks[a];
     const BlockGeometry geometry(f, block, config.voxel_size_m);
-    const __m256 step_x = _mm256_set1_ps(geometry.step_x.x()), step_y = _mm256_set1_ps(geometry.step_x.y()),
-                 step_z = _mm256_set1_ps(geometry.step_x.z());
+    // How px, py, pz change from one voxel of a row to the next.
+    const __m256 step_px = _mm256_set1_ps(geometry.step_x.x()), step_py = _mm256_set1_ps(geometry.step_x.y()),
+                 step_pz = _mm256_set1_ps(geometry.step_x.z());
     for (int z = 0; z < kBlockSide; ++z) {
       for (int y = 0; y < kBlockSide; ++y) {
         const Eigen::Vector3f start = geometry.Row(y, z);
-        const __m256 px = _mm256_fmadd_ps(lane, step_x, _mm256_set1_ps(start.x()));
-        const __m256 py = _mm256_fmadd_ps(lane, step_y, _mm256_set1_ps(start.y()));
-        const __m256 pz = _mm256_fmadd_ps(lane, step_z, _mm256_set1_ps(start.z()));
+        const __m256 px = _mm256_fmadd_ps(lane, step_px, _mm256_set1_ps(start.x()));
+        const __m256 py = _mm256_fmadd_ps(lane, step_py, _mm256_set1_ps(start.y()));
+        const __m256 pz = _mm256_fmadd_ps(lane, step_pz, _mm256_set1_ps(start.z()));
         const __m256 in_front = _mm256_cmp_ps(pz, min_depth, _CMP_GT_OQ);
         if (_mm256_movemask_ps(in_front) == 0) continue;
         const __m256 inv_z = _mm256_div_ps(one, pz);
@@ -119,10 +117,11 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
         if (_mm256_movemask_ps(take) == 0) continue;
 
         const __m256 observed = _mm256_min_ps(one, _mm256_mul_ps(sdf, inv_trunc));
-        const __m256 dz = _mm256_sub_ps(d, _mm256_set1_ps(0.4f));
-        const __m256 sigma = _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(0.0019f), dz), dz, _mm256_set1_ps(0.0012f));
-        const __m256 ratio = _mm256_div_ps(_mm256_set1_ps(0.00121900f), sigma);
-        const __m256 w = _mm256_max_ps(_mm256_set1_ps(1.f / 64), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio)));
+        const __m256 dz = _mm256_sub_ps(d, _mm256_set1_ps(kNoiseDepthM));
+        const __m256 sigma =
+            _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(kNoiseQuadratic), dz), dz, _mm256_set1_ps(kNoiseSigmaM));
+        const __m256 ratio = _mm256_div_ps(_mm256_set1_ps(kReferenceSigmaM), sigma);
+        const __m256 w = _mm256_max_ps(_mm256_set1_ps(kMinReadingWeight), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio)));
 
         Voxel* voxels = &block.voxels[(z * kBlockSide + y) * kBlockSide];
         const __m256 lo = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(voxels)));

@@ -206,7 +206,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
   const auto& blocks = volume.blocks();
   const int n = static_cast<int>(blocks.size());
   const int threads = std::max(1, std::min(internal::ThreadCount(config.threads), n));
-  const uint16_t min_weight = static_cast<uint16_t>(std::max(1.f, std::ceil(config.min_weight * 256)));
+  const uint16_t min_weight = static_cast<uint16_t>(std::max(1.f, std::ceil(config.min_weight * kWeightScale)));
   const float vs = volume.config().voxel_size_m, trunc = volume.config().truncation_m;
 
   // 1. Per block, the vertices on the edges from its voxels towards +x, +y, +z.

@@ -3,10 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 #include <new>
-#include <tuple>
 #include <type_traits>
 
 #include <sys/mman.h>
@@ -87,20 +84,18 @@ BlockStore::Slab BlockStore::MapSlab(size_t count) {
 
 void BlockStore::PrepareSpare() {
   if (spare_) return;
-  spare_count_ = NextSlabCount();
-  spare_ = MapSlab(spare_count_);
+  spare_ = MapSlab(NextSlabCount());
   volatile char* bytes = reinterpret_cast<char*>(spare_.get());
   for (size_t offset = 0; offset < spare_.get_deleter().bytes; offset += kPage) bytes[offset] = 0;  // fault in
 }
 
 Block& BlockStore::Append() {
   if (free_in_slab_ == 0) {
-    size_t count = spare_count_;
-    Slab slab = std::move(spare_);
-    if (!slab) slab = MapSlab(count = NextSlabCount());
+    Slab slab = spare_ ? std::move(spare_) : MapSlab(NextSlabCount());
     allocated_bytes_ += slab.get_deleter().bytes;
+    // The blocks a mapping holds: page rounding adds less than a block.
+    slab_capacity_ = free_in_slab_ = slab.get_deleter().bytes / sizeof(Block);
     slabs_.push_back(std::move(slab));
-    slab_capacity_ = free_in_slab_ = count;
   }
   // Anonymous mappings are zero-filled and Block is an implicit-lifetime aggregate whose zero state is all-zero
   // bytes: a new block needs no further writes, only its index.
@@ -194,15 +189,8 @@ std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepar
   std::vector<uint8_t> listed(blocks_.size());
   for (const auto& part : seen) {
     for (const auto& [key, found] : part) {
-      int number = found;
-      if (number < 0) {
-        bool inserted = false;
-        std::tie(number, inserted) = lookup_.Insert(key, static_cast<int>(blocks_.size()));
-        if (inserted) {
-          blocks_.Append().index = KeyBlock(key);
-          listed.push_back(0);
-        }
-      }
+      const int number = found >= 0 ? found : AllocateBlock(KeyBlock(key));
+      if (static_cast<size_t>(number) >= listed.size()) listed.resize(blocks_.size());
       if (listed[number]) continue;
       listed[number] = 1;
       active.push_back(&blocks_[number]);

@@ -91,7 +91,6 @@ class BlockStore {
 
   std::vector<Slab> slabs_;
   Slab spare_;
-  size_t spare_count_ = 0;
   std::vector<Block*> blocks_;
   size_t slab_capacity_ = 0, free_in_slab_ = 0;
   size_t allocated_bytes_ = 0;
@@ -202,8 +201,12 @@ inline int VoxelOffset(const Eigen::Vector3i& voxel) {
   return ((voxel.z() & 7) * kBlockSide + (voxel.y() & 7)) * kBlockSide + (voxel.x() & 7);
 }
 
+/// A voxel stores its TSDF in [-1, 1] of the band times kTsdfScale, its weight times kWeightScale.
+inline constexpr float kTsdfScale = 32767.f;
+inline constexpr float kWeightScale = 256.f;
+
 /// A voxel's TSDF in metres and its weight.
-inline float SdfOf(const Voxel& v, float truncation_m) { return v.tsdf * (truncation_m / 32767.f); }
-inline float WeightOf(const Voxel& v) { return v.weight / 256.f; }
+inline float SdfOf(const Voxel& v, float truncation_m) { return v.tsdf * (truncation_m / kTsdfScale); }
+inline float WeightOf(const Voxel& v) { return v.weight / kWeightScale; }
 
 }  // namespace keyshape::reconstruct

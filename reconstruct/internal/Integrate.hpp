@@ -29,17 +29,21 @@ struct PreparedFrame {
 PreparedFrame PrepareFrame(const RgbdFrame& frame, const CameraIntrinsics& camera,
                            const Eigen::Isometry3d& T_world_camera, const TsdfConfig& config, int threads);
 
-/// Inverse-variance weight of a reading at depth z under the Kinect v1 noise model (Nguyen et al. 2012), relative to
-/// a reading at 0.5 m, clamped to [1/64, 1] so that a far reading still counts (and survives the weight's 1/256
-/// steps). The AVX2 kernel evaluates the same expression.
-/// Standard deviation of a Kinect v1 reading at depth z (Nguyen et al. 2012), metres.
-inline float DepthSigma(float z) { return 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f); }
+/// Standard deviation of a Kinect v1 reading at depth z (Nguyen et al. 2012): kNoiseSigmaM + kNoiseQuadratic
+/// (z - kNoiseDepthM)^2 metres; kReferenceSigmaM is its value at 0.5 m.
+inline constexpr float kNoiseSigmaM = 0.0012f, kNoiseQuadratic = 0.0019f, kNoiseDepthM = 0.4f;
+inline constexpr float kReferenceSigmaM = 0.00121900f;  // kNoiseSigmaM + kNoiseQuadratic (0.5 - kNoiseDepthM)^2
+/// The least weight of one reading: a far reading still counts (and survives the weight's 1/256 steps).
+inline constexpr float kMinReadingWeight = 1.f / 64;
 
+inline float DepthSigma(float z) { return kNoiseSigmaM + kNoiseQuadratic * (z - kNoiseDepthM) * (z - kNoiseDepthM); }
+
+/// Inverse-variance weight of a reading at depth z, relative to a reading at 0.5 m, clamped to
+/// [kMinReadingWeight, 1]. The AVX2 kernel evaluates the same expression.
 inline float NoiseWeight(float z) {
-  const float sigma = DepthSigma(z);
-  const float ratio = 0.00121900f / sigma;  // sigma(0.5 m) / sigma(z)
+  const float ratio = kReferenceSigmaM / DepthSigma(z);
   const float w = ratio * ratio;
-  return w < 1.f / 64 ? 1.f / 64 : (w > 1.f ? 1.f : w);
+  return w < kMinReadingWeight ? kMinReadingWeight : (w > 1.f ? 1.f : w);
 }
 
 enum class Kernel { kScalar, kAvx2 };
