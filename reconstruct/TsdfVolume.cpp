@@ -1,6 +1,7 @@
 #include "reconstruct/TsdfVolume.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <new>
@@ -154,14 +155,14 @@ std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepar
   const Eigen::Matrix3f R = T_world_camera.linear().cast<float>();
   const Eigen::Vector3f t = T_world_camera.translation().cast<float>();
   // Blocks the truncation band of every fourth pixel passes through (a block spans 7 pixels or more up to 3 m at
-  // 5 mm voxels, so none is missed): listed and looked up per thread in image row order (a small cache of recent
-  // keys drops most repeats), then the new ones allocated serially.
+  // 5 mm voxels, so none is missed), in image row order per thread; a small cache of recent keys drops most
+  // repeats. A known block is claimed by the first thread to meet it (a flag per block); the new keys alone are
+  // allocated serially afterwards.
   const int steps = static_cast<int>(std::ceil(2 * trunc / (0.5f * block_m)));
-  struct Seen {
-    uint64_t key;
-    int number;  // -1: not allocated yet
-  };
-  std::vector<std::vector<Seen>> seen(threads);
+  const size_t known = blocks_.size();
+  std::vector<uint8_t> claimed(known);
+  std::vector<std::vector<Block*>> listed(threads);
+  std::vector<std::vector<uint64_t>> fresh(threads);
   internal::ParallelFor(depth.rows / kAllocationStride, threads, [&](int part, int begin, int end) {
     // The last thread also faults in the next slab, off the serial allocation below.
     if (part == threads - 1) blocks_.PrepareSpare();
@@ -180,23 +181,24 @@ std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepar
           uint64_t& slot = recent[(key * 0x9e3779b97f4a7c15ull) >> 54];
           if (slot == key) continue;
           slot = key;
-          seen[part].push_back({key, lookup_.Find(key)});  // nothing inserts until all threads are done
+          const int number = lookup_.Find(key);  // nothing inserts until all threads are done
+          if (number < 0) {
+            fresh[part].push_back(key);
+          } else if (std::atomic_ref<uint8_t>(claimed[number]).exchange(1, std::memory_order_relaxed) == 0) {
+            listed[part].push_back(&blocks_[number]);
+          }
         }
       }
     }
   });
   std::vector<Block*> active;
-  std::vector<uint8_t> listed(blocks_.size());
-  for (const auto& part : seen) {
-    for (const auto& [key, found] : part) {
-      const int number = found >= 0 ? found : AllocateBlock(KeyBlock(key));
-      if (static_cast<size_t>(number) >= listed.size()) listed.resize(blocks_.size());
-      if (listed[number]) continue;
-      listed[number] = 1;
-      active.push_back(&blocks_[number]);
+  for (const auto& part : listed) active.insert(active.end(), part.begin(), part.end());
+  for (const auto& part : fresh) {
+    for (const uint64_t key : part) {
+      const int before = static_cast<int>(blocks_.size());
+      if (AllocateBlock(KeyBlock(key)) == before) active.push_back(&blocks_[before]);
     }
   }
-
   return active;
 }
 
