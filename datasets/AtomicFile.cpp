@@ -54,4 +54,17 @@ std::string ReadFileBytes(const fs::path& path) {
   return std::move(buffer).str();
 }
 
+void ReplaceFolder(const std::filesystem::path& staging, const std::filesystem::path& out) {
+  std::error_code error;
+  if (std::filesystem::exists(out, error)) {
+    std::filesystem::path old = out;
+    old += ".old-" + std::to_string(::getpid());
+    std::filesystem::rename(out, old);
+    std::filesystem::rename(staging, out);
+    std::filesystem::remove_all(old, error);
+  } else {
+    std::filesystem::rename(staging, out);
+  }
+}
+
 }  // namespace keyshape

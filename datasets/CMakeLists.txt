@@ -15,11 +15,13 @@ add_library(keyshape_datasets
   Import.cpp
   Mesh.cpp
   Pose.cpp
+  FrameLabels.cpp
   Rasterizer.cpp
   Scan.cpp
   ScanSummary.cpp
   Text.cpp
   internal/ImageDecode.cpp
+  internal/PlyRead.cpp
   internal/RedwoodImport.cpp
   internal/SevenScenesImport.cpp
   internal/TumImport.cpp

@@ -16,6 +16,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/internal/PlyRead.hpp"
 
 namespace keyshape {
 namespace {
@@ -153,6 +154,17 @@ int Root(std::vector<int>& parent, int i) {
   return i;
 }
 
+/// Drops attributes that do not cover every vertex, then validates.
+TriangleMesh Checked(const std::filesystem::path& path, TriangleMesh mesh) {
+  DropPartialAttributes(mesh);
+  try {
+    mesh.Validate();
+  } catch (const std::invalid_argument& invalid) {
+    throw InputError(path, std::string("invalid mesh: ") + invalid.what());
+  }
+  return mesh;
+}
+
 }  // namespace
 
 MeshStats ComputeMeshStats(const TriangleMesh& mesh) {
@@ -275,6 +287,12 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& 
   KS_THROW_UNLESS(std::isfinite(options.scale) && options.scale > 0, options.scale);
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, "mesh file not found");
+  TriangleMesh mesh;
+  if (LowerExtension(path) == ".ply") {
+    mesh = internal::ParsePly(path, ReadFileBytes(path), options.scale);
+    if (mesh.triangles.empty()) throw InputError(path, "not a mesh: the file holds no triangles");
+    return Checked(path, std::move(mesh));
+  }
   Assimp::Importer importer;
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(
@@ -283,17 +301,10 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& 
   if (scene == nullptr || scene->mRootNode == nullptr) {
     throw InputError(path, std::string("not a readable mesh: ") + importer.GetErrorString());
   }
-  TriangleMesh mesh;
   AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), options.scale, mesh);
   if (mesh.triangles.empty()) throw InputError(path, "not a mesh: the file holds no triangles");
   if (!mesh.texcoords.empty()) mesh.texture = ReadDiffuseTexture(*scene, path);
-  DropPartialAttributes(mesh);
-  try {
-    mesh.Validate();
-  } catch (const std::invalid_argument& invalid) {
-    throw InputError(path, std::string("invalid mesh: ") + invalid.what());
-  }
-  return mesh;
+  return Checked(path, std::move(mesh));
 }
 
 void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh) {

@@ -276,4 +276,25 @@ RenderedView Render(const std::vector<RenderItem>& items, const CameraIntrinsics
   return Shade(items, camera, T_world_camera, config, buffer);
 }
 
+CroppedView RenderCropped(const TriangleMesh& mesh_world, const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& T_world_camera, const RenderConfig& config) {
+  const Eigen::Isometry3d T_camera_world = T_world_camera.inverse();
+  double u0 = camera.width, v0 = camera.height, u1 = -1, v1 = -1;
+  for (const auto& vertex : mesh_world.vertices) {
+    const Eigen::Vector3d p = T_camera_world * vertex.cast<double>();
+    if (p.z() < std::max(0.02, config.near_m)) {
+      return {cv::Rect(0, 0, camera.width, camera.height), Render({{&mesh_world, 1}}, camera, T_world_camera, config)};
+    }
+    const double u = camera.fx_px * p.x() / p.z() + camera.cx_px, v = camera.fy_px * p.y() / p.z() + camera.cy_px;
+    u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+  }
+  const int x0 = std::max(0, static_cast<int>(std::floor(u0))), y0 = std::max(0, static_cast<int>(std::floor(v0)));
+  const int x1 = std::min(camera.width - 1, static_cast<int>(std::ceil(u1)));
+  const int y1 = std::min(camera.height - 1, static_cast<int>(std::ceil(v1)));
+  if (x1 < x0 || y1 < y0) return {};
+  CameraIntrinsics crop = camera;
+  crop.width = x1 - x0 + 1, crop.height = y1 - y0 + 1, crop.cx_px -= x0, crop.cy_px -= y0;
+  return {cv::Rect(x0, y0, crop.width, crop.height), Render({{&mesh_world, 1}}, crop, T_world_camera, config)};
+}
+
 }  // namespace keyshape

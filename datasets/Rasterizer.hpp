@@ -48,4 +48,13 @@ struct RenderedView {
 RenderedView Render(const std::vector<RenderItem>& items, const CameraIntrinsics& camera,
                     const Eigen::Isometry3d& T_world_camera, const RenderConfig& config = {});
 
+/// One mesh alone (instance id 1), rendered into the part of the image its vertices project into: for a small
+/// object far cheaper than a whole image. A mesh reaching behind the near plane gets the whole image.
+struct CroppedView {
+  cv::Rect roi;       ///< where `view` lies in the image; empty when the mesh is outside it
+  RenderedView view;  ///< roi-sized images
+};
+CroppedView RenderCropped(const TriangleMesh& mesh_world, const CameraIntrinsics& camera,
+                          const Eigen::Isometry3d& T_world_camera, const RenderConfig& config = {.color = false});
+
 }  // namespace keyshape

@@ -7,7 +7,7 @@
 #include <immintrin.h>
 #endif
 
-#include "reconstruct/internal/Parallel.hpp"
+#include "datasets/Parallel.hpp"
 
 namespace keyshape::reconstruct::internal {
 namespace {

@@ -1,6 +1,6 @@
 #include "reconstruct/MarchingCubes.hpp"
 
-#include "reconstruct/internal/Parallel.hpp"
+#include "datasets/Parallel.hpp"
 
 #include <algorithm>
 #include <array>
@@ -205,7 +205,7 @@ void DropUnusedVertices(TriangleMesh& mesh) {
 TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) {
   const auto& blocks = volume.blocks();
   const int n = static_cast<int>(blocks.size());
-  const int threads = std::max(1, std::min(internal::ThreadCount(config.threads), n));
+  const int threads = std::max(1, std::min(ThreadCount(config.threads), n));
   const uint16_t min_weight = static_cast<uint16_t>(std::max(1.f, std::ceil(config.min_weight * kWeightScale)));
   const float vs = volume.config().voxel_size_m, trunc = volume.config().truncation_m;
 
@@ -215,7 +215,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
   std::vector<uint8_t> crossed(n);
   std::vector<int> vertex_count(n);
   std::vector<Vertices> parts(threads);
-  internal::ParallelFor(n, threads, [&](int thread, int begin, int end) {
+  ParallelFor(n, threads, [&](int thread, int begin, int end) {
     auto neighbourhood = std::make_unique<Neighbourhood>();
     for (int b = begin; b < end; ++b) {
       slots[b] = NeighbourSlots(volume, blocks[b]);
@@ -239,7 +239,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
 
   // 2. Per cube, its triangles between those vertices.
   std::vector<std::vector<Eigen::Vector3i>> triangles(threads);
-  internal::ParallelFor(n, threads, [&](int thread, int begin, int end) {
+  ParallelFor(n, threads, [&](int thread, int begin, int end) {
     auto neighbourhood = std::make_unique<Neighbourhood>();
     const Voxel* cells = neighbourhood->cells;
     for (int b = begin; b < end; ++b) {

@@ -4,7 +4,7 @@
 
 #include "datasets/Error.hpp"
 #include "reconstruct/TsdfVolume.hpp"
-#include "reconstruct/internal/Parallel.hpp"
+#include "datasets/Parallel.hpp"
 
 namespace keyshape::reconstruct {
 namespace {
@@ -154,7 +154,7 @@ RaycastView TsdfVolume::Raycast(const CameraIntrinsics& camera, const Eigen::Iso
     bounds.extend(corner + Eigen::Vector3f::Constant(block_m));
   }
   if (bounds.isEmpty()) return view;
-  internal::ParallelFor(camera.height, internal::ThreadCount(config_.threads), [&](int, int first, int last) {
+  ParallelFor(camera.height, ThreadCount(config_.threads), [&](int, int first, int last) {
     CachedLookup lookup(*this);
     for (int v = first; v < last; ++v) {
       for (int u = 0; u < camera.width; ++u) {

@@ -1,6 +1,5 @@
 #include "reconstruct/Reconstruct.hpp"
 
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -96,6 +95,25 @@ std::vector<Eigen::Isometry3d> CloseLoops(const ScanReader& scan, const Reconstr
   return OptimizePoseGraph(poses, edges).poses;
 }
 
+/// The rigid motion that best maps the aligned frames' cameras (centre and 30 cm along each axis) onto where the arm
+/// reported them (Umeyama, least squares).
+Eigen::Isometry3d AnchorToReported(const std::vector<Eigen::Isometry3d>& refined,
+                                   const std::vector<Eigen::Isometry3d>& reported, const std::vector<FrameReport>& frames) {
+  std::vector<Eigen::Vector3d> from, to;
+  for (size_t i = 0; i < refined.size(); ++i) {
+    if (!frames[i].aligned) continue;
+    for (const Eigen::Vector3d& offset : {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, 0, 0),
+                                          Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0, 0, 0.3)}) {
+      from.push_back(refined[i] * offset);
+      to.push_back(reported[i] * offset);
+    }
+  }
+  if (from.empty()) return Eigen::Isometry3d::Identity();
+  Eigen::Matrix3Xd a(3, from.size()), b(3, to.size());
+  for (size_t k = 0; k < from.size(); ++k) a.col(k) = from[k], b.col(k) = to[k];
+  return Eigen::Isometry3d(Eigen::umeyama(a, b, false));
+}
+
 }  // namespace
 
 void ReconstructConfig::Validate() const {
@@ -159,7 +177,14 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
     const auto graph = std::chrono::steady_clock::now();
     result.poses = CloseLoops(scan, config, result.poses, result);
     result.graph_s = Seconds(graph);
+  }
+  if (config.refine != "none") {
+    // Tracking keeps the first frame's reported pose as the map's frame, and with it that frame's error. The arm's
+    // poses as a whole place the map better: the rigid motion that best maps the refined cameras onto the reported
+    // ones moves every pose, and the frames are fused again there (integration is cheap beside tracking).
     const auto integrate = std::chrono::steady_clock::now();
+    const Eigen::Isometry3d anchor = AnchorToReported(result.poses, reported, result.frames);
+    for (auto& pose : result.poses) pose = anchor * pose;
     result.volume = TsdfVolume(config.tsdf);
     for (int i = 0; i < scan.size(); ++i) {
       if (result.frames[i].aligned) result.volume.Integrate(Prepared(scan, i, config.tsdf), camera, result.poses[i]);
@@ -209,14 +234,7 @@ void WriteReconstruction(const fs::path& scan, const Reconstruction& result, con
       {"memory_mb", result.volume.BytesPerVoxel() * result.volume.VoxelCount() / 1e6},
       {"mesh", {{"vertices", result.mesh.vertices.size()}, {"triangles", result.mesh.triangles.size()}}}};
   WriteFileAtomic(staging / "report.json", report.dump(2) + "\n");
-  if (fs::exists(out, error)) {
-    const fs::path old = scan / ("recon.old-" + std::to_string(::getpid()));
-    fs::rename(out, old);
-    fs::rename(staging, out);
-    fs::remove_all(old, error);
-  } else {
-    fs::rename(staging, out);
-  }
+  ReplaceFolder(staging, out);
 }
 
 TrajectoryError CompareTrajectories(const std::vector<Eigen::Isometry3d>& estimate,

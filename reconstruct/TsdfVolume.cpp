@@ -11,7 +11,7 @@
 
 #include "datasets/Error.hpp"
 #include "reconstruct/internal/Integrate.hpp"
-#include "reconstruct/internal/Parallel.hpp"
+#include "datasets/Parallel.hpp"
 
 namespace keyshape::reconstruct {
 namespace fs = std::filesystem;
@@ -163,7 +163,7 @@ std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepar
   std::vector<uint8_t> claimed(known);
   std::vector<std::vector<Block*>> listed(threads);
   std::vector<std::vector<uint64_t>> fresh(threads);
-  internal::ParallelFor(depth.rows / kAllocationStride, threads, [&](int part, int begin, int end) {
+  ParallelFor(depth.rows / kAllocationStride, threads, [&](int part, int begin, int end) {
     // The last thread also faults in the next slab, off the serial allocation below.
     if (part == threads - 1) blocks_.PrepareSpare();
     constexpr size_t kRecent = 1024;
@@ -211,7 +211,7 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   KS_THROW_UNLESS(frame.color_bgr.empty() || (frame.color_bgr.type() == CV_8UC3 &&
                                               frame.color_bgr.size() == frame.depth_m.size()));
   KS_THROW_UNLESS(T_world_camera.matrix().allFinite(), T_world_camera.matrix());
-  const int threads = internal::ThreadCount(config_.threads);
+  const int threads = ThreadCount(config_.threads);
   using Clock = std::chrono::steady_clock;
   auto since = [](Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); };
   const auto start = Clock::now();
@@ -228,7 +228,7 @@ void TsdfVolume::Integrate(const RgbdFrame& frame, const CameraIntrinsics& camer
   // more surface than the other.
   constexpr int kChunk = 64;
   const int count = static_cast<int>(active.size()), chunks = (count + kChunk - 1) / kChunk;
-  internal::ParallelFor(threads, threads, [&](int thread, int, int) {
+  ParallelFor(threads, threads, [&](int thread, int, int) {
     for (int c = thread; c < chunks; c += threads) {
       internal::IntegrateBlocks(kernel, prepared, config_, active.data(), c * kChunk, std::min(count, (c + 1) * kChunk));
     }

@@ -50,4 +50,13 @@ keyshape_add_test(test_reconstruct
   reconstruct/test_tsdf.cpp
   reconstruct/test_reconstruct.cpp
   common/Fixtures.cpp
+  common/SurfaceDistance.cpp
   LIBS keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
+
+keyshape_add_test(test_label
+  label/test_keypoints.cpp
+  label/test_label.cpp
+  common/Fixtures.cpp
+  common/SurfaceDistance.cpp
+  LIBS keyshape::label keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
+add_dependencies(test_label keyshape)

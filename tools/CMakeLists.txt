@@ -20,13 +20,14 @@ target_link_libraries(keyshape_sim PUBLIC keyshape::datasets nlohmann_json::nloh
 add_executable(keyshape
   main.cpp
   cli/Progress.cpp
+  cli/label.cpp
   cli/mesh.cpp
   cli/reconstruct.cpp
   cli/scan.cpp
   cli/simulate.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.

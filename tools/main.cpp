@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddMeshCommands(app);
   keyshape::cli::AddSimulateCommand(app);
   keyshape::cli::AddReconstructCommand(app);
+  keyshape::cli::AddLabelCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <opencv2/imgcodecs.hpp>
 
 #include "datasets/Error.hpp"
@@ -84,6 +86,52 @@ TEST(Mesh, ReadsTheDirtyMeshWithoutComplaint) {
   const auto folder = test::RealData("mesh_mug_6dofgraspnet");
   KS_SKIP_WITHOUT(folder);
   EXPECT_EQ(ReadMesh(folder / "mug.obj").triangles.size(), 4488u);
+}
+
+// keyshape reads PLY itself (assimp 5.2 misreads some valid binary files): ASCII with float colours and a quad as
+// Open3D and MeshLab write them, big-endian binary with extra properties and elements, and a large binary round trip.
+TEST(Mesh, ReadsPlyVariantsItselfAsOtherToolsWriteThem) {
+  const auto dir = test::TempDir();
+  test::WriteText(dir / "ascii.ply", "ply\r\nformat ascii 1.0\ncomment made by hand\nelement vertex 4\nproperty double x\n"
+                                     "property double y\nproperty double z\nproperty float red\nproperty float green\n"
+                                     "property float blue\nelement face 1\nproperty list uchar uint vertex_index\n"
+                                     "end_header\n0 0 0 1 0 0\n1 0 0 0 1 0\n1 1 0 0 0 1\n0 1 0 0.5 0.5 0.5\n4 0 1 2 3\n");
+  const TriangleMesh quad = ReadMesh(dir / "ascii.ply");
+  ASSERT_EQ(quad.vertices.size(), 4u);
+  EXPECT_EQ(quad.triangles, (std::vector<Eigen::Vector3i>{{0, 1, 2}, {0, 2, 3}}));
+  EXPECT_EQ(quad.vertex_colors[0], (std::array<uint8_t, 3>{255, 0, 0}));
+  EXPECT_EQ(quad.vertex_colors[3], (std::array<uint8_t, 3>{128, 128, 128}));
+
+  std::string big = "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nproperty uchar quality\nelement face 1\nproperty list uchar int vertex_indices\n"
+                    "property int flags\nelement edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n";
+  auto put = [&](const void* value, int size) {
+    const char* bytes = static_cast<const char*>(value);
+    for (int k = size - 1; k >= 0; --k) big.push_back(bytes[k]);
+  };
+  const float xyz[3][3] = {{0, 0, 0}, {2, 0, 0}, {0, 3, 0}};
+  for (const auto& v : xyz) {
+    for (const float c : v) put(&c, 4);
+    big.push_back('\x07');
+  }
+  big.push_back('\x03');
+  for (const int32_t i : {0, 1, 2, -1, 0, 1}) put(&i, 4);
+  test::WriteText(dir / "big.ply", big);
+  const TriangleMesh triangle = ReadMesh(dir / "big.ply", {.scale = 0.5});
+  ASSERT_EQ(triangle.triangles.size(), 1u);
+  EXPECT_EQ(triangle.vertices[2], Eigen::Vector3f(0, 1.5f, 0));
+
+  TriangleMesh large;
+  for (int i = 0; i < 300000; ++i) {
+    large.vertices.emplace_back(std::sin(i * 0.37f), std::cos(i * 0.11f), 1e-3f * static_cast<float>(i % 977));
+    large.vertex_colors.push_back({static_cast<uint8_t>(i), static_cast<uint8_t>(i >> 8), 10});
+  }
+  for (int i = 0; i + 2 < 300000; ++i) large.triangles.emplace_back(i, (i * 7 + 1) % 300000, (i * 13 + 2) % 300000);
+  WriteMesh(dir / "large.ply", large);
+  const TriangleMesh read = ReadMesh(dir / "large.ply");
+  EXPECT_EQ(read.vertices, large.vertices);
+  EXPECT_EQ(read.triangles, large.triangles);
+  EXPECT_EQ(read.vertex_colors, large.vertex_colors);
 }
 
 TEST(Mesh, BadFilesThrowInputErrorNamingTheFile) {

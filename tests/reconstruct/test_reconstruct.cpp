@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <numbers>
-#include <unordered_map>
 
 #include <nlohmann/json.hpp>
 
@@ -18,62 +17,15 @@
 #include "reconstruct/PoseGraph.hpp"
 #include "reconstruct/Reconstruct.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tests/common/SurfaceDistance.hpp"
 #include "tools/sim/Camera.hpp"
 #include "tools/sim/Simulate.hpp"
 
 namespace keyshape::reconstruct {
 namespace {
 namespace fs = std::filesystem;
-
-/// Nearest-point queries over a point set through a hash grid of `cell_m` cells (exact within one cell).
-class PointGrid {
- public:
-  PointGrid(std::vector<Eigen::Vector3f> points, float cell_m) : points_(std::move(points)), cell_(cell_m) {
-    for (size_t i = 0; i < points_.size(); ++i) cells_[Key(Cell(points_[i]))].push_back(static_cast<int>(i));
-  }
-  /// Distance to the nearest point, or `cell_m` when none is within a cell.
-  float Distance(const Eigen::Vector3f& p) const {
-    float best = cell_;
-    const Eigen::Vector3i c = Cell(p);
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const auto it = cells_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
-          if (it == cells_.end()) continue;
-          for (const int i : it->second) best = std::min(best, (points_[i] - p).norm());
-        }
-    return best;
-  }
-
- private:
-  Eigen::Vector3i Cell(const Eigen::Vector3f& p) const { return (p / cell_).array().floor().cast<int>(); }
-  static int64_t Key(const Eigen::Vector3i& c) {
-    return (int64_t(c.x()) & 0x1fffff) | ((int64_t(c.y()) & 0x1fffff) << 21) | ((int64_t(c.z()) & 0x1fffff) << 42);
-  }
-  std::vector<Eigen::Vector3f> points_;
-  float cell_;
-  std::unordered_map<int64_t, std::vector<int>> cells_;
-};
-
-/// About `count` points spread over the mesh's area.
-std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count) {
-  double area = 0;
-  for (const auto& t : mesh.triangles) {
-    area += 0.5 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]).norm();
-  }
-  std::vector<Eigen::Vector3f> points;
-  sim::Rng rng(1);
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]], c = mesh.vertices[t[2]];
-    const double expected = 0.5 * (b - a).cross(c - a).norm() / area * count;
-    for (int k = 0; k < static_cast<int>(expected) + (rng.Uniform() < expected - std::floor(expected)); ++k) {
-      float u = static_cast<float>(rng.Uniform()), v = static_cast<float>(rng.Uniform());
-      if (u + v > 1) u = 1 - u, v = 1 - v;
-      points.push_back(a + u * (b - a) + v * (c - a));
-    }
-  }
-  return points;
-}
+using test::PointGrid;
+using test::SampleSurface;
 
 sim::SimulateConfig MugScan(double pose_noise_mm, double pose_noise_deg, sim::NoiseModel noise) {
   sim::SimulateConfig config;

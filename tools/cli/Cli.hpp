@@ -55,5 +55,6 @@ void AddScanCommands(CLI::App& app);
 void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);
+void AddLabelCommand(CLI::App& app);
 
 }  // namespace keyshape::cli

@@ -85,7 +85,7 @@ int WriteScan(const ScanJob& job, const fs::path& path, const ScanInfo& info, bo
   WriteSceneTruth(truth, job.scene, job.with_object, job.truth_poses, job.config);
   const std::vector<RenderItem> items = job.scene.Items(job.with_object);
   const int frames = static_cast<int>(job.truth_poses.size());
-  std::vector<FrameTruth> records(frames);
+  std::vector<FrameLabel> records(frames);
   std::atomic<int> next{0}, resumed{0};
   std::exception_ptr failure;
   std::mutex mutex;

@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 
 #include "datasets/Camera.hpp"
+#include "datasets/FrameLabels.hpp"
 #include "datasets/Rasterizer.hpp"
 #include "tools/sim/Scene.hpp"
 
@@ -23,31 +24,16 @@ namespace keyshape::sim {
 
 struct SimulateConfig;
 
-/// Per-frame truth of the object's appearance.
-struct FrameTruth {
-  int index = 0;
-  cv::Rect bbox_obj, bbox_visib;  ///< x, y, width, height in pixels; empty when no pixel
-  int px_count_all = 0;           ///< pixels of the object unoccluded
-  int px_count_visib = 0;         ///< pixels where the object is the visible surface
-  struct KeypointView {
-    std::string name;
-    Eigen::Vector3d camera;       ///< metres, camera frame
-    Eigen::Vector2d pixel;        ///< projection; meaningful when camera.z() > 0
-    bool in_image = false;
-  };
-  std::vector<KeypointView> keypoints;
-};
-
 /// Writes the frame-independent truth files (all but masks/ and frames.json). Without the object (a background scan)
 /// only poses.txt and scene.json.
 void WriteSceneTruth(const std::filesystem::path& truth, const Scene& scene, bool with_object,
                      const std::vector<Eigen::Isometry3d>& truth_poses, const SimulateConfig& config);
 
 /// Writes truth/masks/NNNNNN.png of frame `index` from its noise-free view and returns the frame's record.
-FrameTruth RecordFrameTruth(const std::filesystem::path& truth, int index, const RenderedView& view, const Scene& scene,
+FrameLabel RecordFrameTruth(const std::filesystem::path& truth, int index, const RenderedView& view, const Scene& scene,
                             const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera);
 
 /// Writes truth/frames.json.
-void WriteFramesTruth(const std::filesystem::path& truth, const std::vector<FrameTruth>& frames);
+void WriteFramesTruth(const std::filesystem::path& truth, const std::vector<FrameLabel>& frames);
 
 }  // namespace keyshape::sim

@@ -1,11 +1,11 @@
 #pragma once
-/// The one way reconstruct/ spreads work over cores: contiguous chunks of an index range, one thread per chunk.
+/// The one way keyshape spreads work over cores: contiguous chunks of an index range, one thread per chunk.
 
 #include <algorithm>
 #include <thread>
 #include <vector>
 
-namespace keyshape::reconstruct::internal {
+namespace keyshape {
 
 /// `requested` threads, or one per core when 0.
 inline int ThreadCount(int requested) {
@@ -22,4 +22,4 @@ void ParallelFor(int n, int threads, const Body& body) {
   for (auto& thread : pool) thread.join();
 }
 
-}  // namespace keyshape::reconstruct::internal
+}  // namespace keyshape

@@ -1,0 +1,147 @@
+#include "label/Close.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <unordered_map>
+#include <vector>
+
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/border.h>
+#include <CGAL/Polygon_mesh_processing/connected_components.h>
+#include <CGAL/Polygon_mesh_processing/measure.h>
+#include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/orientation.h>
+#include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
+#include <CGAL/Polygon_mesh_processing/repair_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
+#include <CGAL/Surface_mesh.h>
+
+#include "datasets/Error.hpp"
+
+namespace keyshape::label {
+namespace {
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_3;
+using SurfaceMesh = CGAL::Surface_mesh<Point>;
+using Vertex = SurfaceMesh::Vertex_index;
+using Halfedge = SurfaceMesh::Halfedge_index;
+namespace PMP = CGAL::Polygon_mesh_processing;
+using Color = std::array<uint8_t, 3>;
+
+/// Colours by exact position: soup repair and orientation copy or drop points, never move them.
+struct ColorByPosition {
+  std::unordered_map<uint64_t, Color> colors;
+  static uint64_t Key(const Point& p) {
+    const float xyz[3] = {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())};
+    uint32_t bits[3];
+    std::memcpy(bits, xyz, sizeof(bits));
+    return (uint64_t{bits[0]} * 0x9e3779b97f4a7c15ull) ^ (uint64_t{bits[1]} * 0xc2b2ae3d27d4eb4full) ^ bits[2];
+  }
+};
+
+Eigen::Vector3d Position(const Point& p) { return {p.x(), p.y(), p.z()}; }
+
+std::vector<Vertex> CycleVertices(const SurfaceMesh& mesh, Halfedge border) {
+  std::vector<Vertex> cycle;
+  for (const Halfedge h : CGAL::halfedges_around_face(border, mesh)) cycle.push_back(mesh.target(h));
+  return cycle;
+}
+
+}  // namespace
+
+void CloseConfig::Validate() const {
+  KS_THROW_UNLESS(cap_band_m > 0 && bottom_share > 0 && bottom_share <= 1, cap_band_m, bottom_share);
+}
+
+ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config) {
+  config.Validate();
+  if (part_world.triangles.empty()) throw std::runtime_error("the object's part of the scene has no triangles");
+  const bool colored = part_world.vertex_colors.size() == part_world.vertices.size();
+  ColorByPosition by_position;
+  std::vector<Point> points;
+  points.reserve(part_world.vertices.size());
+  for (size_t i = 0; i < part_world.vertices.size(); ++i) {
+    const auto& v = part_world.vertices[i];
+    points.emplace_back(v.x(), v.y(), v.z());
+    if (colored) by_position.colors.emplace(ColorByPosition::Key(points.back()), part_world.vertex_colors[i]);
+  }
+  std::vector<std::array<size_t, 3>> faces;
+  faces.reserve(part_world.triangles.size());
+  for (const auto& t : part_world.triangles) faces.push_back({size_t(t.x()), size_t(t.y()), size_t(t.z())});
+  PMP::repair_polygon_soup(points, faces);
+  PMP::orient_polygon_soup(points, faces);  // splits non-manifold vertices, so the soup becomes a mesh
+  SurfaceMesh mesh;
+  PMP::polygon_soup_to_polygon_mesh(points, faces, mesh);
+  if (mesh.number_of_faces() == 0) throw std::runtime_error("the object's part of the scene has no valid triangles");
+
+  ClosedObject result;
+  const size_t pieces = PMP::keep_largest_connected_components(mesh, 1);
+  result.pieces_dropped = static_cast<int>(pieces);
+  mesh.collect_garbage();
+
+  auto colors = mesh.add_property_map<Vertex, Color>("v:color", Color{128, 128, 128}).first;
+  for (const Vertex v : mesh.vertices()) {
+    const auto found = by_position.colors.find(ColorByPosition::Key(mesh.point(v)));
+    if (found != by_position.colors.end()) colors[v] = found->second;
+  }
+
+  std::vector<Halfedge> holes;
+  PMP::extract_boundary_cycles(mesh, std::back_inserter(holes));
+  for (const Halfedge border : holes) {
+    const std::vector<Vertex> cycle = CycleVertices(mesh, border);
+    std::array<double, 3> sum{0, 0, 0};
+    int low = 0;
+    for (const Vertex v : cycle) {
+      low += std::abs(table.SignedDistance(Position(mesh.point(v)))) <= config.cap_band_m;
+      for (int c = 0; c < 3; ++c) sum[c] += colors[v][c];
+    }
+    Color mean;
+    for (int c = 0; c < 3; ++c) mean[c] = static_cast<uint8_t>(std::lround(sum[c] / cycle.size()));
+    std::vector<Vertex> added;
+    std::vector<SurfaceMesh::Face_index> patch;
+    if (cycle.size() >= 8 && low >= config.bottom_share * cycle.size()) {
+      // The bottom the table hid: its edge near the table moved down onto it, then a patch without fairing (flat
+      // where the edge lies on the table; a ruled slope up to where the object lifts off it, as a shoe's toe does).
+      for (const Vertex v : cycle) {
+        const Eigen::Vector3d p = Position(mesh.point(v));
+        if (std::abs(table.SignedDistance(p)) > config.cap_band_m) continue;
+        const Eigen::Vector3d on = table.Project(p);
+        mesh.point(v) = Point(on.x(), on.y(), on.z());
+      }
+      PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
+      ++result.bottom_caps;
+    } else {
+      PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
+      ++result.holes_filled;
+    }
+    for (const Vertex v : added) colors[v] = mean;
+  }
+  result.closed = CGAL::is_closed(mesh);
+  if (result.closed && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
+
+  // Back to an indexed mesh, vertices renumbered densely.
+  std::unordered_map<uint32_t, int> number;
+  for (const Vertex v : mesh.vertices()) {
+    const Point& p = mesh.point(v);
+    number[static_cast<uint32_t>(v)] = static_cast<int>(result.mesh.vertices.size());
+    result.mesh.vertices.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+    result.mesh.vertex_colors.push_back(colors[v]);
+  }
+  for (const auto f : mesh.faces()) {
+    std::array<int, 3> corner{};
+    int k = 0;
+    for (const Vertex v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
+      if (k < 3) corner[k] = number.at(static_cast<uint32_t>(v));
+      ++k;
+    }
+    if (k == 3) result.mesh.triangles.emplace_back(corner[0], corner[1], corner[2]);
+  }
+  result.mesh.vertex_normals = ComputeVertexNormals(result.mesh);
+  return result;
+}
+
+}  // namespace keyshape::label

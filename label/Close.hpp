@@ -1,0 +1,27 @@
+#pragma once
+/// The object's part of the fused scene mesh closed into a solid: the largest piece kept, the bottom the table hid
+/// capped with the table plane, the other holes filled (CGAL polygon mesh processing).
+
+#include "datasets/Mesh.hpp"
+#include "label/Plane.hpp"
+
+namespace keyshape::label {
+
+struct CloseConfig {
+  double cap_band_m = 0.012;  ///< the edge of the unseen bottom lies this close to the table ...
+  double bottom_share = 0.6;  ///< ... along this share of it at least: there it is moved onto the table and capped
+  void Validate() const;
+};
+
+struct ClosedObject {
+  TriangleMesh mesh;            ///< closed, outward-facing, vertex colours kept (new vertices: their hole's colour)
+  int pieces_dropped = 0;       ///< connected pieces other than the largest
+  int holes_filled = 0;         ///< other than the bottom
+  int bottom_caps = 0;          ///< holes at the table capped flat
+  bool closed = false;
+};
+
+/// Throws std::runtime_error when `part_world` has no triangles.
+ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config = {});
+
+}  // namespace keyshape::label

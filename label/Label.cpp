@@ -1,0 +1,326 @@
+#include "label/Label.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <mutex>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Parallel.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/Scan.hpp"
+#include "reconstruct/Reconstruct.hpp"
+
+namespace keyshape::label {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+nlohmann::json Vector(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+std::vector<Eigen::Isometry3d> RefinedPoses(const fs::path& scan, int frames) {
+  const fs::path path = scan / "recon" / "poses_refined.txt";
+  if (!fs::exists(path)) throw InputError(path, std::nullopt, "missing: run `keyshape reconstruct` on the scan first");
+  std::vector<Eigen::Isometry3d> poses;
+  for (const StampedPose& pose : ReadTumTrajectory(path)) poses.push_back(pose.T_world_camera);
+  if (static_cast<int>(poses.size()) != frames) {
+    throw InputError(path, std::nullopt, "holds " + std::to_string(poses.size()) + " poses for a scan of " +
+                                             std::to_string(frames) + " frames: rerun `keyshape reconstruct`");
+  }
+  return poses;
+}
+
+TriangleMesh SceneMesh(const fs::path& scan) {
+  const fs::path path = scan / "recon" / "scene.ply";
+  if (!fs::exists(path)) throw InputError(path, std::nullopt, "missing: run `keyshape reconstruct` on the scan first");
+  return ReadMesh(path);
+}
+
+/// The background scan's fused surface, reconstructing it first (at the object scan's voxel size) when needed.
+TriangleMesh BackgroundSurface(const fs::path& scan, const fs::path& background) {
+  if (!fs::exists(background / "recon" / "scene.ply")) {
+    reconstruct::ReconstructConfig config;
+    const fs::path report = scan / "recon" / "report.json";
+    if (fs::exists(report)) {
+      const auto json = nlohmann::json::parse(ReadFileBytes(report), nullptr, false);
+      if (json.is_object() && json.contains("voxel_size_m") && json.contains("truncation_m")) {
+        config.tsdf.voxel_size_m = json["voxel_size_m"].get<float>();
+        config.tsdf.truncation_m = json["truncation_m"].get<float>();
+      }
+    }
+    const ScanReader reader(background);
+    reconstruct::WriteReconstruction(background, reconstruct::Reconstruct(reader, config), config);
+  }
+  return SceneMesh(background);
+}
+
+/// Vertices reached from `seeds` along mesh edges through vertices where `allowed` is set.
+std::vector<uint8_t> GrowOverMesh(const TriangleMesh& mesh, const std::vector<int>& seeds,
+                                  const std::vector<uint8_t>& allowed) {
+  const size_t n = mesh.vertices.size();
+  std::vector<std::vector<int>> neighbours(n);
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
+  }
+  std::vector<uint8_t> reached(n);
+  std::deque<int> queue;
+  for (const int s : seeds) {
+    if (allowed[s] && !reached[s]) reached[s] = 1, queue.push_back(s);
+  }
+  while (!queue.empty()) {
+    const int v = queue.front();
+    queue.pop_front();
+    for (const int w : neighbours[v]) {
+      if (allowed[w] && !reached[w]) reached[w] = 1, queue.push_back(w);
+    }
+  }
+  return reached;
+}
+
+/// The triangles of `mesh` whose three vertices are selected, with their vertices renumbered.
+TriangleMesh SubMesh(const TriangleMesh& mesh, const std::vector<uint8_t>& selected) {
+  TriangleMesh part;
+  std::vector<int> number(mesh.vertices.size(), -1);
+  const bool colored = mesh.vertex_colors.size() == mesh.vertices.size();
+  for (const auto& t : mesh.triangles) {
+    if (!selected[t.x()] || !selected[t.y()] || !selected[t.z()]) continue;
+    Eigen::Vector3i renumbered;
+    for (int k = 0; k < 3; ++k) {
+      int& slot = number[t[k]];
+      if (slot < 0) {
+        slot = static_cast<int>(part.vertices.size());
+        part.vertices.push_back(mesh.vertices[t[k]]);
+        if (colored) part.vertex_colors.push_back(mesh.vertex_colors[t[k]]);
+      }
+      renumbered[k] = slot;
+    }
+    part.triangles.push_back(renumbered);
+  }
+  return part;
+}
+
+Instance Describe(const Cluster& cluster) { return {static_cast<int>(cluster.indices.size()), cluster.centroid, cluster.bounds}; }
+
+nlohmann::json InstanceJson(const Instance& instance) {
+  return {{"points", instance.points}, {"centroid", Vector(instance.centroid)},
+          {"bounds", {Vector(instance.bounds.min()), Vector(instance.bounds.max())}}};
+}
+
+void WriteKeypoints(const fs::path& path, const std::vector<NamedPoint>& keypoints) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& k : keypoints) list.push_back({{"name", k.name}, {"world", Vector(k.world)}});
+  WriteFileAtomic(path, nlohmann::json{{"frame", "world"}, {"keypoints", list}}.dump(2) + "\n");
+}
+
+}  // namespace
+
+void LabelConfig::Validate() const {
+  segment.Validate();
+  close.Validate();
+  masks.Validate();
+  KS_THROW_UNLESS(cut_height_m >= 0 && cut_height_m < close.cap_band_m, "the cut height must lie inside the cap band",
+                  cut_height_m, close.cap_band_m);
+  KS_THROW_UNLESS(threads >= 0, threads);
+}
+
+Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const ProgressCallback& progress) {
+  config.Validate();
+  const ScanReader scan(scan_path);
+  const std::vector<Eigen::Isometry3d> poses = RefinedPoses(scan_path, scan.size());
+  const TriangleMesh scene = SceneMesh(scan_path);
+  Labels labels;
+
+  // The object among the scene's surface.
+  auto start = Clock::now();
+  labels.workspace = config.segment.workspace ? *config.segment.workspace : ScanWorkspace(poses);
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  for (const auto& T : poses) viewpoint += T.translation() / static_cast<double>(poses.size());
+  std::vector<uint8_t> changed;
+  if (!config.background.empty()) {
+    changed = AwayFromBackground(scene.vertices, BackgroundSurface(scan_path, config.background).vertices,
+                                 config.segment.background_threshold_m);
+  }
+  Tabletop tabletop;
+  try {
+    tabletop = SegmentTabletop(scene.vertices, labels.workspace, viewpoint, config.segment,
+                               changed.empty() ? nullptr : &changed);
+  } catch (const std::runtime_error& error) {
+    throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
+  }
+  if (tabletop.clusters.empty()) {
+    throw InputError(scan_path / "recon" / "scene.ply", std::nullopt,
+                     changed.empty() ? "no object stands on the table inside the workspace"
+                                     : "no surface differs from the background scan " + config.background.string());
+  }
+  labels.table = tabletop.table;
+  labels.table_inliers = tabletop.table_inliers;
+  for (const auto& cluster : tabletop.clusters) labels.instances.push_back(Describe(cluster));
+  // With a background scan what changed is the object: its largest piece. Otherwise the piece the cameras looked at.
+  labels.object = changed.empty() ? FocusCluster(tabletop, labels.workspace.center()) : 0;
+  std::vector<uint8_t> above(scene.vertices.size());
+  for (size_t i = 0; i < scene.vertices.size(); ++i) {
+    const Eigen::Vector3d p = scene.vertices[i].cast<double>();
+    above[i] = labels.workspace.contains(p) && labels.table.SignedDistance(p) > config.cut_height_m;
+  }
+  const TriangleMesh part = SubMesh(scene, GrowOverMesh(scene, tabletop.clusters[labels.object].indices, above));
+  labels.segment_s = Since(start);
+
+  start = Clock::now();
+  try {
+    labels.closed = CloseObject(part, labels.table, config.close);
+  } catch (const std::runtime_error& error) {
+    throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
+  }
+  labels.close_s = Since(start);
+
+  // Keypoints: the user's, or the category's heuristic; an unsure heuristic fails the scan rather than guess.
+  const std::string category = config.category.empty() ? scan.info().category : config.category;
+  if (!config.keypoints_file.empty()) {
+    labels.keypoints = ReadKeypointFile(config.keypoints_file);
+    labels.keypoint_source = "file " + config.keypoints_file.string();
+  } else if (category == "mug" || category == "shoe") {
+    const KeypointEstimate estimate = CategoryKeypoints(category, labels.closed.mesh, labels.table);
+    if (!estimate.ok()) {
+      throw InputError(scan_path, std::nullopt, "the " + category + " keypoint heuristic is unsure: " + estimate.problem +
+                                                    " (pass --keypoints FILE)");
+    }
+    labels.keypoints = estimate.keypoints;
+    labels.keypoint_source = category + " heuristic";
+  } else {
+    labels.keypoint_source = "none (no heuristic for category \"" + category + "\"; pass --keypoints FILE)";
+  }
+
+  // Masks and keypoints of every frame, written to the staging folder as they come.
+  start = Clock::now();
+  const fs::path staging = scan_path / "label.partial", out = scan_path / "label";
+  std::error_code error;
+  fs::remove_all(staging, error);
+  fs::create_directories(staging / "masks");
+  fs::create_directories(staging / "masks_full");
+  labels.frames.resize(scan.size());
+  std::atomic<int> next{0}, done{0};
+  std::mutex report;
+  std::exception_ptr failure;
+  const int threads = ThreadCount(config.threads);
+  ParallelFor(threads, threads, [&](int thread, int, int) {
+    for (int i = next++; i < scan.size(); i = next++) {
+      try {
+        const FrameMasks masks = LabelFrame(i, labels.closed.mesh, labels.keypoints, scan.info().camera, poses[i],
+                                            scan.ReadDepth(i), config.masks);
+        WriteFileAtomic(staging / "masks" / MaskFileName(i), EncodeMaskPng(masks.visible));
+        WriteFileAtomic(staging / "masks_full" / MaskFileName(i), EncodeMaskPng(masks.full));
+        labels.frames[i] = masks.label;
+      } catch (...) {
+        const std::lock_guard lock(report);
+        if (!failure) failure = std::current_exception();
+        next = scan.size();
+      }
+      const int finished = ++done;
+      if (thread == 0 && progress) progress(finished, scan.size());
+    }
+  });
+  if (failure) {
+    fs::remove_all(staging, error);
+    std::rethrow_exception(failure);
+  }
+  if (progress) progress(scan.size(), scan.size());
+  labels.masks_s = Since(start);
+
+  WriteMesh(staging / "object.ply", labels.closed.mesh);
+  WriteKeypoints(staging / "keypoints.json", labels.keypoints);
+  WriteFrameLabels(staging / "frames.json", labels.frames);
+  nlohmann::json instances = nlohmann::json::array();
+  for (const auto& instance : labels.instances) instances.push_back(InstanceJson(instance));
+  std::vector<double> fractions;
+  for (const auto& frame : labels.frames) fractions.push_back(frame.VisibleFraction());
+  std::sort(fractions.begin(), fractions.end());
+  const MeshStats stats = ComputeMeshStats(labels.closed.mesh);
+  const nlohmann::json summary = {
+      {"format", "keyshape-label-report"},
+      {"version", 1},
+      {"category", category},
+      {"mode", config.background.empty() ? "table plane + clusters" : "background scan " + config.background.string()},
+      {"workspace", {Vector(labels.workspace.min()), Vector(labels.workspace.max())}},
+      {"table", {{"normal", Vector(labels.table.normal)}, {"offset", labels.table.offset},
+                 {"inliers", labels.table_inliers}}},
+      {"instances", instances},
+      {"object_instance", labels.object},
+      {"object_mesh", {{"vertices", labels.closed.mesh.vertices.size()}, {"triangles", labels.closed.mesh.triangles.size()},
+                       {"closed", labels.closed.closed}, {"volume_m3", stats.signed_volume_m3},
+                       {"bottom_caps", labels.closed.bottom_caps}, {"holes_filled", labels.closed.holes_filled},
+                       {"pieces_dropped", labels.closed.pieces_dropped}}},
+      {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
+      {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
+      {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"masks", labels.masks_s}}}};
+  WriteFileAtomic(staging / "report.json", summary.dump(2) + "\n");
+  ReplaceFolder(staging, out);
+  return labels;
+}
+
+FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
+                               double max_depth_m) {
+  KS_THROW_UNLESS(depth_m.type() == CV_32FC1 && depth_m.cols == camera.width && depth_m.rows == camera.height,
+                  depth_m.cols, depth_m.rows);
+  std::vector<Eigen::Vector3f> points;
+  std::vector<int> pixel_of;  // point -> v * width + u
+  cv::Mat point_of(depth_m.size(), CV_32SC1, cv::Scalar(-1));
+  Eigen::AlignedBox3d extent;
+  for (int v = 0; v < depth_m.rows; ++v) {
+    for (int u = 0; u < depth_m.cols; ++u) {
+      const float d = depth_m.at<float>(v, u);
+      if (!(d > 0) || d > max_depth_m) continue;
+      const Eigen::Vector3d p = camera.Unproject(Eigen::Vector2d(u, v), d);
+      point_of.at<int>(v, u) = static_cast<int>(points.size());
+      points.push_back(p.cast<float>());
+      pixel_of.push_back(v * depth_m.cols + u);
+      extent.extend(p);
+    }
+  }
+  if (points.size() < 100) throw std::runtime_error("fewer than 100 depth readings within " + std::to_string(max_depth_m) + " m");
+  const Eigen::AlignedBox3d workspace = config.workspace ? *config.workspace : extent;
+  const Tabletop tabletop = SegmentTabletop(points, workspace, Eigen::Vector3d::Zero(), config);
+  FrameSegmentation result;
+  result.table_camera = tabletop.table;
+  result.instances = cv::Mat(depth_m.size(), CV_16UC1, cv::Scalar(0));
+  // Each cluster grown back down to the table over neighbouring pixels whose points are close in space: clustering
+  // left out the margin above the table.
+  const double cut = std::min(config.table_margin_m, 0.004);
+  std::deque<int> queue;
+  for (size_t c = 0; c < tabletop.clusters.size() && c < 65535; ++c) {
+    const uint16_t id = static_cast<uint16_t>(c + 1);
+    for (const int i : tabletop.clusters[c].indices) {
+      result.instances.at<uint16_t>(pixel_of[i] / depth_m.cols, pixel_of[i] % depth_m.cols) = id;
+      queue.push_back(pixel_of[i]);
+    }
+    result.found.push_back(Describe(tabletop.clusters[c]));
+  }
+  while (!queue.empty()) {
+    const int at = queue.front();
+    queue.pop_front();
+    const int v = at / depth_m.cols, u = at % depth_m.cols;
+    const uint16_t id = result.instances.at<uint16_t>(v, u);
+    const Eigen::Vector3f& p = points[point_of.at<int>(v, u)];
+    for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+      const int x = u + du, y = v + dv;
+      if (x < 0 || y < 0 || x >= depth_m.cols || y >= depth_m.rows || result.instances.at<uint16_t>(y, x) != 0) continue;
+      const int k = point_of.at<int>(y, x);
+      if (k < 0 || (points[k] - p).norm() > config.cluster_tolerance_m) continue;
+      const Eigen::Vector3d q = points[k].cast<double>();
+      if (!workspace.contains(q) || tabletop.table.SignedDistance(q) <= cut) continue;
+      result.instances.at<uint16_t>(y, x) = id;
+      queue.push_back(y * depth_m.cols + x);
+    }
+  }
+  return result;
+}
+
+}  // namespace keyshape::label

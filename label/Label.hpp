@@ -1,0 +1,71 @@
+#pragma once
+/// `keyshape label`: from a reconstructed scan to labels with no human in the loop (SCAN/label/): the object's closed
+/// mesh cut from the fused scene, a full and a visible mask for every frame, and the keypoints per frame.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "datasets/FrameLabels.hpp"
+#include "datasets/Progress.hpp"
+#include "label/Close.hpp"
+#include "label/Keypoints.hpp"
+#include "label/Masks.hpp"
+#include "label/Segment.hpp"
+
+namespace keyshape::label {
+
+struct LabelConfig {
+  std::string category;             ///< keypoint heuristic; empty: the scan's category
+  SegmentConfig segment;
+  CloseConfig close;
+  MaskConfig masks;
+  double cut_height_m = 0.004;      ///< the object's surface starts this far above the table (below: table)
+  std::filesystem::path background; ///< a scan of the same scene without the object; empty: table plane + clusters
+  std::filesystem::path keypoints_file;  ///< user keypoints instead of the category heuristic
+  int threads = 0;                  ///< frames labelled at once; 0: one per core
+
+  void Validate() const;
+};
+
+/// One object standing on the table.
+struct Instance {
+  int points = 0;                  ///< surface points of its cluster
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::AlignedBox3d bounds;
+};
+
+struct Labels {
+  Eigen::AlignedBox3d workspace;
+  Plane table;
+  int table_inliers = 0;
+  std::vector<Instance> instances;  ///< every object found, largest first
+  int object = 0;                   ///< the instance the scan is about (nearest the workspace centre)
+  ClosedObject closed;              ///< its closed mesh, world frame
+  std::vector<NamedPoint> keypoints;  ///< world frame
+  std::string keypoint_source;      ///< "mug heuristic", "file PATH", or "none (no heuristic for category C)"
+  std::vector<FrameLabel> frames;
+  double segment_s = 0, close_s = 0, masks_s = 0;
+};
+
+/// Labels a scan that `keyshape reconstruct` has run on (reads SCAN/recon/scene.ply and poses_refined.txt) and writes
+/// SCAN/label/ through SCAN/label.partial/: object.ply, masks/ (visible), masks_full/, keypoints.json, frames.json,
+/// report.json. With config.background, that scan is reconstructed first when it has no recon/. Throws InputError
+/// naming the scan when there is no object, or the keypoint heuristic is unsure (then nothing is written).
+Labels LabelScan(const std::filesystem::path& scan, const LabelConfig& config, const ProgressCallback& progress = {});
+
+/// Single-view labelling of frame `index` (no reconstruction needed): the frame's depth back-projected, the table
+/// plane and the clusters above it. Returns a CV_16UC1 image of instance numbers (1 = largest, 0 = none) and the
+/// instances; with `out` given writes out/instances.png and out/instances.json.
+struct FrameSegmentation {
+  cv::Mat instances;
+  Plane table_camera;               ///< in the camera frame
+  std::vector<Instance> found;      ///< camera frame
+};
+FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
+                               double max_depth_m = 2.0);
+
+}  // namespace keyshape::label

@@ -1,0 +1,41 @@
+#pragma once
+/// Masks and keypoints of one frame from the object's mesh: rendered with the frame's refined pose (the shared
+/// rasterizer), the visible part found by a depth test against the frame's observed depth, as BOP's calc_gt_info
+/// (bop19 mode) does.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+#include "datasets/FrameLabels.hpp"
+#include "datasets/Mesh.hpp"
+#include "label/Keypoints.hpp"
+
+namespace keyshape::label {
+
+struct MaskConfig {
+  /// A rendered object pixel is visible unless the observed depth is nearer by more than this (BOP's delta), or
+  /// observed depth is missing there. A keypoint is visible when nothing is nearer than it by more than this.
+  double visible_tolerance_m = 0.015;
+  void Validate() const;
+};
+
+struct FrameMasks {
+  cv::Mat full;     ///< CV_8UC1 255/0: the object as if nothing hid it
+  cv::Mat visible;  ///< CV_8UC1 255/0: where the object is what the camera saw
+  FrameLabel label;
+};
+
+/// `observed_depth_m` (CV_32FC1, 0 = no reading) is the frame's depth as the scan stores it; a camera with lens
+/// distortion is rendered as its pinhole and mapped into the distorted image.
+FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::vector<NamedPoint>& keypoints_world,
+                      const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera,
+                      const cv::Mat& observed_depth_m, const MaskConfig& config = {});
+
+/// Intersection over union of two masks (non-zero = inside); 1 when both are empty.
+double MaskIou(const cv::Mat& a, const cv::Mat& b);
+
+}  // namespace keyshape::label

@@ -1,0 +1,57 @@
+#pragma once
+/// Background subtraction on a tabletop: the table as the dominant plane (PCL RANSAC), everything on or below it
+/// dropped, the rest split into objects (PCL Euclidean clustering); or, with a scan of the empty scene, everything
+/// near its surface dropped (change detection, as LabelFusion does).
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "label/Plane.hpp"
+
+namespace keyshape::label {
+
+struct SegmentConfig {
+  std::optional<Eigen::AlignedBox3d> workspace;  ///< world frame; unset: derived from the cameras (ScanWorkspace)
+  double plane_threshold_m = 0.005;   ///< RANSAC inlier distance of the table
+  double table_margin_m = 0.008;      ///< points less than this above the table are table (for clustering)
+  double cluster_tolerance_m = 0.01;  ///< points closer than this belong to the same object
+  int min_cluster_points = 150;       ///< smaller clusters are noise
+  double background_threshold_m = 0.008;  ///< --background: surface this close to the empty scene's is background
+
+  void Validate() const;
+};
+
+/// One object: indices into the points given, largest clusters first.
+struct Cluster {
+  std::vector<int> indices;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::AlignedBox3d bounds;
+};
+
+struct Tabletop {
+  Plane table;
+  int table_inliers = 0;
+  std::vector<Cluster> clusters;  ///< largest first
+};
+
+/// The box a scan looked at: centred on the point nearest to every camera's optical axis, its half-size half the
+/// median camera distance to that point (at least 15 cm).
+Eigen::AlignedBox3d ScanWorkspace(const std::vector<Eigen::Isometry3d>& T_world_camera);
+
+/// The table plane among `points` (world frame) inside `workspace`, its normal turned towards `viewpoint` (where the
+/// cameras were); with `keep` given, only points where keep[i] is set are clustered (the table is still found among
+/// all). Throws std::runtime_error naming what is missing when there is no plane or no point above it.
+Tabletop SegmentTabletop(const std::vector<Eigen::Vector3f>& points, const Eigen::AlignedBox3d& workspace,
+                         const Eigen::Vector3d& viewpoint, const SegmentConfig& config,
+                         const std::vector<uint8_t>* keep = nullptr);
+
+/// Change detection: 1 for each point farther than `threshold_m` from every point of `background`.
+std::vector<uint8_t> AwayFromBackground(const std::vector<Eigen::Vector3f>& points,
+                                        const std::vector<Eigen::Vector3f>& background, double threshold_m);
+
+/// The cluster an object scan is about: nearest (along the table) to `focus`, the workspace centre.
+int FocusCluster(const Tabletop& tabletop, const Eigen::Vector3d& focus);
+
+}  // namespace keyshape::label
