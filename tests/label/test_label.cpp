@@ -173,5 +173,39 @@ TEST(Label, BadScansFailNamingTheFileAndWriteNothing) {
   EXPECT_FALSE(fs::exists(empty / "label.partial"));
 }
 
+// Single views of real Kinect tabletops (mOSD, labelled per object): the plane + cluster subtraction on one frame's
+// depth, each labelled object against the instance that overlaps it most. Cylindrical scenes (cups, cans, mugs apart)
+// and complex ones (stacked and touching objects, which clustering cannot split).
+TEST(Label, SingleRealFramesSegmentTheObjectsOnTheTable) {
+  const fs::path frames = test::RealData("mosd_tabletop") / "frames";
+  KS_SKIP_WITHOUT(test::RealData("mosd_tabletop"));
+  CameraIntrinsics camera;
+  camera.width = 640, camera.height = 480, camera.fx_px = camera.fy_px = 525, camera.cx_px = 319.5, camera.cy_px = 239.5;
+  std::vector<double> simple;
+  for (const int scene : {33, 35, 38, 62, 63, 64}) {
+    const std::string name = "test" + std::to_string(scene);
+    const cv::Mat depth = ReadDepthImage(frames / (name + "_depth.png"), 1000);
+    const cv::Mat truth = ReadMask(frames / (name + "_label.png"));
+    const FrameSegmentation found = SegmentFrame(depth, camera, {});
+    std::vector<double> ious;
+    for (int object = 2; object < 26; ++object) {
+      const cv::Mat mask = (truth >= 10 * object) & (truth < 10 * object + 10) & (depth > 0);
+      if (cv::countNonZero(mask) < 500) continue;
+      double best = 0;
+      for (size_t k = 0; k < found.found.size(); ++k) best = std::max(best, MaskIou(mask, found.instances == int(k + 1)));
+      ious.push_back(best);
+      std::printf("  object %d: %d px, best IoU %.3f\n", object, cv::countNonZero(mask), best);
+    }
+    double mean = 0;
+    for (const double iou : ious) mean += iou / ious.size();
+    std::printf("mOSD %s: %zu objects labelled, %zu found, mean best IoU %.3f, median %.3f\n", name.c_str(), ious.size(),
+                found.found.size(), mean, Median(ious));
+    if (scene < 60) simple.insert(simple.end(), ious.begin(), ious.end());
+  }
+  // Separate objects come out whole (IoU 0.98-1.0); objects standing closer than the 1 cm cluster tolerance come out
+  // as one instance, which caps the IoU of each.
+  EXPECT_GE(Median(simple), 0.65);
+}
+
 }  // namespace
 }  // namespace keyshape::label
