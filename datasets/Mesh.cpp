@@ -289,7 +289,11 @@ TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& 
   if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, "mesh file not found");
   TriangleMesh mesh;
   if (LowerExtension(path) == ".ply") {
-    mesh = internal::ParsePly(path, ReadFileBytes(path), options.scale);
+    try {
+      mesh = internal::ParsePly(path, ReadFileBytes(path), options.scale);
+    } catch (const InputError& bad) {
+      throw InputError(path, "not a readable mesh: " + bad.reason());
+    }
     if (mesh.triangles.empty()) throw InputError(path, "not a mesh: the file holds no triangles");
     return Checked(path, std::move(mesh));
   }

@@ -104,12 +104,10 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
     std::vector<Vertex> added;
     std::vector<SurfaceMesh::Face_index> patch;
     if (cycle.size() >= 8 && low >= config.bottom_share * cycle.size()) {
-      // The bottom the table hid: its edge near the table moved down onto it, then a patch without fairing (flat
-      // where the edge lies on the table; a ruled slope up to where the object lifts off it, as a shoe's toe does).
+      // The bottom the table hid: its edge moved down onto the table (also where the object lifts off it, as a
+      // shoe's toe does: a patch spanning up to there would tilt the whole cap), then a flat cap.
       for (const Vertex v : cycle) {
-        const Eigen::Vector3d p = Position(mesh.point(v));
-        if (std::abs(table.SignedDistance(p)) > config.cap_band_m) continue;
-        const Eigen::Vector3d on = table.Project(p);
+        const Eigen::Vector3d on = table.Project(Position(mesh.point(v)));
         mesh.point(v) = Point(on.x(), on.y(), on.z());
       }
       PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));

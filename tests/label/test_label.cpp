@@ -139,7 +139,7 @@ TEST(Label, ShoeScanGivesTheTrueMasksAndKeypoints) {
   std::printf("shoe: median visible-mask IoU %.3f, surface %.2f mm, keypoints %.1f mm\n", iou, 1e3 * surface,
               1e3 * keypoint_error);
   EXPECT_GE(iou, 0.93);
-  EXPECT_LE(surface, 0.003);
+  EXPECT_LE(surface, 0.0025);  // the shoe's cavity is seen only through its opening
   EXPECT_LE(keypoint_error, 0.005);
 }
 
