@@ -89,6 +89,11 @@ std::string EncodeMaskPng(const cv::Mat& mask) {
   return internal::EncodePng(mask);
 }
 
+std::string EncodeMaskPng16(const cv::Mat& ids) {
+  KS_THROW_UNLESS(ids.type() == CV_16UC1, ids.type());
+  return internal::EncodePng(ids);
+}
+
 std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale) {
   KS_THROW_UNLESS(depth_m.type() == CV_32FC1, depth_m.type());
   KS_THROW_UNLESS(std::isfinite(depth_scale) && depth_scale > 0, depth_scale);

@@ -27,6 +27,8 @@ std::string SizeText(cv::Size size);
 std::string EncodeColorPng(const cv::Mat& color_bgr);
 /// 8-bit grey PNG bytes of a CV_8UC1 image (masks: 0 background, 255 object).
 std::string EncodeMaskPng(const cv::Mat& mask);
+/// PNG of a CV_16UC1 image of instance numbers (0 = none), as BOP's and LabelFusion's label images.
+std::string EncodeMaskPng16(const cv::Mat& ids);
 /// 16-bit PNG bytes of a CV_32F depth image: round(depth_m * depth_scale); non-finite, non-positive
 /// and unrepresentable (> 65535 / depth_scale) depths become 0, "no reading".
 std::string EncodeDepthPng(const cv::Mat& depth_m, double depth_scale);

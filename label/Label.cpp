@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <mutex>
 #include <stdexcept>
@@ -63,15 +64,18 @@ TriangleMesh BackgroundSurface(const fs::path& scan, const fs::path& background)
   return SceneMesh(background);
 }
 
-/// Vertices reached from `seeds` along mesh edges through vertices where `allowed` is set.
-std::vector<uint8_t> GrowOverMesh(const TriangleMesh& mesh, const std::vector<int>& seeds,
-                                  const std::vector<uint8_t>& allowed) {
-  const size_t n = mesh.vertices.size();
-  std::vector<std::vector<int>> neighbours(n);
+std::vector<std::vector<int>> Neighbours(const TriangleMesh& mesh) {
+  std::vector<std::vector<int>> neighbours(mesh.vertices.size());
   for (const auto& t : mesh.triangles) {
     for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
   }
-  std::vector<uint8_t> reached(n);
+  return neighbours;
+}
+
+/// Vertices reached from `seeds` along mesh edges through vertices where `allowed` is set.
+std::vector<uint8_t> GrowOverMesh(const std::vector<std::vector<int>>& neighbours, const std::vector<int>& seeds,
+                                  const std::vector<uint8_t>& allowed) {
+  std::vector<uint8_t> reached(neighbours.size());
   std::deque<int> queue;
   for (const int s : seeds) {
     if (allowed[s] && !reached[s]) reached[s] = 1, queue.push_back(s);
@@ -108,11 +112,31 @@ TriangleMesh SubMesh(const TriangleMesh& mesh, const std::vector<uint8_t>& selec
   return part;
 }
 
-Instance Describe(const Cluster& cluster) { return {static_cast<int>(cluster.indices.size()), cluster.centroid, cluster.bounds}; }
+Instance Describe(const Cluster& cluster) {
+  Instance instance;
+  instance.points = static_cast<int>(cluster.indices.size());
+  instance.centroid = cluster.centroid;
+  instance.bounds = cluster.bounds;
+  return instance;
+}
 
-nlohmann::json InstanceJson(const Instance& instance) {
-  return {{"points", instance.points}, {"centroid", Vector(instance.centroid)},
-          {"bounds", {Vector(instance.bounds.min()), Vector(instance.bounds.max())}}};
+std::string InstanceMeshName(int k) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%02d.ply", k + 1);
+  return name;
+}
+
+/// An instance in report.json; its id is its number in instances/masks/ (1 = largest).
+nlohmann::json InstanceJson(const Instance& instance, int k) {
+  nlohmann::json json = {{"id", k + 1}, {"points", instance.points}, {"centroid", Vector(instance.centroid)},
+                         {"bounds", {Vector(instance.bounds.min()), Vector(instance.bounds.max())}},
+                         {"closed", instance.closed.closed}};
+  if (instance.problem.empty()) {
+    json["mesh"] = "instances/" + InstanceMeshName(k);
+  } else {
+    json["problem"] = instance.problem;
+  }
+  return json;
 }
 
 void WriteKeypoints(const fs::path& path, const std::vector<NamedPoint>& keypoints) {
@@ -171,15 +195,25 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
     const Eigen::Vector3d p = scene.vertices[i].cast<double>();
     above[i] = labels.workspace.contains(p) && labels.table.SignedDistance(p) > config.cut_height_m;
   }
-  const TriangleMesh part = SubMesh(scene, GrowOverMesh(scene, tabletop.clusters[labels.object].indices, above));
   labels.segment_s = Since(start);
 
+  // Every instance's surface followed from its cluster down to the cut, and closed.
   start = Clock::now();
-  try {
-    labels.closed = CloseObject(part, labels.table, config.close);
-  } catch (const std::runtime_error& error) {
-    throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
+  const auto neighbours = Neighbours(scene);
+  for (size_t k = 0; k < tabletop.clusters.size(); ++k) {
+    const TriangleMesh part = SubMesh(scene, GrowOverMesh(neighbours, tabletop.clusters[k].indices, above));
+    try {
+      labels.instances[k].closed = CloseObject(part, labels.table, config.close);
+    } catch (const std::runtime_error& error) {
+      if (static_cast<int>(k) == labels.object) {
+        throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
+      }
+      labels.instances[k].problem = error.what();
+    }
   }
+  const TriangleMesh& object = labels.closed().mesh;
+  std::vector<const TriangleMesh*> instance_meshes;
+  for (const auto& instance : labels.instances) instance_meshes.push_back(&instance.closed.mesh);
   labels.close_s = Since(start);
 
   // Keypoints: the user's, or the category's heuristic; an unsure heuristic fails the scan rather than guess.
@@ -188,7 +222,7 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
     labels.keypoints = ReadKeypointFile(config.keypoints_file);
     labels.keypoint_source = "file " + config.keypoints_file.string();
   } else if (category == "mug" || category == "shoe") {
-    const KeypointEstimate estimate = CategoryKeypoints(category, labels.closed.mesh, labels.table);
+    const KeypointEstimate estimate = CategoryKeypoints(category, object, labels.table);
     if (!estimate.ok()) {
       throw InputError(scan_path, std::nullopt, "the " + category + " keypoint heuristic is unsure: " + estimate.problem +
                                                     " (pass --keypoints FILE)");
@@ -206,6 +240,7 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   fs::remove_all(staging, error);
   fs::create_directories(staging / "masks");
   fs::create_directories(staging / "masks_full");
+  fs::create_directories(staging / "instances" / "masks");
   labels.frames.resize(scan.size());
   std::atomic<int> next{0}, done{0};
   std::mutex report;
@@ -214,10 +249,12 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   ParallelFor(threads, threads, [&](int thread, int, int) {
     for (int i = next++; i < scan.size(); i = next++) {
       try {
-        const FrameMasks masks = LabelFrame(i, labels.closed.mesh, labels.keypoints, scan.info().camera, poses[i],
-                                            scan.ReadDepth(i), config.masks);
+        const cv::Mat depth = scan.ReadDepth(i);
+        const FrameMasks masks = LabelFrame(i, object, labels.keypoints, scan.info().camera, poses[i], depth, config.masks);
         WriteFileAtomic(staging / "masks" / MaskFileName(i), EncodeMaskPng(masks.visible));
         WriteFileAtomic(staging / "masks_full" / MaskFileName(i), EncodeMaskPng(masks.full));
+        WriteFileAtomic(staging / "instances" / "masks" / MaskFileName(i),
+                        EncodeMaskPng16(InstanceMask(instance_meshes, scan.info().camera, poses[i], depth, config.masks)));
         labels.frames[i] = masks.label;
       } catch (...) {
         const std::lock_guard lock(report);
@@ -235,15 +272,20 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   if (progress) progress(scan.size(), scan.size());
   labels.masks_s = Since(start);
 
-  WriteMesh(staging / "object.ply", labels.closed.mesh);
+  WriteMesh(staging / "object.ply", object);
+  for (size_t k = 0; k < labels.instances.size(); ++k) {
+    if (!labels.instances[k].closed.mesh.triangles.empty()) {
+      WriteMesh(staging / "instances" / InstanceMeshName(static_cast<int>(k)), labels.instances[k].closed.mesh);
+    }
+  }
   WriteKeypoints(staging / "keypoints.json", labels.keypoints);
   WriteFrameLabels(staging / "frames.json", labels.frames);
   nlohmann::json instances = nlohmann::json::array();
-  for (const auto& instance : labels.instances) instances.push_back(InstanceJson(instance));
+  for (size_t k = 0; k < labels.instances.size(); ++k) instances.push_back(InstanceJson(labels.instances[k], int(k)));
   std::vector<double> fractions;
   for (const auto& frame : labels.frames) fractions.push_back(frame.VisibleFraction());
   std::sort(fractions.begin(), fractions.end());
-  const MeshStats stats = ComputeMeshStats(labels.closed.mesh);
+  const MeshStats stats = ComputeMeshStats(object);
   const nlohmann::json summary = {
       {"format", "keyshape-label-report"},
       {"version", 1},
@@ -253,11 +295,11 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
       {"table", {{"normal", Vector(labels.table.normal)}, {"offset", labels.table.offset},
                  {"inliers", labels.table_inliers}}},
       {"instances", instances},
-      {"object_instance", labels.object},
-      {"object_mesh", {{"vertices", labels.closed.mesh.vertices.size()}, {"triangles", labels.closed.mesh.triangles.size()},
-                       {"closed", labels.closed.closed}, {"volume_m3", stats.signed_volume_m3},
-                       {"bottom_caps", labels.closed.bottom_caps}, {"holes_filled", labels.closed.holes_filled},
-                       {"pieces_dropped", labels.closed.pieces_dropped}}},
+      {"object_instance", labels.object + 1},
+      {"object_mesh", {{"vertices", object.vertices.size()}, {"triangles", object.triangles.size()},
+                       {"closed", labels.closed().closed}, {"volume_m3", stats.signed_volume_m3},
+                       {"bottom_caps", labels.closed().bottom_caps}, {"holes_filled", labels.closed().holes_filled},
+                       {"pieces_dropped", labels.closed().pieces_dropped}}},
       {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
       {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
       {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"masks", labels.masks_s}}}};

@@ -36,6 +36,8 @@ struct Instance {
   int points = 0;                  ///< surface points of its cluster
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   Eigen::AlignedBox3d bounds;
+  ClosedObject closed;             ///< its closed mesh (LabelScan only), world frame
+  std::string problem;             ///< why it has no mesh, when it has none
 };
 
 struct Labels {
@@ -44,7 +46,7 @@ struct Labels {
   int table_inliers = 0;
   std::vector<Instance> instances;  ///< every object found, largest first
   int object = 0;                   ///< the instance the scan is about (nearest the workspace centre)
-  ClosedObject closed;              ///< its closed mesh, world frame
+  const ClosedObject& closed() const { return instances[object].closed; }
   std::vector<NamedPoint> keypoints;  ///< world frame
   std::string keypoint_source;      ///< "mug heuristic", "file PATH", or "none (no heuristic for category C)"
   std::vector<FrameLabel> frames;
@@ -53,7 +55,7 @@ struct Labels {
 
 /// Labels a scan that `keyshape reconstruct` has run on (reads SCAN/recon/scene.ply and poses_refined.txt) and writes
 /// SCAN/label/ through SCAN/label.partial/: object.ply, masks/ (visible), masks_full/, keypoints.json, frames.json,
-/// report.json. With config.background, that scan is reconstructed first when it has no recon/. Throws InputError
+/// report.json, and every object on the table as an instance: instances/NN.ply and instances/masks/ (16-bit ids). With config.background, that scan is reconstructed first when it has no recon/. Throws InputError
 /// naming the scan when there is no object, or the keypoint heuristic is unsure (then nothing is written).
 Labels LabelScan(const std::filesystem::path& scan, const LabelConfig& config, const ProgressCallback& progress = {});
 

@@ -11,16 +11,11 @@
 namespace keyshape::label {
 namespace {
 
-/// The object's rendered depth over the whole image (0 where it is not), in the scan's own (maybe distorted) image.
-cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
-                    const Eigen::Isometry3d& T_world_camera) {
+/// An image of the pinhole camera.Undistorted() seen through the scan's own (maybe distorted) camera: each pixel of
+/// the distorted image looks where its undistorted ray meets the pinhole image (nearest neighbour).
+cv::Mat IntoScanImage(const cv::Mat& pinhole_image, const CameraIntrinsics& camera) {
+  if (!camera.HasDistortion()) return pinhole_image;
   const CameraIntrinsics pinhole = camera.Undistorted();
-  const CroppedView alone = RenderCropped(object_world, pinhole, T_world_camera);
-  cv::Mat depth(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
-  if (alone.roi.empty()) return depth;
-  alone.view.depth_m.copyTo(depth(alone.roi));
-  if (!camera.HasDistortion()) return depth;
-  // Each pixel of the distorted image looks where its undistorted ray meets the pinhole image.
   cv::Mat map_x(camera.height, camera.width, CV_32FC1), map_y(camera.height, camera.width, CV_32FC1);
   for (int v = 0; v < camera.height; ++v) {
     for (int u = 0; u < camera.width; ++u) {
@@ -30,8 +25,22 @@ cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& ca
     }
   }
   cv::Mat warped;
-  cv::remap(depth, warped, map_x, map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::remap(pinhole_image, warped, map_x, map_y, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
   return warped;
+}
+
+/// The object's rendered depth over the whole image (0 where it is not), in the scan's own image.
+cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
+                    const Eigen::Isometry3d& T_world_camera) {
+  const CroppedView alone = RenderCropped(object_world, camera.Undistorted(), T_world_camera);
+  cv::Mat depth(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
+  if (!alone.roi.empty()) alone.view.depth_m.copyTo(depth(alone.roi));
+  return IntoScanImage(depth, camera);
+}
+
+/// BOP's visibility: a rendered pixel is visible unless the observed depth there is nearer by more than the tolerance.
+bool Visible(float rendered, float observed, float tolerance) {
+  return rendered > 0 && (!(observed > 0) || observed >= rendered - tolerance);
 }
 
 }  // namespace
@@ -57,7 +66,7 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
     for (int u = 0; u < camera.width; ++u) {
       if (!(object[u] > 0)) continue;
       full[u] = 255;
-      if (!(seen[u] > 0) || seen[u] >= object[u] - tolerance) visible[u] = 255;
+      if (Visible(object[u], seen[u], tolerance)) visible[u] = 255;
     }
   }
   out.label.index = index;
@@ -76,6 +85,24 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
     out.label.keypoints.push_back(std::move(view));
   }
   return out;
+}
+
+cv::Mat InstanceMask(const std::vector<const TriangleMesh*>& meshes_world, const CameraIntrinsics& camera,
+                     const Eigen::Isometry3d& T_world_camera, const cv::Mat& observed_depth_m, const MaskConfig& config) {
+  config.Validate();
+  KS_THROW_UNLESS(meshes_world.size() < 65535, meshes_world.size());
+  std::vector<RenderItem> items;
+  for (size_t k = 0; k < meshes_world.size(); ++k) items.push_back({meshes_world[k], static_cast<uint16_t>(k + 1)});
+  const RenderedView view = Render(items, camera.Undistorted(), T_world_camera, {.color = false});
+  const cv::Mat depth = IntoScanImage(view.depth_m, camera);
+  cv::Mat ids = IntoScanImage(view.instance, camera);
+  const float tolerance = static_cast<float>(config.visible_tolerance_m);
+  for (int v = 0; v < camera.height; ++v) {
+    for (int u = 0; u < camera.width; ++u) {
+      if (!Visible(depth.at<float>(v, u), observed_depth_m.at<float>(v, u), tolerance)) ids.at<uint16_t>(v, u) = 0;
+    }
+  }
+  return ids;
 }
 
 double MaskIou(const cv::Mat& a, const cv::Mat& b) {

@@ -35,6 +35,11 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
                       const CameraIntrinsics& camera, const Eigen::Isometry3d& T_world_camera,
                       const cv::Mat& observed_depth_m, const MaskConfig& config = {});
 
+/// Every instance's visible pixels in one image (CV_16UC1: 1 + the mesh's position in `meshes`, 0 = none): the
+/// meshes drawn together, so they hide each other, then the same depth test against the observed depth.
+cv::Mat InstanceMask(const std::vector<const TriangleMesh*>& meshes_world, const CameraIntrinsics& camera,
+                     const Eigen::Isometry3d& T_world_camera, const cv::Mat& observed_depth_m, const MaskConfig& config = {});
+
 /// Intersection over union of two masks (non-zero = inside); 1 when both are empty.
 double MaskIou(const cv::Mat& a, const cv::Mat& b);
 

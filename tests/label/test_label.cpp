@@ -22,7 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 
 /// A small simulated scan of `category`, reconstructed (3 mm voxels); the background scan too when asked.
-fs::path ReconstructedScan(const std::string& category, bool background) {
+fs::path ReconstructedScan(const std::string& category, bool background, int distractors = 0) {
   sim::SimulateConfig config;
   config.category = category;
   config.frames = 30;
@@ -31,6 +31,7 @@ fs::path ReconstructedScan(const std::string& category, bool background) {
   config.seed = 5;
   config.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
   config.background_scan = background;
+  config.scene.distractors = distractors;
   const fs::path dir = test::TempDir();
   const fs::path scan = sim::Simulate(config, dir).scans.front();
   reconstruct::ReconstructConfig recon;
@@ -130,10 +131,19 @@ TEST(Label, MugScanGivesTheTrueMasksMeshAndKeypoints) {
   EXPECT_EQ(LabelScan(scan, from_file).keypoint_source, "file " + from_file.keypoints_file.string());
 }
 
-TEST(Label, ShoeScanGivesTheTrueMasksAndKeypoints) {
-  const fs::path scan = ReconstructedScan("shoe", false);
+// Among distractors: every object on the table becomes an instance (its own closed mesh and id in the instance
+// masks), the shoe the cameras looked at is the labelled object.
+TEST(Label, ShoeScanAmongDistractorsGivesTheTrueMasksAndKeypoints) {
+  const fs::path scan = ReconstructedScan("shoe", false, 2);
   const Labels labels = LabelScan(scan, {});
   EXPECT_EQ(labels.keypoints.size(), 6u);
+  ASSERT_GE(labels.instances.size(), 2u);
+  for (size_t k = 0; k < labels.instances.size(); ++k) {
+    EXPECT_TRUE(fs::exists(scan / "label/instances" / (std::string(k < 9 ? "0" : "") + std::to_string(k + 1) + ".ply")));
+  }
+  const cv::Mat ids = ReadMask(scan / "label/instances/masks/000010.png");
+  ASSERT_EQ(ids.type(), CV_16UC1);
+  EXPECT_GT(MaskIou(ids == labels.object + 1, ReadMask(scan / "label/masks/000010.png")), 0.99);
   const double iou = Median(MaskIous(scan)), keypoint_error = Median(KeypointErrors(scan));
   const double surface = AlignedSurfaceDistance(scan);
   std::printf("shoe: median visible-mask IoU %.3f, surface %.2f mm, keypoints %.1f mm\n", iou, 1e3 * surface,

@@ -46,7 +46,8 @@ std::vector<std::string> MessageLines(const std::string& err) {
 }
 
 TEST(Cli, HelpForEverySubcommand) {
-  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct"}) {
+  for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
+                              "label"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -61,7 +62,9 @@ TEST(Cli, BadUsageExitsTwo) {
         "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag", "simulate --category cup --out x",
         "simulate --frames 0 --out x", "simulate --noise lidar --out x", "simulate", "simulate --category mesh:a.obj --sheet x.png",
         "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj", "reconstruct",
-        "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002"}) {
+        "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002",
+        "label", "label s --workspace 1,2,3", "label s --workspace 0,0,0,1,1,x", "label s --workspace 1,0,0,0,1,1",
+        "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -203,6 +206,13 @@ std::vector<BadInput> BadInputs() {
          test::WriteText(tum / "mm.obj", "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
        },
        "simulate --category mesh:TUM/mm.obj --frames 1 --out OUT", "mm.obj: the mesh is 100 m across", ""},
+      {"label before reconstruct", [](const fs::path&, const fs::path&) {}, "label SCAN",
+       "poses_refined.txt: missing: run `keyshape reconstruct` on the scan first", ""},
+      {"label: recon/ without its mesh", [](const fs::path& tum, const fs::path& scan) {
+         fs::create_directories(scan / "recon");
+         test::WriteText(scan / "recon/poses_refined.txt", test::ReadText(scan / "poses.txt"));
+         test::WriteText(tum / "keypoints.json", "{\"frame\": \"world\", \"keypoints\": [}");
+       }, "label SCAN --keypoints TUM/keypoints.json", "scene.ply: missing", ""},
   };
 }
 

@@ -92,7 +92,7 @@ void RunLabel(LabelFlags& flags) {
   std::printf("labelled %zu frames into %s/label: object %d of %zu on the table, %zu triangles (%s), "
               "%zu keypoints (%s), mean visible fraction %.2f\n",
               labels.frames.size(), flags.scan.c_str(), labels.object + 1, labels.instances.size(),
-              labels.closed.mesh.triangles.size(), labels.closed.closed ? "closed" : "NOT closed",
+              labels.closed().mesh.triangles.size(), labels.closed().closed ? "closed" : "NOT closed",
               labels.keypoints.size(), labels.keypoint_source.c_str(), visible);
   std::printf("time: segment %.2f s, close %.2f s, masks %.2f s\n", labels.segment_s, labels.close_s, labels.masks_s);
 }
