@@ -84,6 +84,7 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
   mesh.collect_garbage();
 
   auto colors = mesh.add_property_map<Vertex, Color>("v:color", Color{128, 128, 128}).first;
+  auto filled = mesh.add_property_map<SurfaceMesh::Face_index, uint8_t>("f:filled", 0).first;
   for (const Vertex v : mesh.vertices()) {
     const auto found = by_position.colors.find(ColorByPosition::Key(mesh.point(v)));
     if (found != by_position.colors.end()) colors[v] = found->second;
@@ -104,19 +105,26 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
     std::vector<Vertex> added;
     std::vector<SurfaceMesh::Face_index> patch;
     if (cycle.size() >= 8 && low >= config.bottom_share * cycle.size()) {
-      // The bottom the table hid: its edge moved down onto the table (also where the object lifts off it, as a
-      // shoe's toe does: a patch spanning up to there would tilt the whole cap), then a flat cap.
+      // The bottom the table hid: a flat cap on the table, triangulated and refined with the whole edge moved onto
+      // the table; then the stretches of edge that stand off the table (a shoe's toe, a handle's foot) go back up,
+      // so they keep their shape and only the cap's outermost triangles slope up to them (a cap triangulated with
+      // them in place tilts as a whole).
+      std::vector<std::pair<Vertex, Point>> raised;
       for (const Vertex v : cycle) {
-        const Eigen::Vector3d on = table.Project(Position(mesh.point(v)));
+        const Eigen::Vector3d p = Position(mesh.point(v));
+        if (std::abs(table.SignedDistance(p)) > config.cap_band_m) raised.emplace_back(v, mesh.point(v));
+        const Eigen::Vector3d on = table.Project(p);
         mesh.point(v) = Point(on.x(), on.y(), on.z());
       }
       PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
+      for (const auto& [v, p] : raised) mesh.point(v) = p;
       ++result.bottom_caps;
     } else {
       PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
       ++result.holes_filled;
     }
     for (const Vertex v : added) colors[v] = mean;
+    for (const auto f : patch) filled[f] = 1;
   }
   result.closed = CGAL::is_closed(mesh);
   if (result.closed && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
@@ -136,10 +144,22 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
       if (k < 3) corner[k] = number.at(static_cast<uint32_t>(v));
       ++k;
     }
-    if (k == 3) result.mesh.triangles.emplace_back(corner[0], corner[1], corner[2]);
+    if (k != 3) continue;
+    result.mesh.triangles.emplace_back(corner[0], corner[1], corner[2]);
+    result.filled.push_back(filled[f]);
   }
   result.mesh.vertex_normals = ComputeVertexNormals(result.mesh);
   return result;
+}
+
+TriangleMesh ClosedObject::Observed() const {
+  TriangleMesh seen;
+  seen.vertices = mesh.vertices;
+  seen.vertex_colors = mesh.vertex_colors;
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (!filled[t]) seen.triangles.push_back(mesh.triangles[t]);
+  }
+  return seen;
 }
 
 }  // namespace keyshape::label

@@ -2,6 +2,9 @@
 /// The object's part of the fused scene mesh closed into a solid: the largest piece kept, the bottom the table hid
 /// capped with the table plane, the other holes filled (CGAL polygon mesh processing).
 
+#include <cstdint>
+#include <vector>
+
 #include "datasets/Mesh.hpp"
 #include "label/Plane.hpp"
 
@@ -15,10 +18,14 @@ struct CloseConfig {
 
 struct ClosedObject {
   TriangleMesh mesh;            ///< closed, outward-facing, vertex colours kept (new vertices: their hole's colour)
+  std::vector<uint8_t> filled;  ///< per triangle: 1 where hole filling or the bottom cap made it
   int pieces_dropped = 0;       ///< connected pieces other than the largest
   int holes_filled = 0;         ///< other than the bottom
   int bottom_caps = 0;          ///< holes at the table capped flat
   bool closed = false;
+
+  /// The triangles the scan saw (all but the filled ones), on the same vertices.
+  TriangleMesh Observed() const;
 };
 
 /// Throws std::runtime_error when `part_world` has no triangles.

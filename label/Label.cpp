@@ -216,13 +216,14 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   for (const auto& instance : labels.instances) instance_meshes.push_back(&instance.closed.mesh);
   labels.close_s = Since(start);
 
-  // Keypoints: the user's, or the category's heuristic; an unsure heuristic fails the scan rather than guess.
+  // Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
+  // guess: a shoe's toe rises off the table where the cap meets it); an unsure heuristic fails the scan.
   const std::string category = config.category.empty() ? scan.info().category : config.category;
   if (!config.keypoints_file.empty()) {
     labels.keypoints = ReadKeypointFile(config.keypoints_file);
     labels.keypoint_source = "file " + config.keypoints_file.string();
   } else if (category == "mug" || category == "shoe") {
-    const KeypointEstimate estimate = CategoryKeypoints(category, object, labels.table);
+    const KeypointEstimate estimate = CategoryKeypoints(category, labels.closed().Observed(), labels.table);
     if (!estimate.ok()) {
       throw InputError(scan_path, std::nullopt, "the " + category + " keypoint heuristic is unsure: " + estimate.problem +
                                                     " (pass --keypoints FILE)");
