@@ -22,9 +22,11 @@ namespace {
 namespace fs = std::filesystem;
 
 /// A small simulated scan of `category`, reconstructed (3 mm voxels); the background scan too when asked.
-fs::path ReconstructedScan(const std::string& category, bool background, int distractors = 0) {
+fs::path ReconstructedScan(const std::string& category, bool background, int distractors = 0,
+                           const sim::MeshObjectConfig& mesh = {}) {
   sim::SimulateConfig config;
   config.category = category;
+  config.mesh = mesh;
   config.frames = 30;
   config.width = 320;
   config.height = 240;
@@ -151,6 +153,25 @@ TEST(Label, ShoeScanAmongDistractorsGivesTheTrueMasksAndKeypoints) {
   EXPECT_GE(iou, 0.93);
   EXPECT_LE(surface, 0.0025);  // the shoe's cavity is seen only through its opening
   EXPECT_LE(keypoint_error, 0.005);
+}
+
+// A scan of the real YCB mug (a scanned mesh, not a procedural one): the mug heuristic finds its handle.
+TEST(Label, ScanOfTheRealYcbMug) {
+  const fs::path ycb = test::RealData("mesh_ycb_025_mug");
+  KS_SKIP_WITHOUT(ycb);
+  const fs::path scan =
+      ReconstructedScan("mesh:" + (ycb / "textured.obj").string(), false, 0, {.scale = 0.01, .category = "mug"});
+  const Labels labels = LabelScan(scan, {});
+  EXPECT_EQ(labels.keypoint_source, "mug heuristic");
+  ASSERT_EQ(labels.keypoints.size(), 3u);
+  const double iou = Median(MaskIous(scan)), surface = AlignedSurfaceDistance(scan);
+  const Eigen::Vector3d handle = labels.keypoints[2].world - labels.keypoints[0].world;
+  const double reach = (handle - handle.dot(labels.table.normal) * labels.table.normal).norm();
+  std::printf("YCB mug: median visible-mask IoU %.3f, surface %.2f mm, handle %.0f mm from the axis\n", iou,
+              1e3 * surface, 1e3 * reach);
+  EXPECT_NEAR(reach, 0.066, 0.004);  // the heuristic on the YCB mesh itself (Keypoints.TheRealYcbMug...)
+  EXPECT_GE(iou, 0.92);
+  EXPECT_LE(surface, 0.002);
 }
 
 TEST(Label, BadScansFailNamingTheFileAndWriteNothing) {
