@@ -15,6 +15,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 add_subdirectory(datasets)
 add_subdirectory(reconstruct)
 add_subdirectory(label)
+add_subdirectory(voxelize)
 add_subdirectory(tools)
 
 if(KEYSHAPE_BUILD_TESTS)

@@ -14,6 +14,7 @@ add_library(keyshape_datasets
   Image.cpp
   Import.cpp
   Mesh.cpp
+  Npz.cpp
   Pose.cpp
   FrameLabels.cpp
   Rasterizer.cpp

@@ -46,6 +46,15 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) 
 
 }  // namespace
 
+cv::Mat ReadMaskImage(const std::filesystem::path& path, std::optional<int64_t> frame) {
+  cv::Mat image = Decode(path, frame);
+  if (image.type() != CV_8UC1) {
+    throw InputError(path, frame, "a mask must be an 8-bit grey PNG, got " + std::to_string(image.channels()) +
+                                      " channels of " + std::to_string(8 * image.elemSize1()) + " bits");
+  }
+  return image;
+}
+
 cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t> frame) {
   cv::Mat image = Decode(path, frame);
   if (image.depth() != CV_8U) {

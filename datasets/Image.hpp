@@ -11,6 +11,9 @@
 
 namespace keyshape {
 
+/// Reads an 8-bit grey mask (0 = outside); throws InputError naming the file and frame otherwise.
+cv::Mat ReadMaskImage(const std::filesystem::path& path, std::optional<int64_t> frame = std::nullopt);
+
 /// Reads an 8-bit colour image (PNG, JPEG, PPM, ...) as CV_8UC3 BGR; grey and BGRA are converted.
 /// Throws InputError naming `path` and `frame` when it is missing, corrupt or not 8-bit.
 cv::Mat ReadColorImage(const std::filesystem::path& path, std::optional<int64_t> frame = std::nullopt);

@@ -60,3 +60,9 @@ keyshape_add_test(test_label
   common/SurfaceDistance.cpp
   LIBS keyshape::label keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
 add_dependencies(test_label keyshape)
+
+keyshape_add_test(test_voxelize
+  voxelize/test_voxelize.cpp
+  common/Fixtures.cpp
+  common/SurfaceDistance.cpp
+  LIBS keyshape::voxelize keyshape::label keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)

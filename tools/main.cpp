@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddSimulateCommand(app);
   keyshape::cli::AddReconstructCommand(app);
   keyshape::cli::AddLabelCommand(app);
+  keyshape::cli::AddVoxelizeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

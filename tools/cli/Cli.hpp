@@ -56,5 +56,6 @@ void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);
 void AddLabelCommand(CLI::App& app);
+void AddVoxelizeCommand(CLI::App& app);
 
 }  // namespace keyshape::cli

@@ -1,0 +1,85 @@
+// `keyshape voxelize SCAN... --dataset DS`: flags -> VoxelizeConfig -> AppendToDataset per scan.
+#include <cstdio>
+#include <memory>
+
+#include "datasets/Npz.hpp"
+#include "datasets/Scan.hpp"
+#include "voxelize/Voxelize.hpp"
+#include "tools/cli/Cli.hpp"
+
+namespace keyshape::cli {
+namespace {
+
+struct VoxelizeFlags {
+  std::vector<std::string> scans;
+  std::string dataset;
+  int octomap_frame = -1;
+  voxelize::VoxelizeConfig config;
+};
+
+/// --octomap-frame: the frame's two grids as OctoMap files beside the dataset, for octovis.
+void WriteOctomaps(const VoxelizeFlags& flags, const std::string& scan) {
+  const voxelize::ScanSamples samples = voxelize::VoxelizeScan(scan, flags.config);
+  const auto at = std::find(samples.frames.begin(), samples.frames.end(), flags.octomap_frame);
+  if (at == samples.frames.end()) {
+    throw UsageError("--octomap-frame " + std::to_string(flags.octomap_frame) + " is not a sample of " + scan +
+                     " (too little of the object seen, or no such frame)");
+  }
+  const int64_t n = at - samples.frames.begin(), count = flags.config.grid.Count();
+  const std::filesystem::path out = std::filesystem::path(flags.dataset) / "octomap";
+  std::filesystem::create_directories(out);
+  const std::string stem = samples.scan + "_" + std::to_string(flags.octomap_frame);
+  voxelize::WriteOctomap(out / (stem + "_partial.bt"),
+                         {samples.partial.begin() + n * count, samples.partial.begin() + (n + 1) * count},
+                         flags.config.grid, true);
+  voxelize::WriteOctomap(out / (stem + "_occupancy.bt"),
+                         {samples.occupancy.begin() + n * count, samples.occupancy.begin() + (n + 1) * count},
+                         flags.config.grid, false);
+  std::printf("wrote %s/%s_{partial,occupancy}.bt (grid frame, %.4f m voxels)\n", out.c_str(), stem.c_str(),
+              flags.config.grid.Voxel());
+}
+
+void RunVoxelize(VoxelizeFlags& flags) {
+  ValidateFlags(flags.config);
+  for (const std::string& scan : flags.scans) {
+    if (flags.octomap_frame >= 0) {
+      WriteOctomaps(flags, scan);
+      continue;
+    }
+    int added = 0;
+    {
+      Progress progress("voxelize");
+      added = voxelize::AppendToDataset(flags.dataset, scan, flags.config, std::ref(progress));
+    }
+    std::printf("%s: %d samples into %s (R=%d, %.3f m)\n", scan.c_str(), added, flags.dataset.c_str(),
+                flags.config.grid.resolution, flags.config.grid.extent_m);
+  }
+}
+
+}  // namespace
+
+void AddVoxelizeCommand(CLI::App& app) {
+  auto flags = std::make_shared<VoxelizeFlags>();
+  auto& c = flags->config;
+  CLI::App* sub = app.add_subcommand(
+      "voxelize", "Labelled scans to (partial, complete occupancy) pairs in viewer-centred grids, appended to a dataset");
+  sub->add_option("SCAN", flags->scans, "Scan folders, after `keyshape label`")->required();
+  sub->add_option("--dataset", flags->dataset, "Dataset folder (created when absent)")->required();
+  sub->add_option("--resolution", c.grid.resolution, "Voxels a side (32, 64 or 128)")
+      ->check(CLI::Range(4, 512))
+      ->capture_default_str();
+  sub->add_option("--extent", c.grid.extent_m, "Edge of the grid in metres (mugs 0.24, shoes 0.40)")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--min-visible", c.min_visible_px, "Frames seeing fewer object pixels with depth are left out")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--octomap-frame", flags->octomap_frame,
+                  "Instead of appending: write this frame's partial and complete grids as OctoMap .bt files into "
+                  "DATASET/octomap/ (view them with octovis)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->callback([flags] { RunVoxelize(*flags); });
+}
+
+}  // namespace keyshape::cli

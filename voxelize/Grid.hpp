@@ -1,0 +1,30 @@
+#pragma once
+/// The viewer-centred grid of a frame: axes along the camera's, a fixed metric extent per category, R voxels a side,
+/// centred on the object's visible extent. Voxel (i, j, k) spans [i, i+1) x [j, j+1) x [k, k+1) voxels from the
+/// grid's origin corner along its x (right), y (down), z (forward); arrays are [R, R, R] indexed [i, j, k], C order.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+namespace keyshape::voxelize {
+
+struct GridSpec {
+  int resolution = 32;     ///< voxels a side (32, 64, 128)
+  double extent_m = 0.24;  ///< edge of the cube, metres (mugs: 0.24; shoes: 0.40)
+  /// Share of the extent left in front of the nearest visible point: the rest holds the unseen back.
+  double front_margin = 0.15;
+
+  double Voxel() const { return extent_m / resolution; }
+  int64_t Count() const { return int64_t(resolution) * resolution * resolution; }
+  int64_t Index(int i, int j, int k) const { return (int64_t(i) * resolution + j) * resolution + k; }
+  void Validate() const;
+};
+
+/// T_camera_grid for an object whose visible surface points (camera frame) are `visible`: centred on their extent
+/// across the view (x, y); along the view the nearest point sits front_margin of the extent behind the grid's face.
+/// Throws std::invalid_argument when `visible` is empty.
+Eigen::Isometry3d ViewerGrid(const std::vector<Eigen::Vector3f>& visible, const GridSpec& spec);
+
+}  // namespace keyshape::voxelize

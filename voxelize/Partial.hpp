@@ -1,0 +1,36 @@
+#pragma once
+/// The partial observation of one frame in its grid, by OctoMap ray casting: occupied where the object's surface was
+/// seen, free where rays passed (the object's pixels up to its surface, and every other pixel's ray up to what it
+/// saw, which carves the space around the object's silhouette), unknown elsewhere. Encoded per DESIGN.md:
+/// 0 unknown, 1 free, 2 occupied. The octree of a grid is written as OctoMap's .bt for octovis.
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+#include "voxelize/Grid.hpp"
+
+namespace keyshape::voxelize {
+
+inline constexpr uint8_t kUnknown = 0, kFree = 1, kOccupied = 2;
+
+struct PartialConfig {
+  int ray_stride_px = 2;  ///< free-space rays from every n-th pixel in each direction (all object pixels are surface)
+  void Validate() const;
+};
+
+/// `depth_m` CV_32FC1 (0 = no reading), `mask` CV_8UC1 (non-zero = object), both in the camera's image (distortion
+/// is undone per pixel). `T_camera_grid` places the grid in the camera frame.
+std::vector<uint8_t> PartialObservation(const cv::Mat& depth_m, const cv::Mat& mask, const CameraIntrinsics& camera,
+                                        const Eigen::Isometry3d& T_camera_grid, const GridSpec& spec,
+                                        const PartialConfig& config = {});
+
+/// Writes a grid (partial: 1 free, 2 occupied; occupancy: 1 occupied) as an OctoMap .bt in the grid frame.
+void WriteOctomap(const std::filesystem::path& path, const std::vector<uint8_t>& grid, const GridSpec& spec,
+                  bool partial_encoding);
+
+}  // namespace keyshape::voxelize
