@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Random.h>
 #include <CGAL/Polygon_mesh_processing/border.h>
 #include <CGAL/Polygon_mesh_processing/connected_components.h>
 #include <CGAL/Polygon_mesh_processing/measure.h>
@@ -60,6 +61,9 @@ void CloseConfig::Validate() const {
 ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config) {
   config.Validate();
   if (part_world.triangles.empty()) throw std::runtime_error("the object's part of the scene has no triangles");
+  // Hole filling draws from CGAL's per-thread default random generator: reseeded, the same part always closes the
+  // same way, whatever the thread closed before (a dataset build must not depend on which scans shared a thread).
+  CGAL::get_default_random() = CGAL::Random(0);
   const bool colored = part_world.vertex_colors.size() == part_world.vertices.size();
   ColorByPosition by_position;
   std::vector<Point> points;
@@ -116,11 +120,13 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
         const Eigen::Vector3d on = table.Project(p);
         mesh.point(v) = Point(on.x(), on.y(), on.z());
       }
-      PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
+      PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added),
+                                      CGAL::parameters::use_delaunay_triangulation(false));
       for (const auto& [v, p] : raised) mesh.point(v) = p;
       ++result.bottom_caps;
     } else {
-      PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added));
+      PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added),
+                                           CGAL::parameters::use_delaunay_triangulation(false));
       ++result.holes_filled;
     }
     for (const Vertex v : added) colors[v] = mean;

@@ -63,6 +63,9 @@ add_dependencies(test_label keyshape)
 
 keyshape_add_test(test_voxelize
   voxelize/test_voxelize.cpp
+  voxelize/test_dataset_build.cpp
   common/Fixtures.cpp
   common/SurfaceDistance.cpp
-  LIBS keyshape::voxelize keyshape::label keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
+  LIBS keyshape::pipeline keyshape::voxelize keyshape::label keyshape::reconstruct keyshape::sim
+       nlohmann_json::nlohmann_json)
+add_dependencies(test_voxelize keyshape)

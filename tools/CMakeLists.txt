@@ -17,9 +17,17 @@ add_library(keyshape::sim ALIAS keyshape_sim)
 keyshape_target_defaults(keyshape_sim)
 target_link_libraries(keyshape_sim PUBLIC keyshape::datasets nlohmann_json::nlohmann_json)
 
+# keyshape_pipeline: the stages chained over many scans (dataset build).
+add_library(keyshape_pipeline pipeline/Build.cpp)
+add_library(keyshape::pipeline ALIAS keyshape_pipeline)
+keyshape_target_defaults(keyshape_pipeline)
+target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::label keyshape::voxelize
+  PRIVATE nlohmann_json::nlohmann_json)
+
 add_executable(keyshape
   main.cpp
   cli/Progress.cpp
+  cli/dataset.cpp
   cli/label.cpp
   cli/mesh.cpp
   cli/reconstruct.cpp
@@ -28,7 +36,7 @@ add_executable(keyshape
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.
@@ -41,5 +49,8 @@ if(KEYSHAPE_BUILD_BENCHMARKS)
   add_executable(bench_tsdf bench/bench_tsdf.cpp)
   keyshape_target_defaults(bench_tsdf)
   target_link_libraries(bench_tsdf PRIVATE keyshape::reconstruct)
-  set_target_properties(bench_render bench_tsdf PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_executable(bench_voxelize bench/bench_voxelize.cpp)
+  keyshape_target_defaults(bench_voxelize)
+  target_link_libraries(bench_voxelize PRIVATE keyshape::voxelize)
+  set_target_properties(bench_render bench_tsdf bench_voxelize PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endif()

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddReconstructCommand(app);
   keyshape::cli::AddLabelCommand(app);
   keyshape::cli::AddVoxelizeCommand(app);
+  keyshape::cli::AddDatasetCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

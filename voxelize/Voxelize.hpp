@@ -57,10 +57,21 @@ std::string EncodeSamples(const ScanSamples& samples, const GridSpec& grid);
 /// (80 % train, 10 % val, 10 % test).
 std::string SplitOf(const std::string& instance);
 
-/// Voxelizes `scan` and adds it to the dataset at `dataset` (created when absent; a scan already there is
-/// replaced): the samples file first, then dataset.json, both atomically. A dataset made with another grid or
-/// category is an InputError. Returns the samples added.
+/// Adds a scan's samples to the dataset at `dataset` (created when absent; a scan already there is replaced): the
+/// samples file first, then dataset.json, both atomically. A dataset made with another grid, category or keypoints
+/// is an InputError. Not safe to call for one dataset from several threads at once.
+void AddToDataset(const std::filesystem::path& dataset, const ScanSamples& samples, const GridSpec& grid);
+
+/// Records a scan that could not be made into samples (replacing its earlier files or failure).
+void RecordFailure(const std::filesystem::path& dataset, const std::string& scan, const std::string& reason,
+                   const GridSpec& grid);
+
+/// VoxelizeScan, then AddToDataset. Returns the samples added.
 int AppendToDataset(const std::filesystem::path& dataset, const std::filesystem::path& scan, const VoxelizeConfig& config,
                     const ProgressCallback& progress = {});
+
+/// Joins datasets of the same grid, category and keypoints (shards of one build) into `out`: sample files copied,
+/// files and failures united (a scan in several: the last one given wins), splits and counts recomputed.
+void MergeDatasets(const std::vector<std::filesystem::path>& datasets, const std::filesystem::path& out);
 
 }  // namespace keyshape::voxelize

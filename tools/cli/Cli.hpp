@@ -57,5 +57,6 @@ void AddSimulateCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);
 void AddLabelCommand(CLI::App& app);
 void AddVoxelizeCommand(CLI::App& app);
+void AddDatasetCommands(CLI::App& app);
 
 }  // namespace keyshape::cli

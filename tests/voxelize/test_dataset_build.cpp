@@ -1,0 +1,104 @@
+// `keyshape dataset build`: a failed scan recorded and skipped, SIGKILL at random moments then a rerun gives the
+// dataset of an uninterrupted run byte for byte, and shards merged give it too.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <fcntl.h>
+
+#include <chrono>
+#include <map>
+#include <random>
+#include <thread>
+
+#include "datasets/AtomicFile.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tools/pipeline/Build.hpp"
+#include "tools/sim/Simulate.hpp"
+
+extern char** environ;
+
+namespace keyshape::pipeline {
+namespace {
+namespace fs = std::filesystem;
+
+/// The dataset's files (dataset.json and samples/), path -> bytes.
+std::map<std::string, std::string> Contents(const fs::path& dataset) {
+  std::map<std::string, std::string> files{{"dataset.json", ReadFileBytes(dataset / "dataset.json")}};
+  for (const auto& entry : fs::directory_iterator(dataset / "samples")) {
+    files["samples/" + entry.path().filename().string()] = ReadFileBytes(entry.path());
+  }
+  return files;
+}
+
+/// Runs `keyshape dataset build` and SIGKILLs it after `after`; returns whether it was still running then.
+bool RunAndKill(const fs::path& scans, const fs::path& out, std::chrono::milliseconds after) {
+  std::vector<std::string> args{KEYSHAPE_BINARY, "dataset", "build", "--scans", scans.string(), "--out", out.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&actions);
+  std::this_thread::sleep_for(after);
+  const bool running = kill(pid, SIGKILL) == 0;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return running;
+}
+
+TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig simulate;
+  simulate.scenes = 3;
+  simulate.frames = 16;
+  simulate.width = 320;
+  simulate.height = 240;
+  simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
+  sim::Simulate(simulate, dir / "scans");
+  // A scan that cannot be labelled (an empty scene) is recorded and skipped.
+  simulate.scenes = 1;
+  simulate.frames = 6;
+  simulate.seed = 77;
+  simulate.background_scan = true;
+  sim::Simulate(simulate, dir / "empty");
+  fs::rename(dir / "empty" / "mug_0000_background", dir / "scans" / "zz_empty");
+
+  const BuildResult whole = BuildDataset(dir / "scans", dir / "whole", {});
+  EXPECT_EQ(whole.scans, 4);
+  EXPECT_EQ(whole.built, 3);
+  EXPECT_EQ(whole.failed, 1);
+  const auto expected = Contents(dir / "whole");
+  EXPECT_NE(expected.at("dataset.json").find("\"scan\": \"zz_empty\""), std::string::npos);
+  EXPECT_EQ(BuildDataset(dir / "scans", dir / "whole", {}).up_to_date, 3);  // a rerun redoes nothing that is done
+
+  std::mt19937 rng(2026);
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const fs::path out = dir / ("killed" + std::to_string(attempt));
+    for (int kill = 0; kill < 2; ++kill) {
+      RunAndKill(dir / "scans", out, std::chrono::milliseconds(std::uniform_int_distribution<int>(300, 4000)(rng)));
+    }
+    BuildDataset(dir / "scans", out, {});
+    EXPECT_EQ(Contents(out), expected) << out;
+    for (const auto& entry : fs::recursive_directory_iterator(out)) {
+      EXPECT_EQ(entry.path().filename().string().find(kTemporaryMarker), std::string::npos) << entry.path();
+    }
+  }
+
+  BuildConfig shard;
+  shard.shards = 2;
+  BuildDataset(dir / "scans", dir / "shard0", shard);
+  shard.shard = 1;
+  BuildDataset(dir / "scans", dir / "shard1", shard);
+  voxelize::MergeDatasets({dir / "shard0", dir / "shard1"}, dir / "merged");
+  EXPECT_EQ(Contents(dir / "merged"), expected);
+}
+
+}  // namespace
+}  // namespace keyshape::pipeline

@@ -1,0 +1,124 @@
+#include "tools/pipeline/Build.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Parallel.hpp"
+#include "datasets/Text.hpp"
+
+namespace keyshape::pipeline {
+namespace fs = std::filesystem;
+namespace {
+
+/// Everything that shapes a scan's samples.
+std::string SettingsFingerprint(const BuildConfig& c) {
+  Fingerprint f;
+  for (const double value : {double(c.reconstruct.tsdf.voxel_size_m), double(c.reconstruct.tsdf.truncation_m),
+                             double(c.reconstruct.tsdf.max_depth_m), c.reconstruct.icp.prior_sigma_m,
+                             c.reconstruct.icp.prior_sigma_deg, c.reconstruct.icp.photometric_sigma, c.label.cut_height_m,
+                             c.label.segment.cluster_tolerance_m, c.label.masks.visible_tolerance_m,
+                             double(c.voxelize.grid.resolution), c.voxelize.grid.extent_m, c.voxelize.grid.front_margin,
+                             double(c.voxelize.min_visible_px), c.voxelize.surface_tolerance_m,
+                             double(c.voxelize.partial.ray_stride_px)}) {
+    f.Add(FormatDouble(value));
+    f.Add(",");
+  }
+  f.Add(c.reconstruct.refine);
+  f.Add(c.label.category);
+  f.Add(c.label.keypoints_file.string());
+  return f.Hex();
+}
+
+}  // namespace
+
+void BuildConfig::Validate() const {
+  reconstruct.Validate();
+  label.Validate();
+  voxelize.Validate();
+  KS_THROW_UNLESS(jobs >= 0 && shards >= 1 && shard >= 0 && shard < shards, "--shard i/n needs 0 <= i < n", jobs, shard,
+                  shards);
+}
+
+std::vector<fs::path> ListScans(const fs::path& folder) {
+  std::error_code error;
+  if (!fs::is_directory(folder, error)) throw InputError(folder, std::nullopt, "scans folder not found");
+  std::vector<fs::path> scans;
+  for (const auto& entry : fs::directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    if (!entry.is_directory() || !fs::exists(entry.path() / "scan.json")) continue;
+    if (name.ends_with("_background") && fs::exists(folder / name.substr(0, name.size() - 11) / "scan.json")) continue;
+    scans.push_back(entry.path());
+  }
+  std::sort(scans.begin(), scans.end());
+  return scans;
+}
+
+BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const BuildConfig& config,
+                         const ProgressCallback& progress) {
+  config.Validate();
+  const std::vector<fs::path> all = ListScans(folder);
+  std::vector<fs::path> mine;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (static_cast<int>(i % config.shards) == config.shard) mine.push_back(all[i]);
+  }
+  BuildResult result;
+  result.scans = static_cast<int>(mine.size());
+  const std::string stamp = SettingsFingerprint(config);
+  fs::create_directories(out / "build");
+  const int jobs = std::max(1, std::min(ThreadCount(config.jobs), static_cast<int>(mine.size())));
+  // With several scans at once each stage runs single-threaded: scans are the coarser, better-balanced unit.
+  BuildConfig per_scan = config;
+  const int threads = jobs > 1 ? 1 : 0;
+  per_scan.reconstruct.tsdf.threads = threads;
+  per_scan.reconstruct.meshing.threads = threads;
+  per_scan.label.threads = threads;
+  per_scan.voxelize.threads = threads;
+  std::mutex index;  // dataset.json is read, changed and written by one scan at a time
+  std::atomic<int> next{0}, done{0}, built{0}, skipped{0}, failed{0};
+  ParallelFor(jobs, jobs, [&](int, int, int) {
+    for (int k = next++; k < static_cast<int>(mine.size()); k = next++) {
+      const fs::path& scan = mine[k];
+      const std::string name = scan.filename().string();
+      const fs::path stamp_file = out / "build" / (name + ".done");
+      if (fs::exists(stamp_file) && ReadFileBytes(stamp_file) == stamp &&
+          fs::exists(out / "samples" / (name + ".npz"))) {
+        ++skipped;
+      } else {
+        try {
+          std::error_code error;
+          fs::remove(stamp_file, error);
+          const ScanReader reader(scan);
+          reconstruct::WriteReconstruction(scan, reconstruct::Reconstruct(reader, per_scan.reconstruct),
+                                           per_scan.reconstruct);
+          label::LabelScan(scan, per_scan.label);
+          const voxelize::ScanSamples samples = voxelize::VoxelizeScan(scan, per_scan.voxelize);
+          {
+            const std::lock_guard lock(index);
+            voxelize::AddToDataset(out, samples, config.voxelize.grid);
+          }
+          WriteFileAtomic(stamp_file, stamp);
+          ++built;
+        } catch (const std::exception& error) {
+          const std::lock_guard lock(index);
+          voxelize::RecordFailure(out, name, error.what(), config.voxelize.grid);
+          ++failed;
+        }
+      }
+      if (progress) progress(++done, static_cast<int>(mine.size()));
+    }
+  });
+  result.built = built, result.up_to_date = skipped, result.failed = failed;
+  if (fs::exists(out / "dataset.json")) {
+    const auto json = nlohmann::json::parse(ReadFileBytes(out / "dataset.json"), nullptr, false);
+    if (json.is_object()) result.samples = json.value("samples", 0);
+  }
+  return result;
+}
+
+}  // namespace keyshape::pipeline

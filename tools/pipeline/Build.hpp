@@ -1,0 +1,44 @@
+#pragma once
+/// `keyshape dataset build`: reconstruct + label + voxelize for every scan of a folder into one dataset, several scans
+/// at once, a failed scan recorded and skipped, resumable after an interruption, and shardable across machines.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "datasets/Progress.hpp"
+#include "label/Label.hpp"
+#include "reconstruct/Reconstruct.hpp"
+#include "voxelize/Voxelize.hpp"
+
+namespace keyshape::pipeline {
+
+struct BuildConfig {
+  reconstruct::ReconstructConfig reconstruct;
+  label::LabelConfig label;
+  voxelize::VoxelizeConfig voxelize;
+  int jobs = 0;             ///< scans at once; 0: one per core (each stage then runs on one thread)
+  int shard = 0;            ///< this process's shard ...
+  int shards = 1;           ///< ... of this many: scans whose sorted position modulo `shards` is `shard`
+  void Validate() const;
+};
+
+struct BuildResult {
+  int scans = 0;        ///< in this shard
+  int built = 0;        ///< made into samples now
+  int up_to_date = 0;   ///< done by an earlier run with the same settings
+  int failed = 0;       ///< recorded in dataset.json with the reason
+  int samples = 0;      ///< in the dataset after the run
+};
+
+/// The scans of `folder`: its subfolders with a scan.json, by name; "<name>_background" folders are the empty-scene
+/// scans of "<name>", not scans of their own.
+std::vector<std::filesystem::path> ListScans(const std::filesystem::path& folder);
+
+/// Builds (or resumes) the dataset at `out`. A scan is done when its samples are in dataset.json and its stamp
+/// (out/build/SCAN.done, the settings' fingerprint) matches; anything else is redone from its scan folder, whose
+/// recon/ and label/ are rewritten. The same scans and settings give the same dataset, interrupted or not.
+BuildResult BuildDataset(const std::filesystem::path& scans, const std::filesystem::path& out, const BuildConfig& config,
+                         const ProgressCallback& progress = {});
+
+}  // namespace keyshape::pipeline
