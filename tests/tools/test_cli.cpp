@@ -47,7 +47,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 
 TEST(Cli, HelpForEverySubcommand) {
   for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
-                              "label"}) {
+                              "label", "voxelize", "dataset", "dataset build", "dataset merge"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -64,7 +64,10 @@ TEST(Cli, BadUsageExitsTwo) {
         "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj", "reconstruct",
         "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002",
         "label", "label s --workspace 1,2,3", "label s --workspace 0,0,0,1,1,x", "label s --workspace 1,0,0,0,1,1",
-        "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0"}) {
+        "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0", "voxelize s",
+        "voxelize s --dataset d --resolution 2", "voxelize s --dataset d --extent 0", "dataset", "dataset build --scans x",
+        "dataset build --scans x --out y --shard 3", "dataset build --scans x --out y --shard 2/2",
+        "dataset build --scans x --out y --shard a/b", "dataset merge --out y"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -206,6 +209,10 @@ std::vector<BadInput> BadInputs() {
          test::WriteText(tum / "mm.obj", "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
        },
        "simulate --category mesh:TUM/mm.obj --frames 1 --out OUT", "mm.obj: the mesh is 100 m across", ""},
+      {"voxelize before label", [](const fs::path&, const fs::path&) {}, "voxelize SCAN --dataset OUT",
+       "label/frames.json: missing: run `keyshape label` on the scan first", ""},
+      {"dataset build without scans", [](const fs::path& tum, const fs::path&) { fs::create_directories(tum / "none"); },
+       "dataset build --scans TUM/nothing --out OUT", "nothing: scans folder not found", ""},
       {"label before reconstruct", [](const fs::path&, const fs::path&) {}, "label SCAN",
        "poses_refined.txt: missing: run `keyshape reconstruct` on the scan first", ""},
       {"label: recon/ without its mesh", [](const fs::path& tum, const fs::path& scan) {
