@@ -397,11 +397,25 @@ KeypointEstimate ShoeKeypoints(const TriangleMesh& object_world, const Plane& ta
   const double end_m = 0.12 * length_m;
   const double back_top = profile.Highest(f.back_m, f.back_m + end_m).second;
   const double front_top = profile.Highest(f.front_m - end_m, f.front_m).second;
-  if (std::abs(back_top - front_top) < 0.15 * std::max(back_top, front_top)) {
-    return Unsure("the shoe's ends are not clearly different in height (" + Mm(back_top) + " and " + Mm(front_top) +
-                  "): cannot tell heel from toe");
+  if (std::abs(back_top - front_top) >= 0.15 * std::max(back_top, front_top)) {
+    if (front_top > back_top) Flip(f, profile);
+  } else {
+    // Ends of about one height: the collar opening, a stretch of the mid line that lies low or was never seen from
+    // above (the cameras look down on a shoe's top everywhere else), sits in the heel's half.
+    const double top = std::max(back_top, front_top);
+    double weight = 0, centre = 0;
+    for (size_t i = 0; i < profile.top_m.size(); ++i) {
+      const double s = profile.S(i);
+      if (s < f.back_m + end_m || s > f.front_m - end_m || profile.top_m[i] >= 0.6 * top) continue;
+      weight += 1, centre += s;
+    }
+    const double middle = 0.5 * (f.back_m + f.front_m);
+    if (weight < 3 || std::abs(centre / weight - middle) < 0.08 * length_m) {
+      return Unsure("the shoe's ends are not clearly different in height (" + Mm(back_top) + " and " + Mm(front_top) +
+                    ") and no opening shows which is the heel");
+    }
+    if (centre / weight > middle) Flip(f, profile);
   }
-  if (front_top > back_top) Flip(f, profile);
   // heel_top: where the steep back of the heel gives way (slope 1) to the collar's lip, whether the opening behind
   // it is open or filled by a patch that rises towards the front.
   size_t heel_bin = 0;
@@ -414,7 +428,8 @@ KeypointEstimate ShoeKeypoints(const TriangleMesh& object_world, const Plane& ta
   const double tongue_from = f.back_m + 0.3 * length_m;
   const auto [tongue_bin, tongue_top] = profile.Highest(tongue_from, f.back_m + 0.62 * length_m);
   double behind = tongue_top;
-  for (size_t i = heel_bin; i < tongue_bin; ++i) if (profile.top_m[i] >= 0) behind = std::min(behind, profile.top_m[i]);
+  // A stretch never seen from above (no sample) is the opening seen into nothing: as deep as it gets.
+  for (size_t i = heel_bin; i < tongue_bin; ++i) behind = std::min(behind, std::max(0.0, profile.top_m[i]));
   if (tongue_top - behind < 0.01 || profile.S(tongue_bin) < tongue_from + 0.01) {
     return Unsure("no drop behind the tongue (the collar opening filled?): cannot place the tongue");
   }
