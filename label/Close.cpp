@@ -136,7 +136,7 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
   if (result.closed && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
 
   // Back to an indexed mesh, vertices renumbered densely.
-  std::unordered_map<uint32_t, int> number;
+  std::vector<int> number(mesh.num_vertices(), -1);  // num_vertices counts removed slots too: indices stay in range
   for (const Vertex v : mesh.vertices()) {
     const Point& p = mesh.point(v);
     number[static_cast<uint32_t>(v)] = static_cast<int>(result.mesh.vertices.size());
@@ -147,7 +147,7 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
     std::array<int, 3> corner{};
     int k = 0;
     for (const Vertex v : CGAL::vertices_around_face(mesh.halfedge(f), mesh)) {
-      if (k < 3) corner[k] = number.at(static_cast<uint32_t>(v));
+      if (k < 3) corner[k] = number[static_cast<uint32_t>(v)];
       ++k;
     }
     if (k != 3) continue;

@@ -1,12 +1,10 @@
 #include "label/Label.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <deque>
-#include <mutex>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -243,34 +241,24 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   fs::create_directories(staging / "masks_full");
   fs::create_directories(staging / "instances" / "masks");
   labels.frames.resize(scan.size());
-  std::atomic<int> next{0}, done{0};
-  std::mutex report;
-  std::exception_ptr failure;
-  const int threads = ThreadCount(config.threads);
-  ParallelFor(threads, threads, [&](int thread, int, int) {
-    for (int i = next++; i < scan.size(); i = next++) {
-      try {
-        const cv::Mat depth = scan.ReadDepth(i);
-        const FrameMasks masks = LabelFrame(i, object, labels.keypoints, scan.info().camera, poses[i], depth, config.masks);
-        WriteFileAtomic(staging / "masks" / MaskFileName(i), EncodeMaskPng(masks.visible));
-        WriteFileAtomic(staging / "masks_full" / MaskFileName(i), EncodeMaskPng(masks.full));
-        WriteFileAtomic(staging / "instances" / "masks" / MaskFileName(i),
-                        EncodeMaskPng16(InstanceMask(instance_meshes, scan.info().camera, poses[i], depth, config.masks)));
-        labels.frames[i] = masks.label;
-      } catch (...) {
-        const std::lock_guard lock(report);
-        if (!failure) failure = std::current_exception();
-        next = scan.size();
-      }
-      const int finished = ++done;
-      if (thread == 0 && progress) progress(finished, scan.size());
-    }
-  });
-  if (failure) {
+  try {
+    ParallelForEach(
+        scan.size(), ThreadCount(config.threads),
+        [&](int i) {
+          const cv::Mat depth = scan.ReadDepth(i);
+          const FrameMasks masks =
+              LabelFrame(i, object, labels.keypoints, scan.info().camera, poses[i], depth, config.masks);
+          WriteFileAtomic(staging / "masks" / MaskFileName(i), EncodeMaskPng(masks.visible));
+          WriteFileAtomic(staging / "masks_full" / MaskFileName(i), EncodeMaskPng(masks.full));
+          WriteFileAtomic(staging / "instances" / "masks" / MaskFileName(i),
+                          EncodeMaskPng16(InstanceMask(instance_meshes, scan.info().camera, poses[i], depth, config.masks)));
+          labels.frames[i] = masks.label;
+        },
+        progress);
+  } catch (...) {
     fs::remove_all(staging, error);
-    std::rethrow_exception(failure);
+    throw;
   }
-  if (progress) progress(scan.size(), scan.size());
   labels.masks_s = Since(start);
 
   WriteMesh(staging / "object.ply", object);

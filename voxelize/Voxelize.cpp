@@ -1,8 +1,6 @@
 #include "voxelize/Voxelize.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <mutex>
 
 #include <nlohmann/json.hpp>
 
@@ -107,25 +105,9 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
   }
   const TriangleMesh object = ReadMesh(label / "object.ply");
   std::vector<Frame> frames(scan.size());
-  std::atomic<int> next{0}, done{0};
-  std::mutex failure_lock;
-  std::exception_ptr failure;
-  const int threads = ThreadCount(config.threads);
-  ParallelFor(threads, threads, [&](int thread, int, int) {
-    for (int i = next++; i < scan.size(); i = next++) {
-      try {
-        frames[i] = VoxelizeFrame(scan, i, object, poses[i].T_world_camera, labels[i], config);
-      } catch (...) {
-        const std::lock_guard lock(failure_lock);
-        if (!failure) failure = std::current_exception();
-        next = scan.size();
-      }
-      const int finished = ++done;
-      if (thread == 0 && progress) progress(finished, scan.size());
-    }
-  });
-  if (failure) std::rethrow_exception(failure);
-  if (progress) progress(scan.size(), scan.size());
+  ParallelForEach(
+      scan.size(), ThreadCount(config.threads),
+      [&](int i) { frames[i] = VoxelizeFrame(scan, i, object, poses[i].T_world_camera, labels[i], config); }, progress);
 
   ScanSamples samples;
   samples.scan = scan_path.filename().string();

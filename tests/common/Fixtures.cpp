@@ -145,6 +145,39 @@ void WriteSevenScenesSequence(const fs::path& folder, int frames, const CameraIn
   WriteText(folder / "camera-intrinsics.txt", k.str());
 }
 
+TriangleMesh ClosedPrism(const Eigen::Vector3d& base_centre, double radius, double height, int sides, double stretch_x) {
+  TriangleMesh mesh;
+  for (const double z : {0.0, height}) {
+    for (int j = 0; j < sides; ++j) {
+      const double a = 2 * M_PI * (j + 0.5) / sides;
+      mesh.vertices.push_back(
+          (base_centre + Eigen::Vector3d(stretch_x * radius * std::cos(a), radius * std::sin(a), z)).cast<float>());
+    }
+  }
+  mesh.vertices.push_back(base_centre.cast<float>());
+  mesh.vertices.push_back((base_centre + Eigen::Vector3d(0, 0, height)).cast<float>());
+  const int bottom = 2 * sides, top = bottom + 1;
+  for (int j = 0; j < sides; ++j) {
+    const int k = (j + 1) % sides;
+    mesh.triangles.emplace_back(j, k, sides + k);
+    mesh.triangles.emplace_back(j, sides + k, sides + j);
+    mesh.triangles.emplace_back(bottom, k, j);
+    mesh.triangles.emplace_back(top, sides + j, sides + k);
+  }
+  return mesh;
+}
+
+TriangleMesh AxisBox(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  TriangleMesh mesh;
+  for (int i = 0; i < 8; ++i) {
+    mesh.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
+  }
+  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (const auto& f : faces) mesh.triangles.emplace_back(f[0], f[1], f[2]);
+  return mesh;
+}
+
 TriangleMesh UvSphere(const Eigen::Vector3d& centre, double radius, int slices, int stacks) {
   TriangleMesh sphere;
   sphere.vertices.push_back((centre + Eigen::Vector3d(0, 0, radius)).cast<float>());

@@ -46,6 +46,15 @@ void WriteSevenScenesSequence(const std::filesystem::path& folder, int frames,
 /// A closed UV sphere facing outward: `slices` around the z axis, `stacks` from pole to pole.
 TriangleMesh UvSphere(const Eigen::Vector3d& centre, double radius, int slices, int stacks);
 
+/// A closed prism standing on `base_centre` with its axis along +z: `sides` vertices around a circle of `radius`
+/// (stretched by `stretch_x` along x) at angles (j + 0.5) / sides of a turn, so 4 sides make an axis-aligned box;
+/// many sides make a cylinder. Outward-facing.
+TriangleMesh ClosedPrism(const Eigen::Vector3d& base_centre, double radius, double height, int sides,
+                         double stretch_x = 1);
+
+/// The axis-aligned box [lo, hi]: 8 vertices (bit 0: x, bit 1: y, bit 2: z at hi), 12 outward-facing triangles.
+TriangleMesh AxisBox(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi);
+
 /// Writes `text` to `path`, creating folders.
 void WriteText(const std::filesystem::path& path, const std::string& text);
 /// Reads a whole text file.

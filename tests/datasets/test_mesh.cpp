@@ -11,17 +11,12 @@
 namespace keyshape {
 namespace {
 
-/// Closed axis-aligned box, 12 outward-facing triangles.
+/// Closed axis-aligned box centred at the origin with distinct vertex colours, 12 outward-facing triangles.
 TriangleMesh Box(const Eigen::Vector3f& size) {
-  TriangleMesh mesh;
+  TriangleMesh mesh = test::AxisBox(-0.5f * size, 0.5f * size);
   for (int i = 0; i < 8; ++i) {
-    mesh.vertices.emplace_back((i & 1 ? 0.5f : -0.5f) * size.x(), (i & 2 ? 0.5f : -0.5f) * size.y(),
-                               (i & 4 ? 0.5f : -0.5f) * size.z());
     mesh.vertex_colors.push_back({static_cast<uint8_t>(30 * i), 200, static_cast<uint8_t>(255 - 20 * i)});
   }
-  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  for (const auto& f : faces) mesh.triangles.emplace_back(f[0], f[1], f[2]);
   return mesh;
 }
 

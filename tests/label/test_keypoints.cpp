@@ -171,24 +171,7 @@ TEST(Keypoints, ShoeHeuristicMatchesTheSimulatorsKeypoints) {
 
 /// Closed cylinder (or a box with `sides` = 4) of the given size, standing on z = 0.
 TriangleMesh Prism(double radius_m, double height_m, int sides, double stretch_x = 1) {
-  TriangleMesh mesh;
-  for (const double z : {0.0, height_m}) {
-    for (int j = 0; j < sides; ++j) {
-      const double a = 2 * kPi * (j + 0.5) / sides;
-      mesh.vertices.emplace_back(float(stretch_x * radius_m * std::cos(a)), float(radius_m * std::sin(a)), float(z));
-    }
-  }
-  mesh.vertices.emplace_back(0.f, 0.f, 0.f);
-  mesh.vertices.emplace_back(0.f, 0.f, float(height_m));
-  const int bottom = 2 * sides, top = bottom + 1;
-  for (int j = 0; j < sides; ++j) {
-    const int k = (j + 1) % sides;
-    mesh.triangles.emplace_back(j, k, sides + k);
-    mesh.triangles.emplace_back(j, sides + k, sides + j);
-    mesh.triangles.emplace_back(bottom, k, j);
-    mesh.triangles.emplace_back(top, sides + j, sides + k);
-  }
-  return mesh;
+  return test::ClosedPrism(Eigen::Vector3d::Zero(), radius_m, height_m, sides, stretch_x);
 }
 
 TEST(Keypoints, UnsureWithoutAHandleOrAnElongatedFootprint) {

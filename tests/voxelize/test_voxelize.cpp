@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
@@ -22,42 +21,6 @@
 namespace keyshape::voxelize {
 namespace {
 namespace fs = std::filesystem;
-constexpr double kPi = std::numbers::pi;
-
-/// A closed cylinder about the z axis through `centre`, `segments` around, outward-facing.
-TriangleMesh Cylinder(const Eigen::Vector3d& centre, double radius, double height, int segments) {
-  TriangleMesh mesh;
-  for (int side = 0; side < 2; ++side) {
-    for (int s = 0; s < segments; ++s) {
-      const double a = 2 * kPi * s / segments;
-      mesh.vertices.push_back((centre + Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a),
-                                                        (side - 0.5) * height)).cast<float>());
-    }
-  }
-  mesh.vertices.push_back((centre - Eigen::Vector3d(0, 0, height / 2)).cast<float>());
-  mesh.vertices.push_back((centre + Eigen::Vector3d(0, 0, height / 2)).cast<float>());
-  const int bottom = 2 * segments, top = bottom + 1;
-  for (int s = 0; s < segments; ++s) {
-    const int n = (s + 1) % segments;
-    mesh.triangles.emplace_back(s, n, segments + n);
-    mesh.triangles.emplace_back(s, segments + n, segments + s);
-    mesh.triangles.emplace_back(bottom, n, s);
-    mesh.triangles.emplace_back(top, segments + s, segments + n);
-  }
-  return mesh;
-}
-
-/// A box [lo, hi], 12 outward-facing triangles.
-TriangleMesh Box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  TriangleMesh mesh;
-  for (int i = 0; i < 8; ++i) {
-    mesh.vertices.emplace_back(i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z());
-  }
-  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
-                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  for (const auto& f : faces) mesh.triangles.emplace_back(f[0], f[1], f[2]);
-  return mesh;
-}
 
 struct Analytic {
   std::string name;
@@ -73,13 +36,14 @@ TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
   const Eigen::Vector3d c(0.1213, 0.1177, 0.1251);  // off the voxel lattice
   std::vector<Analytic> shapes;
   shapes.push_back({"sphere", test::UvSphere(c, 0.07, 512, 256), [=](const Eigen::Vector3d& p) { return (p - c).norm() - 0.07; }});
-  shapes.push_back({"box", Box(c - Eigen::Vector3d(0.05, 0.03, 0.08), c + Eigen::Vector3d(0.06, 0.04, 0.02)),
+  shapes.push_back({"box", test::AxisBox((c - Eigen::Vector3d(0.05, 0.03, 0.08)).cast<float>(),
+                                            (c + Eigen::Vector3d(0.06, 0.04, 0.02)).cast<float>()),
                     [=](const Eigen::Vector3d& p) {
                       const Eigen::Vector3d q = (p - (c + Eigen::Vector3d(0.005, 0.005, -0.03))).cwiseAbs() -
                                                 Eigen::Vector3d(0.055, 0.035, 0.05);
                       return q.cwiseMax(0).norm() + std::min(q.maxCoeff(), 0.0);
                     }});
-  shapes.push_back({"cylinder", Cylinder(c, 0.045, 0.15, 1024), [=](const Eigen::Vector3d& p) {
+  shapes.push_back({"cylinder", test::ClosedPrism(c - Eigen::Vector3d(0, 0, 0.075), 0.045, 0.15, 1024), [=](const Eigen::Vector3d& p) {
                       const double radial = std::hypot(p.x() - c.x(), p.y() - c.y()) - 0.045;
                       const double axial = std::abs(p.z() - c.z()) - 0.075;
                       return std::hypot(std::max(radial, 0.0), std::max(axial, 0.0)) + std::min(std::max(radial, axial), 0.0);
@@ -105,7 +69,7 @@ TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
     EXPECT_EQ(extra, 0) << shape.name;
   }
   // A wall thinner than a voxel survives (the reason for the surface voxels).
-  const TriangleMesh thin = Box({0.102, 0.02, 0.02}, {0.104, 0.22, 0.22});  // no centre inside: x = 0.10125, 0.10875
+  const TriangleMesh thin = test::AxisBox({0.102f, 0.02f, 0.02f}, {0.104f, 0.22f, 0.22f});  // no centre inside: x = 0.10125, 0.10875
   const auto wall = SolidOccupancy(thin, spec);
   EXPECT_EQ(InsideCentres(thin, spec)[spec.Index(13, 16, 16)], 0);
   EXPECT_EQ(wall[spec.Index(13, 16, 16)], 1);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <mutex>
-#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -80,16 +79,18 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
   per_scan.label.threads = threads;
   per_scan.voxelize.threads = threads;
   std::mutex index;  // dataset.json is read, changed and written by one scan at a time
-  std::atomic<int> next{0}, done{0}, built{0}, skipped{0}, failed{0};
-  ParallelFor(jobs, jobs, [&](int, int, int) {
-    for (int k = next++; k < static_cast<int>(mine.size()); k = next++) {
-      const fs::path& scan = mine[k];
-      const std::string name = scan.filename().string();
-      const fs::path stamp_file = out / "build" / (name + ".done");
-      if (fs::exists(stamp_file) && ReadFileBytes(stamp_file) == stamp &&
-          fs::exists(out / "samples" / (name + ".npz"))) {
-        ++skipped;
-      } else {
+  std::atomic<int> built{0}, skipped{0}, failed{0};
+  // Progress comes from the calling thread only: the callback (a terminal bar) is not made for several threads.
+  ParallelForEach(
+      static_cast<int>(mine.size()), jobs,
+      [&](int k) {
+        const fs::path& scan = mine[k];
+        const std::string name = scan.filename().string();
+        const fs::path stamp_file = out / "build" / (name + ".done");
+        if (fs::exists(stamp_file) && ReadFileBytes(stamp_file) == stamp && fs::exists(out / "samples" / (name + ".npz"))) {
+          ++skipped;
+          return;
+        }
         try {
           std::error_code error;
           fs::remove(stamp_file, error);
@@ -109,10 +110,8 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
           voxelize::RecordFailure(out, name, error.what(), config.voxelize.grid);
           ++failed;
         }
-      }
-      if (progress) progress(++done, static_cast<int>(mine.size()));
-    }
-  });
+      },
+      progress);
   result.built = built, result.up_to_date = skipped, result.failed = failed;
   if (fs::exists(out / "dataset.json")) {
     const auto json = nlohmann::json::parse(ReadFileBytes(out / "dataset.json"), nullptr, false);
