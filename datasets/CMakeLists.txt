@@ -10,9 +10,11 @@ add_library(keyshape_datasets
   AtomicFile.cpp
   Associate.cpp
   Camera.cpp
+  Dataset.cpp
   Error.cpp
   Image.cpp
   Import.cpp
+  MarchingCubes.cpp
   Mesh.cpp
   Npz.cpp
   Pose.cpp

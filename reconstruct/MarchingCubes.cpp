@@ -1,5 +1,6 @@
 #include "reconstruct/MarchingCubes.hpp"
 
+#include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 
 #include <algorithm>
@@ -8,87 +9,6 @@
 #include <cmath>
 #include <memory>
 
-namespace keyshape::reconstruct {
-namespace {
-
-// Cube corner k sits at (k & 1, (k >> 1) & 1, (k >> 2) & 1). The 12 edges join corners differing in one bit.
-constexpr int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3}, {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-// Faces as corner cycles, counter-clockwise seen from outside the cube, with their outward normals.
-constexpr int kFaces[6][4] = {{0, 2, 6, 4}, {1, 5, 7, 3}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 6, 7, 5}};
-constexpr int kFaceNormal[6][3] = {{-1, 0, 0}, {1, 0, 0}, {0, -1, 0}, {0, 1, 0}, {0, 0, -1}, {0, 0, 1}};
-
-int EdgeOf(int a, int b) {
-  for (int e = 0; e < 12; ++e) {
-    if ((kEdges[e][0] == a && kEdges[e][1] == b) || (kEdges[e][0] == b && kEdges[e][1] == a)) return e;
-  }
-  return -1;
-}
-
-Eigen::Vector3f Corner(int k) { return Eigen::Vector3f(k & 1, (k >> 1) & 1, (k >> 2) & 1); }
-Eigen::Vector3f EdgeMid(int e) { return 0.5f * (Corner(kEdges[e][0]) + Corner(kEdges[e][1])); }
-
-/// The triangulation table, generated rather than typed in: on every face the iso-line segments are drawn with
-/// the rule "inside corners stay apart" (so two cubes sharing a face always agree and the mesh is watertight),
-/// oriented with the inside on a fixed side; the segments chain into loops that are fanned into triangles facing
-/// the outside (positive TSDF).
-struct Table {
-  std::array<std::vector<std::array<int, 3>>, 256> triangles;
-  Table() {
-    for (int config = 0; config < 256; ++config) {
-      auto inside = [config](int k) { return (config >> k) & 1; };
-      int next[12];
-      std::fill(std::begin(next), std::end(next), -1);
-      for (int f = 0; f < 6; ++f) AddFaceSegments(f, inside, next);
-      bool used[12] = {};
-      for (int start = 0; start < 12; ++start) {
-        if (next[start] < 0 || used[start]) continue;
-        std::vector<int> loop;
-        for (int e = start; !used[e]; e = next[e]) used[e] = true, loop.push_back(e);
-        for (size_t i = 1; i + 1 < loop.size(); ++i) triangles[config].push_back({loop[0], loop[i], loop[i + 1]});
-      }
-    }
-  }
-  template <typename Inside>
-  static void AddFaceSegments(int f, const Inside& inside, int* next) {
-    const int* c = kFaces[f];
-    std::vector<int> crossings;  // edges of the face that the surface crosses, in cycle order
-    for (int i = 0; i < 4; ++i) {
-      if (inside(c[i]) != inside(c[(i + 1) % 4])) crossings.push_back(EdgeOf(c[i], c[(i + 1) % 4]));
-    }
-    if (crossings.empty()) return;
-    std::vector<std::pair<std::array<int, 2>, Eigen::Vector3f>> segments;  // edge pair and a point inside beside it
-    if (crossings.size() == 2) {
-      Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
-      int n = 0;
-      for (int i = 0; i < 4; ++i) {
-        if (inside(c[i])) centroid += Corner(c[i]), ++n;
-      }
-      segments.push_back({{crossings[0], crossings[1]}, centroid / n});
-    } else {  // four crossings: cut each inside corner off on its own
-      for (int i = 0; i < 4; ++i) {
-        if (!inside(c[i])) continue;
-        segments.push_back({{EdgeOf(c[i], c[(i + 3) % 4]), EdgeOf(c[i], c[(i + 1) % 4])}, Corner(c[i])});
-      }
-    }
-    const Eigen::Vector3f normal(kFaceNormal[f][0], kFaceNormal[f][1], kFaceNormal[f][2]);
-    for (auto [edges, inner] : segments) {
-      const Eigen::Vector3f p = EdgeMid(edges[0]), q = EdgeMid(edges[1]);
-      if ((q - p).cross(inner - p).dot(normal) > 0) std::swap(edges[0], edges[1]);  // inside on the right
-      next[edges[0]] = edges[1];
-    }
-  }
-};
-
-const Table& Triangulation() {
-  static const Table table;
-  return table;
-}
-
-}  // namespace
-
-const std::vector<std::array<int, 3>>& MarchingCubesCase(int config) { return Triangulation().triangles[config & 255]; }
-
-}  // namespace keyshape::reconstruct
 
 namespace keyshape::reconstruct {
 namespace {
@@ -256,7 +176,7 @@ TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config) 
         }
         if (!observed || cube == 0 || cube == 255) continue;
         auto vertex = [&](int e) {
-          const int a = kEdges[e][0], axis = kEdges[e][1] - a == 1 ? 0 : kEdges[e][1] - a == 2 ? 1 : 2;
+          const int a = kCubeEdges[e][0], axis = kCubeEdges[e][1] - a == 1 ? 0 : kCubeEdges[e][1] - a == 2 ? 1 : 2;
           const int ox = x + (a & 1), oy = y + ((a >> 1) & 1), oz = z + ((a >> 2) & 1);
           const int block = slots[b][(ox >> 3) | ((oy >> 3) << 1) | ((oz >> 3) << 2)];
           const int voxel = ((oz & 7) * kBlockSide + (oy & 7)) * kBlockSide + (ox & 7);

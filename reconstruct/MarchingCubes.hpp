@@ -1,9 +1,6 @@
 #pragma once
 /// Marching cubes on a TsdfVolume: a triangle mesh of the zero level set with vertex colours and normals.
 
-#include <array>
-#include <vector>
-
 #include "datasets/Mesh.hpp"
 #include "reconstruct/TsdfVolume.hpp"
 
@@ -17,9 +14,5 @@ struct MeshingConfig {
 /// The surface where the TSDF changes sign between two observed voxels, in the world frame; triangles face free
 /// space (positive TSDF), neighbouring cubes share vertices, so a surface seen all round is a closed mesh.
 TriangleMesh ExtractMesh(const TsdfVolume& volume, const MeshingConfig& config = {});
-
-/// The triangles (as cube edge numbers) of cube configuration `config` (bit k set: corner k inside, TSDF < 0).
-/// Corner k sits at (k & 1, (k >> 1) & 1, (k >> 2) & 1); edge numbers follow MarchingCubes.cpp's kEdges.
-const std::vector<std::array<int, 3>>& MarchingCubesCase(int config);
 
 }  // namespace keyshape::reconstruct

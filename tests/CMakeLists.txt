@@ -26,6 +26,7 @@ keyshape_add_test(test_datasets
   datasets/test_image.cpp
   datasets/test_import.cpp
   datasets/test_rasterizer.cpp
+  datasets/test_marching_cubes.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_datasets keyshape)

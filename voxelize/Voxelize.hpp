@@ -14,14 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "datasets/Dataset.hpp"
 #include "datasets/Progress.hpp"
 #include "voxelize/Grid.hpp"
 #include "voxelize/Partial.hpp"
 
 namespace keyshape::voxelize {
-
-inline constexpr const char* kDatasetFormat = "keyshape-dataset";
-inline constexpr int kDatasetVersion = 1;
 
 struct VoxelizeConfig {
   GridSpec grid;

@@ -148,22 +148,6 @@ TEST(Tsdf, FileRoundTripAndBadFiles) {
   EXPECT_THROW(TsdfVolume::Load(dir / "missing.tsdf"), InputError);
 }
 
-TEST(Tsdf, MarchingCubesTableIsConsistent) {
-  for (int config = 1; config < 255; ++config) {
-    const auto& triangles = MarchingCubesCase(config);
-    EXPECT_FALSE(triangles.empty()) << config;
-    // Each edge used by a cube's triangles is used by exactly two of them, or lies on the cube's boundary loops:
-    // over all triangles, every directed edge pair appears once.
-    std::set<std::pair<int, int>> directed;
-    for (const auto& t : triangles) {
-      for (int k = 0; k < 3; ++k) EXPECT_TRUE(directed.insert({t[k], t[(k + 1) % 3]}).second) << config;
-    }
-  }
-  EXPECT_EQ(MarchingCubesCase(1).size(), 1u);
-  EXPECT_TRUE(MarchingCubesCase(0).empty());
-  EXPECT_TRUE(MarchingCubesCase(255).empty());
-}
-
 // The AVX2 kernel is the scalar one eight voxels at a time: two coloured views fused into the same blocks by each
 // must agree voxel by voxel (up to one step of rounding where a pixel centre or a division lands differently).
 TEST(Tsdf, VectorKernelMatchesScalarKernel) {

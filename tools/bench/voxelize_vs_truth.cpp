@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
     const keyshape::TriangleMesh truth = keyshape::ReadMesh(scan + "/truth/object.ply");
     const auto true_poses = keyshape::ReadTumTrajectory(scan + "/truth/poses.txt");
     std::vector<double> ious;
+    long extra = 0, extra_far = 0, missed = 0, real_total = 0;
     for (int n = 0; n < samples.Count(); ++n) {
       Eigen::Matrix4f T;
       for (int r = 0; r < 4; ++r)
@@ -78,6 +79,7 @@ int main(int argc, char** argv) {
       for (int64_t at = 0; at < count; ++at) {
         const bool found = samples.occupancy[n * count + at] != 0, real = true_occupancy[at] != 0;
         both += found && real, either += found || real;
+        extra += found && !real, extra_far += found && !near[at], missed += real && !found, real_total += real;
         const uint8_t seen = samples.partial[n * count + at];
         if (seen == keyshape::voxelize::kFree) ++free_voxels, free_inside += deep[at];
         if (seen == keyshape::voxelize::kOccupied) ++occupied, occupied_outside += !near[at];
@@ -85,8 +87,10 @@ int main(int argc, char** argv) {
       ious.push_back(either ? double(both) / either : 1.0);
     }
     std::sort(ious.begin(), ious.end());
-    std::printf("%s: %d samples, occupancy IoU median %.3f min %.3f\n", scan.c_str(), samples.Count(),
-                ious.empty() ? 0.0 : ious[ious.size() / 2], ious.empty() ? 0.0 : ious.front());
+    std::printf("%s: %d samples, occupancy IoU median %.3f min %.3f; per true voxel %.3f extra (%.3f beyond a voxel), %.3f missed\n",
+                scan.c_str(), samples.Count(), ious.empty() ? 0.0 : ious[ious.size() / 2],
+                ious.empty() ? 0.0 : ious.front(), double(extra) / std::max(1L, real_total), double(extra_far) / std::max(1L, real_total),
+                double(missed) / std::max(1L, real_total));
     all_ious.insert(all_ious.end(), ious.begin(), ious.end());
   }
   std::sort(all_ious.begin(), all_ious.end());

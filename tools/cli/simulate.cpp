@@ -95,6 +95,13 @@ void AddSimulateCommand(CLI::App& app) {
   sub->add_option("--pose-noise-deg", c.pose_noise.rotation_deg, "RMS rotation error of the reported poses")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_option("--min-elevation", c.trajectory.min_elevation_deg, "Lowest view above the table plane, degrees")
+      ->check(CLI::Range(1.0, 88.0))
+      ->capture_default_str();
+  sub->add_option("--max-elevation", c.trajectory.max_elevation_deg,
+                  "Highest view above the table plane, degrees (high views see into a mug's cavity)")
+      ->check(CLI::Range(1.0, 88.0))
+      ->capture_default_str();
   sub->add_flag("--background-scan", c.background_scan, "Also scan each scene without its object (<scan>_background)");
   sub->add_option("--distractors", c.scene.distractors, "Boxes and cylinders around the object")
       ->check(CLI::Range(0, 20))

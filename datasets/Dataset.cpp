@@ -1,0 +1,133 @@
+#include "datasets/Dataset.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Npz.hpp"
+
+namespace keyshape {
+
+namespace fs = std::filesystem;
+
+std::vector<DatasetFile> DatasetInfo::Split(const std::string& name) const {
+  std::vector<DatasetFile> out;
+  for (const auto& f : files) {
+    if (f.split == name) out.push_back(f);
+  }
+  return out;
+}
+
+int DatasetInfo::SplitSamples(const std::string& name) const {
+  int n = 0;
+  for (const auto& f : files) n += f.split == name ? f.samples : 0;
+  return n;
+}
+
+std::string DatasetInfo::Checksum() const {
+  std::string all;
+  for (const auto& f : files) all += f.path + " " + f.crc32 + "\n";
+  return Crc32Hex(all);
+}
+
+DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
+  const fs::path index = dataset / "dataset.json";
+  if (!fs::exists(index)) throw InputError(index, std::nullopt, "missing: not a dataset folder");
+  const nlohmann::json json = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
+  if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
+    throw InputError(index, std::nullopt, "not a keyshape dataset.json");
+  }
+  if (json.value("version", 0) != kDatasetVersion) {
+    throw InputError(index, std::nullopt, "unsupported dataset version " + std::to_string(json.value("version", 0)));
+  }
+  DatasetInfo info;
+  info.root = dataset;
+  try {
+    const auto& grid = json.at("grid");
+    info.resolution = grid.at("resolution").get<int>();
+    info.extent_m = grid.at("extent_m").get<double>();
+    info.front_margin = grid.at("front_margin").get<double>();
+    info.category = json.value("category", "");
+    info.keypoint_names = json.value("keypoint_names", std::vector<std::string>{});
+    for (const auto& entry : json.at("files")) {
+      info.files.push_back({entry.at("path").get<std::string>(), entry.at("scan").get<std::string>(),
+                            entry.at("instance").get<std::string>(), entry.at("split").get<std::string>(),
+                            entry.at("crc32").get<std::string>(), entry.at("samples").get<int>()});
+    }
+    for (const auto& entry : json.at("failed")) {
+      info.failed.emplace_back(entry.at("scan").get<std::string>(), entry.value("reason", ""));
+    }
+  } catch (const nlohmann::json::exception& error) {
+    throw InputError(index, std::nullopt, std::string("malformed: ") + error.what());
+  }
+  if (info.resolution < 2 || info.resolution > 512 || !(info.extent_m > 0)) {
+    throw InputError(index, std::nullopt, "bad grid: resolution " + std::to_string(info.resolution));
+  }
+  for (const auto& f : info.files) {
+    if (f.samples < 0 || (f.split != "train" && f.split != "val" && f.split != "test")) {
+      throw InputError(index, std::nullopt, "bad entry for " + f.path);
+    }
+    info.samples += f.samples;
+  }
+  return info;
+}
+
+namespace {
+
+/// The array `name` of `arrays` as `T`, with the expected dtype and shape.
+template <typename T>
+std::vector<T> Take(const fs::path& path, std::map<std::string, NpyArray>& arrays, const std::string& name,
+                    const std::string& dtype, const std::vector<int64_t>& shape) {
+  const auto found = arrays.find(name);
+  if (found == arrays.end()) throw InputError(path, std::nullopt, "no array " + name);
+  const NpyArray& a = found->second;
+  auto text = [](const std::vector<int64_t>& s) {
+    std::string out = "[";
+    for (size_t i = 0; i < s.size(); ++i) out += (i ? ", " : "") + std::to_string(s[i]);
+    return out + "]";
+  };
+  if (a.dtype != dtype || a.shape != shape) {
+    throw InputError(path, std::nullopt,
+                     name + " is " + a.dtype + " " + text(a.shape) + ", expected " + dtype + " " + text(shape));
+  }
+  std::vector<T> out(a.bytes.size() / sizeof(T));
+  std::memcpy(out.data(), a.bytes.data(), out.size() * sizeof(T));
+  return out;
+}
+
+}  // namespace
+
+SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
+  const fs::path path = info.root / file.path;
+  if (!fs::exists(path)) throw InputError(path, std::nullopt, "missing (listed in dataset.json)");
+  if (Crc32Hex(ReadFileBytes(path)) != file.crc32) {
+    throw InputError(path, std::nullopt, "checksum differs from dataset.json: damaged file");
+  }
+  auto arrays = ReadNpz(path);
+  const int64_t n = file.samples, R = info.resolution, K = static_cast<int64_t>(info.keypoint_names.size());
+  SampleBlock block;
+  block.count = file.samples;
+  block.partial = Take<uint8_t>(path, arrays, "partial", "|u1", {n, R, R, R});
+  block.occupancy = Take<uint8_t>(path, arrays, "occupancy", "|u1", {n, R, R, R});
+  block.T_camera_grid = Take<float>(path, arrays, "T_camera_grid", "<f4", {n, 4, 4});
+  block.keypoints_grid = Take<float>(path, arrays, "keypoints_grid", "<f4", {n, K, 3});
+  block.keypoints_valid = Take<uint8_t>(path, arrays, "keypoints_valid", "|u1", {n, K});
+  block.frames = Take<int32_t>(path, arrays, "frame", "<i4", {n});
+  for (const uint8_t v : block.partial) {
+    if (v > 2) throw InputError(path, std::nullopt, "partial holds a value other than 0, 1, 2");
+  }
+  for (const uint8_t v : block.occupancy) {
+    if (v > 1) throw InputError(path, std::nullopt, "occupancy holds a value other than 0, 1");
+  }
+  for (size_t i = 0; i < block.keypoints_grid.size(); ++i) {
+    if (block.keypoints_valid[i / 3] && !std::isfinite(block.keypoints_grid[i])) {
+      throw InputError(path, std::nullopt, "a valid keypoint is not finite (sample " + std::to_string(i / 3 / K) + ")");
+    }
+  }
+  return block;
+}
+
+}  // namespace keyshape
