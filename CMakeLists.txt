@@ -16,6 +16,7 @@ add_subdirectory(datasets)
 add_subdirectory(reconstruct)
 add_subdirectory(label)
 add_subdirectory(voxelize)
+add_subdirectory(train)
 add_subdirectory(tools)
 
 if(KEYSHAPE_BUILD_TESTS)

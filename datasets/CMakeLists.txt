@@ -21,6 +21,7 @@ add_library(keyshape_datasets
   FrameLabels.cpp
   Rasterizer.cpp
   Scan.cpp
+  ShapeMetrics.cpp
   ScanSummary.cpp
   Text.cpp
   internal/ImageDecode.cpp

@@ -27,6 +27,7 @@ keyshape_add_test(test_datasets
   datasets/test_import.cpp
   datasets/test_rasterizer.cpp
   datasets/test_marching_cubes.cpp
+  datasets/test_shape_metrics.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_datasets keyshape)
@@ -70,3 +71,12 @@ keyshape_add_test(test_voxelize
   LIBS keyshape::pipeline keyshape::voxelize keyshape::label keyshape::reconstruct keyshape::sim
        nlohmann_json::nlohmann_json)
 add_dependencies(test_voxelize keyshape)
+
+find_package(Torch REQUIRED)
+keyshape_add_test(test_train
+  train/test_train.cpp
+  common/Fixtures.cpp
+  common/SyntheticDataset.cpp
+  LIBS keyshape::train keyshape::voxelize ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+target_include_directories(test_train SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+add_dependencies(test_train keyshape)

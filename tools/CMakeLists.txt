@@ -33,10 +33,11 @@ add_executable(keyshape
   cli/reconstruct.cpp
   cli/scan.cpp
   cli/simulate.cpp
+  cli/train.cpp
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.

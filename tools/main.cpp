@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddLabelCommand(app);
   keyshape::cli::AddVoxelizeCommand(app);
   keyshape::cli::AddDatasetCommands(app);
+  keyshape::cli::AddTrainCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

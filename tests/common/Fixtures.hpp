@@ -1,6 +1,7 @@
 #pragma once
 /// Test fixtures: temporary folders, the optional real data in ../shared/data, synthetic RGBD sequences.
 
+#include <chrono>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -13,6 +14,10 @@
 #include "datasets/Mesh.hpp"
 
 namespace keyshape::test {
+
+/// Runs the program args[0] with `args` (output discarded) and SIGKILLs it after `after`; returns whether it was
+/// still running then.
+bool SpawnAndKill(const std::vector<std::string>& args, std::chrono::milliseconds after);
 
 /// The running test's own folder: emptied on the first call in a test, kept for later calls in the same test.
 std::filesystem::path TempDir();

@@ -2,12 +2,6 @@
 // dataset of an uninterrupted run byte for byte, and shards merged give it too.
 #include <gtest/gtest.h>
 
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-
-#include <fcntl.h>
-
 #include <chrono>
 #include <map>
 #include <random>
@@ -17,8 +11,6 @@
 #include "tests/common/Fixtures.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/sim/Simulate.hpp"
-
-extern char** environ;
 
 namespace keyshape::pipeline {
 namespace {
@@ -31,26 +23,6 @@ std::map<std::string, std::string> Contents(const fs::path& dataset) {
     files["samples/" + entry.path().filename().string()] = ReadFileBytes(entry.path());
   }
   return files;
-}
-
-/// Runs `keyshape dataset build` and SIGKILLs it after `after`; returns whether it was still running then.
-bool RunAndKill(const fs::path& scans, const fs::path& out, std::chrono::milliseconds after) {
-  std::vector<std::string> args{KEYSHAPE_BINARY, "dataset", "build", "--scans", scans.string(), "--out", out.string()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
-  pid_t pid = 0;
-  EXPECT_EQ(posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ), 0);
-  posix_spawn_file_actions_destroy(&actions);
-  std::this_thread::sleep_for(after);
-  const bool running = kill(pid, SIGKILL) == 0;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return running;
 }
 
 TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
@@ -82,7 +54,8 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
   for (int attempt = 0; attempt < 2; ++attempt) {
     const fs::path out = dir / ("killed" + std::to_string(attempt));
     for (int kill = 0; kill < 2; ++kill) {
-      RunAndKill(dir / "scans", out, std::chrono::milliseconds(std::uniform_int_distribution<int>(300, 4000)(rng)));
+      test::SpawnAndKill({KEYSHAPE_BINARY, "dataset", "build", "--scans", (dir / "scans").string(), "--out", out.string()},
+                         std::chrono::milliseconds(std::uniform_int_distribution<int>(300, 4000)(rng)));
     }
     BuildDataset(dir / "scans", out, {});
     EXPECT_EQ(Contents(out), expected) << out;

@@ -58,5 +58,6 @@ void AddReconstructCommand(CLI::App& app);
 void AddLabelCommand(CLI::App& app);
 void AddVoxelizeCommand(CLI::App& app);
 void AddDatasetCommands(CLI::App& app);
+void AddTrainCommands(CLI::App& app);
 
 }  // namespace keyshape::cli

@@ -1,0 +1,33 @@
+#pragma once
+/// Shape completion metrics as the literature reports them: occupancy IoU, and between two surfaces the Chamfer
+/// distance and the F-score at a distance threshold (precision: predicted points near the truth; recall: true points
+/// near the prediction), on points spread evenly over the surfaces.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "datasets/Mesh.hpp"
+
+namespace keyshape {
+
+/// |a and b| / |a or b| over `n` cells (non-zero = occupied); 1 when both are empty.
+double OccupancyIoU(const uint8_t* a, const uint8_t* b, int64_t n);
+
+/// `count` points spread over `mesh` by area, the same points for the same mesh and seed; none for an empty mesh.
+std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, uint64_t seed = 0);
+
+/// For each of `queries`, the distance to the nearest of `points` (infinity when `points` is empty).
+std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
+                                    const std::vector<Eigen::Vector3f>& points);
+
+struct SurfaceComparison {
+  double chamfer_m = 0;  ///< mean of the two directions' mean nearest distances; infinity when a side is empty
+  double precision = 0, recall = 0, fscore = 0;
+};
+
+SurfaceComparison CompareSurfaces(const std::vector<Eigen::Vector3f>& predicted,
+                                  const std::vector<Eigen::Vector3f>& truth, double threshold_m);
+
+}  // namespace keyshape

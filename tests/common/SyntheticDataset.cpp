@@ -1,0 +1,59 @@
+#include "tests/common/SyntheticDataset.hpp"
+
+#include <random>
+#include <string>
+
+#include "voxelize/Voxelize.hpp"
+
+namespace keyshape::testing {
+
+void WriteSyntheticDataset(const std::filesystem::path& dataset, const SyntheticDatasetConfig& c) {
+  std::filesystem::remove_all(dataset);
+  const voxelize::GridSpec grid{c.resolution, c.extent_m, 0.15};
+  const int R = c.resolution;
+  const float voxel = static_cast<float>(grid.Voxel()), extent = static_cast<float>(c.extent_m);
+  std::mt19937 rng(c.seed);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  bool has_val = false;
+  for (int f = 0, made = 0; made < c.files || !has_val; ++f) {
+    const std::string name = "cylinder_" + std::to_string(f);
+    const std::string split = voxelize::SplitOf(name);
+    if (made >= c.files && split != "val") continue;  // keep drawing names until one falls in val
+    has_val |= split == "val";
+    ++made;
+    voxelize::ScanSamples s;
+    s.scan = name;
+    s.category = "cylinder";
+    s.keypoint_names = {"bottom_center", "top_center"};
+    for (int n = 0; n < c.samples_per_file; ++n) {
+      const float radius = extent * (0.15f + 0.15f * u(rng)), half = extent * (0.15f + 0.2f * u(rng));
+      const float cx = extent * (0.4f + 0.2f * u(rng)), cy = extent * (0.4f + 0.2f * u(rng));
+      const float cz = extent * 0.15f + radius + voxel * u(rng);  // the front face near the grid's front margin
+      s.frames.push_back(n);
+      const size_t base = s.occupancy.size();
+      s.occupancy.resize(base + grid.Count(), 0);
+      s.partial.resize(base + grid.Count(), 0);
+      for (int i = 0; i < R; ++i)
+        for (int j = 0; j < R; ++j) {
+          bool seen = false;
+          for (int k = 0; k < R; ++k) {
+            const float x = (i + 0.5f) * voxel - cx, y = (j + 0.5f) * voxel - cy, z = (k + 0.5f) * voxel - cz;
+            const bool inside = x * x + z * z <= radius * radius && std::abs(y) <= half;
+            const size_t at = base + grid.Index(i, j, k);
+            s.occupancy[at] = inside;
+            s.partial[at] = seen ? 0 : inside ? 2 : 1;
+            seen |= inside;
+          }
+        }
+      const float T[16] = {1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 1, -cz, 0, 0, 0, 1};
+      s.T_camera_grid.insert(s.T_camera_grid.end(), T, T + 16);
+      // y points down: the bottom face is at +half.
+      const float keypoints[6] = {cx, cy + half, cz, cx, cy - half, cz};
+      s.keypoints_grid.insert(s.keypoints_grid.end(), keypoints, keypoints + 6);
+      s.keypoints_valid.insert(s.keypoints_valid.end(), {1, 1});
+    }
+    voxelize::AddToDataset(dataset, s, grid);
+  }
+}
+
+}  // namespace keyshape::testing

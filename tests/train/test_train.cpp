@@ -1,0 +1,250 @@
+// keyshape train / export: the loader's order and augmentation, learning on a small analytic dataset (the loss
+// falls, validation IoU beats the visible-only baseline), a run killed at random moments resumes to the weights of
+// an uninterrupted run, and Python's torch.jit.load runs the exported model to the C++ outputs.
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <random>
+#include <set>
+
+#include <nlohmann/json.hpp>
+#include <torch/script.h>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Npz.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tests/common/SyntheticDataset.hpp"
+#include "train/Train.hpp"
+#include "train/internal/Loader.hpp"
+#include "train/internal/Network.hpp"
+
+namespace keyshape::train {
+namespace {
+namespace fs = std::filesystem;
+
+/// A fast configuration for the R=16 analytic dataset.
+TrainConfig Tiny(const fs::path& dataset, const fs::path& out) {
+  TrainConfig c;
+  c.dataset = dataset;
+  c.out = out;
+  c.epochs = 2;
+  c.batch_size = 4;
+  c.width = 4;
+  c.levels = 3;
+  c.learning_rate = 3e-3;
+  c.threads = 2;
+  c.checkpoint_every = 5;
+  return c;
+}
+
+TEST(Loader, EpochOrderIsAShuffledPermutationFixedBySeedAndEpoch) {
+  std::vector<DatasetFile> files(5);
+  for (int f = 0; f < 5; ++f) files[f].samples = 3 + f;
+  const auto a = EpochOrder(files, 1, 0, 2, true), again = EpochOrder(files, 1, 0, 2, true);
+  const auto other = EpochOrder(files, 1, 1, 2, true);
+  std::set<std::pair<int, int>> seen;
+  for (const auto& r : a) EXPECT_TRUE(seen.insert({r.file, r.index}).second);
+  EXPECT_EQ(seen.size(), 25u);
+  bool same = true, differs = false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    same &= a[i].file == again[i].file && a[i].index == again[i].index;
+    differs |= a[i].file != other[i].file || a[i].index != other[i].index;
+  }
+  EXPECT_TRUE(same);
+  EXPECT_TRUE(differs);
+  // Windows of two files: the first window's samples come from two files only.
+  std::set<int> first_window;
+  for (size_t i = 0; i < 7; ++i) first_window.insert(a[i].file);
+  EXPECT_LE(first_window.size(), 2u);
+  const auto plain = EpochOrder(files, 1, 0, 2, false);
+  EXPECT_EQ(plain.front().file, 0);
+  EXPECT_EQ(plain.back().file, 4);
+}
+
+TEST(Loader, FlipAndShiftMoveVoxelsAndKeypointsTogether) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 2, .samples_per_file = 4});
+  const DatasetInfo info = ReadDatasetInfo(dir / "ds");
+  SampleReader reader(info, info.files, 2);
+  const std::vector<SampleRef> refs{{0, 1}};
+  const Batch plain = reader.Read(refs, {}, 0, 0, 0);
+  const int R = info.resolution;
+  const float voxel = static_cast<float>(info.Voxel());
+  int flips = 0;
+  for (int position = 0; position < 24; ++position) {
+    const Batch moved = reader.Read(refs, {.flip = true, .shift = 2}, 7, 3, position);
+    // Find the shift and flip by the keypoint: the bottom centre moved by whole voxels (x mirrored when flipped).
+    const auto p = plain.keypoints[0][0], q = moved.keypoints[0][0];
+    const int dy = static_cast<int>(std::lround((q[1] - p[1]).item<float>() / voxel));
+    const int dz = static_cast<int>(std::lround((q[2] - p[2]).item<float>() / voxel));
+    const float x = p[0].item<float>(), x2 = q[0].item<float>();
+    const int dx_plain = static_cast<int>(std::lround((x2 - x) / voxel));
+    const int dx_flip = static_cast<int>(std::lround((x2 - (static_cast<float>(info.extent_m) - x)) / voxel));
+    const bool flipped = std::abs(x2 - x - dx_plain * voxel) > 1e-4f;
+    const int dx = flipped ? dx_flip : dx_plain;
+    flips += flipped;
+    EXPECT_LE(std::max({std::abs(dx), std::abs(dy), std::abs(dz)}), 2);
+    for (int i = 0; i < R; ++i)
+      for (int j = 0; j < R; ++j)
+        for (int k = 0; k < R; ++k) {
+          const int si = i - dx, sj = j - dy, sk = k - dz;
+          if (si < 0 || sj < 0 || sk < 0 || si >= R || sj >= R || sk >= R) continue;
+          const int from = flipped ? R - 1 - si : si;
+          ASSERT_EQ(moved.partial[0][i][j][k].item<int>(), plain.partial[0][from][sj][sk].item<int>());
+          ASSERT_EQ(moved.occupancy[0][i][j][k].item<float>(), plain.occupancy[0][from][sj][sk].item<float>());
+        }
+  }
+  EXPECT_GT(flips, 3);
+  EXPECT_LT(flips, 21);
+}
+
+TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
+  torch::jit::Module net = MakeNetwork({});
+  EXPECT_LT(ParameterCount(net), 1'000'000);
+  torch::NoGradGuard no_grad;
+  for (const int batch : {1, 3}) {
+    const NetworkOutput out = RunNetwork(net, torch::zeros({batch, 32, 32, 32}, torch::kUInt8));
+    EXPECT_EQ(out.occupancy_logits.sizes(), (std::vector<int64_t>{batch, 32, 32, 32}));
+    EXPECT_EQ(out.keypoints.sizes(), (std::vector<int64_t>{batch, 3, 3}));
+    EXPECT_EQ(out.valid_logits.sizes(), (std::vector<int64_t>{batch, 3}));
+    // Integral regression: keypoints are weighted means of voxel centres, inside the grid.
+    EXPECT_GE(out.keypoints.min().item<float>(), 0.f);
+    EXPECT_LE(out.keypoints.max().item<float>(), 0.24f);
+  }
+  EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
+}
+
+TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16});
+  TrainConfig c = Tiny(dir / "ds", dir / "run");
+  c.epochs = 6;
+  const TrainResult result = Train(c);
+  ASSERT_EQ(result.epochs.size(), 6u);
+  const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
+  std::printf("train loss %.3f -> %.3f; val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.1f mm, keypoints "
+              "%.1f mm\n", first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_fscore,
+              last.val_chamfer_mm, last.val_keypoint_mm);
+  EXPECT_LT(last.train_loss, 0.8 * first.train_loss);
+  EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);
+  EXPECT_LT(last.val_keypoint_mm, 30);
+  const std::string csv = ReadFileBytes(dir / "run" / "metrics.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 7);
+  // A second run into the same folder is refused; a resume of the finished run trains nothing more.
+  EXPECT_THROW(Train(c), InputError);
+  c.resume = true;
+  EXPECT_EQ(Train(c).epochs.size(), 6u);
+  c.learning_rate = 1e-2;
+  EXPECT_THROW(Train(c), InputError);  // other settings
+}
+
+TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 8, .samples_per_file = 12});
+  const TrainConfig c = Tiny(dir / "ds", dir / "whole");
+  Train(c);
+  const auto flags = [&](const fs::path& out) {
+    return std::vector<std::string>{KEYSHAPE_BINARY, "train", "--dataset", (dir / "ds").string(), "--out", out.string(),
+                                    "--epochs", "2", "--batch-size", "4", "--width", "4", "--levels", "3",
+                                    "--learning-rate", "0.003", "--threads", "2", "--checkpoint-every", "5", "--resume"};
+  };
+  std::mt19937 rng(std::random_device{}());
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    const fs::path out = dir / ("killed" + std::to_string(attempt));
+    for (int kill = 0; kill < 2; ++kill) {
+      test::SpawnAndKill(flags(out), std::chrono::milliseconds(std::uniform_int_distribution<int>(500, 5000)(rng)));
+    }
+    std::string command;
+    for (const auto& a : flags(out)) command += a + " ";
+    ASSERT_EQ(std::system((command + "> /dev/null 2>&1").c_str()), 0);
+    // The last checkpoint's weights equal the uninterrupted run's, bit for bit.
+    torch::jit::Module a = torch::jit::load((dir / "whole" / "checkpoint" / "model-2-0.pt").string());
+    torch::jit::Module b = torch::jit::load((out / "checkpoint" / "model-2-0.pt").string());
+    const auto pa = Parameters(a), pb = Parameters(b);
+    ASSERT_EQ(pa.size(), pb.size());
+    for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << "parameter " << i;
+    // metrics.csv: the same rows but for the seconds column.
+    const auto rows = [](const fs::path& run) {
+      std::string text = ReadFileBytes(run / "metrics.csv"), kept;
+      std::istringstream lines(text);
+      for (std::string line; std::getline(lines, line);) kept += line.substr(0, line.rfind(',')) + "\n";
+      return kept;
+    };
+    EXPECT_EQ(rows(out), rows(dir / "whole"));
+  }
+}
+
+TEST(Export, PythonRunsTheModelToTheCppOutputs) {
+  if (std::system("/usr/bin/python3 -c 'import torch, numpy' > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3 with torch and numpy (Debian python3-torch, python3-numpy) is absent";
+  }
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 4, .samples_per_file = 8});
+  TrainConfig c = Tiny(dir / "ds", dir / "run");
+  c.epochs = 1;
+  Train(c);
+  const std::string metadata = ExportModel(dir / "run", dir / "model.pt");
+  EXPECT_EQ(nlohmann::json::parse(metadata)["keypoint_names"], (std::vector<std::string>{"bottom_center", "top_center"}));
+  // C++ outputs of the exported archive on two real samples.
+  const DatasetInfo info = ReadDatasetInfo(dir / "ds");
+  SampleReader reader(info, info.files, 1);
+  const Batch batch = reader.Read({{0, 0}, {0, 1}}, {}, 0, 0, 0);
+  torch::jit::Module model = torch::jit::load((dir / "model.pt").string());
+  torch::NoGradGuard no_grad;
+  const NetworkOutput out = RunNetwork(model, batch.partial);
+  const auto array = [](const torch::Tensor& t) {
+    const torch::Tensor f = t.contiguous().to(torch::kFloat32);
+    return NpyArray::Float32(std::vector<int64_t>(f.sizes().begin(), f.sizes().end()), f.data_ptr<float>());
+  };
+  const torch::Tensor partial = batch.partial.contiguous();
+  WriteFileAtomic(dir / "io.npz",
+                  EncodeNpz({{"partial", NpyArray::Uint8(std::vector<int64_t>(partial.sizes().begin(), partial.sizes().end()),
+                                                          partial.data_ptr<uint8_t>())},
+                             {"occupancy", array(out.occupancy_logits)},
+                             {"keypoints", array(out.keypoints)},
+                             {"valid", array(out.valid_logits)}}));
+  test::WriteText(dir / "check.py",
+                  "import json, sys, numpy, torch\n"
+                  "m = torch.jit.load(sys.argv[1])\n"
+                  "assert not m.training\n"
+                  "meta = json.loads(m.keyshape_metadata)\n"
+                  "assert meta['grid']['resolution'] == 16, meta\n"
+                  "io = numpy.load(sys.argv[2])\n"
+                  "with torch.no_grad():\n"
+                  "    out = m(torch.from_numpy(io['partial']))\n"
+                  "d = max(float(numpy.abs(o.numpy() - io[k]).max()) for o, k in zip(out, ['occupancy', 'keypoints', 'valid']))\n"
+                  "print('max abs difference', d)\n"
+                  "sys.exit(0 if d <= 1e-5 else 1)\n");
+  const std::string command =
+      "/usr/bin/python3 " + (dir / "check.py").string() + " " + (dir / "model.pt").string() + " " + (dir / "io.npz").string();
+  EXPECT_EQ(std::system(command.c_str()), 0);
+}
+
+TEST(Train, BadInputGivesClearErrors) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 3, .samples_per_file = 4});
+  // A flipped byte in a sample file: the error names the file.
+  const DatasetInfo info = ReadDatasetInfo(dir / "ds");
+  const fs::path file = dir / "ds" / info.Split("train").front().path;
+  std::string bytes = ReadFileBytes(file);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  WriteFileAtomic(file, bytes);
+  TrainConfig c = Tiny(dir / "ds", dir / "run");
+  try {
+    Train(c);
+    ADD_FAILURE() << "a damaged sample file was read";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find(file.filename().string()), std::string::npos) << error.what();
+  }
+  c.dataset = dir / "missing";
+  EXPECT_THROW(Train(c), InputError);
+  c.device = "cuda";
+  EXPECT_THROW(c.Validate(), std::invalid_argument);
+  EXPECT_THROW(ExportModel(dir / "nothing", dir / "model.pt"), InputError);
+}
+
+}  // namespace
+}  // namespace keyshape::train

@@ -1,0 +1,94 @@
+// `keyshape train --dataset DS --out RUN` and `keyshape export RUN --out model.pt`: flags -> TrainConfig -> Train;
+// ExportModel.
+#include <cstdio>
+#include <memory>
+
+#include "train/Train.hpp"
+#include "tools/cli/Cli.hpp"
+
+namespace keyshape::cli {
+namespace {
+
+void RunTrain(const train::TrainConfig& config) {
+  ValidateFlags(config);
+  std::printf("training on %s into %s (%d epochs, batch %d)\n", config.dataset.c_str(), config.out.c_str(),
+              config.epochs, config.batch_size);
+  std::fflush(stdout);
+  train::TrainResult result;
+  {
+    Progress progress("train");
+    result = train::Train(config, std::ref(progress), [](const train::EpochMetrics& m) {
+      std::fprintf(stderr, "\n");
+      std::printf("epoch %d: loss %.4f (val %.4f), val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.2f mm, "
+                  "keypoints %.1f mm, %.0f s\n",
+                  m.epoch, m.train_loss, m.val_loss, m.val_iou, m.val_visible_iou, m.val_fscore, m.val_chamfer_mm,
+                  m.val_keypoint_mm, m.seconds);
+      std::fflush(stdout);
+    });
+  }
+  if (result.resumed_at_epoch >= 0) {
+    std::printf("resumed at epoch %d, batch %d\n", result.resumed_at_epoch + 1, result.resumed_at_batch);
+  }
+  std::printf("%lld parameters; metrics in %s/metrics.csv, model in %s/best/model.pt\n",
+              static_cast<long long>(result.parameters), config.out.c_str(), config.out.c_str());
+}
+
+}  // namespace
+
+void AddTrainCommands(CLI::App& app) {
+  auto config = std::make_shared<train::TrainConfig>();
+  auto& c = *config;
+  CLI::App* sub = app.add_subcommand("train", "Train the shape completer with keypoint heads on a dataset (LibTorch)");
+  sub->add_option("--dataset", c.dataset, "Dataset folder (keyshape voxelize / dataset build)")->required();
+  sub->add_option("--out", c.out, "Run folder: checkpoints, metrics.csv, best/model.pt")->required();
+  sub->add_option("--epochs", c.epochs, "Passes over the train split")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--batch-size", c.batch_size, "Samples per step")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--learning-rate", c.learning_rate, "Adam's step size, decayed along a cosine")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--width", c.width, "Network channels at full resolution (a multiple of 4)")->capture_default_str();
+  sub->add_option("--levels", c.levels, "Network resolutions (R must divide by 2^(levels-1))")->capture_default_str();
+  sub->add_option("--soft-iou", c.soft_iou_weight, "Weight of the soft-IoU loss term (0: weighted BCE alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--keypoint-weight", c.keypoint_weight, "Weight of the keypoints' L1 loss, per metre")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--pos-weight", c.pos_weight, "BCE weight of occupied voxels (0: sqrt(empty/occupied) per batch)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_flag("!--no-flip", c.flip, "Do not mirror samples left-right (categories whose keypoints have a side)");
+  sub->add_option("--shift", c.shift, "Shift samples by up to this many voxels per axis (0: no shifts)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--shuffle-files", c.shuffle_files, "Sample files shuffled together (held decoded in memory)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--checkpoint-every", c.checkpoint_every, "Batches between checkpoints (and one per epoch)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--max-batches", c.max_batches, "Stop each epoch after this many batches (0: the whole split)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--seed", c.seed, "Seed of the initial weights, the order and the augmentation")->capture_default_str();
+  sub->add_flag("--resume", c.resume, "Continue the run in --out from its last checkpoint");
+  sub->add_option("--device", c.device, "cpu (this build's LibTorch has no CUDA)")->capture_default_str();
+  sub->callback([config] { RunTrain(*config); });
+
+  struct ExportFlags {
+    std::string run, out;
+    bool last = false;
+  };
+  auto flags = std::make_shared<ExportFlags>();
+  CLI::App* ex = app.add_subcommand("export", "Write a run's model as a TorchScript archive with its metadata");
+  ex->add_option("RUN", flags->run, "Run folder (keyshape train --out)")->required();
+  ex->add_option("--out", flags->out, "model.pt to write")->required();
+  ex->add_flag("--last", flags->last, "The last epoch's model instead of the best validation IoU's");
+  ex->callback([flags] {
+    train::ExportModel(flags->run, flags->out, flags->last);
+    std::printf("wrote %s (python: torch.jit.load('%s'); metadata in .keyshape_metadata)\n", flags->out.c_str(),
+                flags->out.c_str());
+  });
+}
+
+}  // namespace keyshape::cli

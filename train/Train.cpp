@@ -1,0 +1,440 @@
+#include "train/Train.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/MarchingCubes.hpp"
+#include "datasets/Parallel.hpp"
+#include "datasets/ShapeMetrics.hpp"
+#include "train/internal/Loader.hpp"
+#include "train/internal/Network.hpp"
+
+#ifndef KEYSHAPE_VERSION
+#define KEYSHAPE_VERSION "unknown"
+#endif
+
+namespace keyshape::train {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr double kFscoreThresholdM = 0.005;
+constexpr int kSurfacePoints = 2000;
+
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+/// The settings a resumed run must share with the run it continues.
+nlohmann::json RunSettings(const TrainConfig& c, const DatasetInfo& info) {
+  return {{"dataset_checksum", info.Checksum()},
+          {"epochs", c.epochs},
+          {"batch_size", c.batch_size},
+          {"learning_rate", c.learning_rate},
+          {"final_lr_share", c.final_lr_share},
+          {"width", c.width},
+          {"levels", c.levels},
+          {"soft_iou_weight", c.soft_iou_weight},
+          {"keypoint_weight", c.keypoint_weight},
+          {"validity_weight", c.validity_weight},
+          {"pos_weight", c.pos_weight},
+          {"flip", c.flip},
+          {"shift", c.shift},
+          {"shuffle_files", c.shuffle_files},
+          {"max_batches", c.max_batches},
+          {"seed", c.seed}};
+}
+
+struct Losses {
+  torch::Tensor total, occupancy, keypoint_m;
+};
+
+Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c) {
+  const torch::Tensor& target = batch.occupancy;
+  torch::Tensor pos_weight;
+  if (c.pos_weight > 0) {
+    pos_weight = torch::full({1}, c.pos_weight);
+  } else {
+    const torch::Tensor occupied = target.sum().clamp_min(1);
+    pos_weight = ((target.numel() - occupied) / occupied).sqrt().reshape({1}).detach();
+  }
+  torch::Tensor occupancy = torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
+  if (c.soft_iou_weight > 0) {
+    const torch::Tensor p = torch::sigmoid(out.occupancy_logits);
+    const torch::Tensor both = (p * target).sum({1, 2, 3}), either = (p + target - p * target).sum({1, 2, 3});
+    occupancy = occupancy + c.soft_iou_weight * (1 - both / either.clamp_min(1e-6)).mean();
+  }
+  const torch::Tensor per_point = (out.keypoints - batch.keypoints).abs().sum(-1);  // L1, metres
+  const torch::Tensor keypoint_m = (per_point * batch.valid).sum() / batch.valid.sum().clamp_min(1);
+  const torch::Tensor validity = torch::binary_cross_entropy_with_logits(out.valid_logits, batch.valid);
+  return {occupancy + c.keypoint_weight * keypoint_m + c.validity_weight * validity, occupancy, keypoint_m};
+}
+
+double LearningRate(const TrainConfig& c, int epoch, int batch, int batches) {
+  const double t = (epoch + static_cast<double>(batch) / std::max(1, batches)) / std::max(1, c.epochs);
+  return c.learning_rate * (c.final_lr_share + (1 - c.final_lr_share) * 0.5 * (1 + std::cos(std::numbers::pi * t)));
+}
+
+void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
+  for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+}
+
+/// The surface of a grid of occupancy probabilities at 0.5, as evenly spread points (grid frame).
+std::vector<Eigen::Vector3f> SurfacePoints(const float* probabilities, int R, float voxel) {
+  const std::vector<float> values(probabilities, probabilities + int64_t(R) * R * R);
+  return SampleSurface(MarchingCubesGrid(values, {R, R, R}, voxel), kSurfacePoints, 0);
+}
+
+/// Validation metrics of `module` over `reader`'s samples (in file order, no augmentation).
+void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInfo& info, const TrainConfig& c,
+              int threads, EpochMetrics& m) {
+  const auto order = EpochOrder(reader.files(), 0, 0, 1, false);
+  const int R = info.resolution;
+  const int64_t count = info.GridCount();
+  const float voxel = static_cast<float>(info.Voxel());
+  double loss = 0, iou = 0, visible = 0, fscore = 0, chamfer = 0, keypoint = 0;
+  int samples = 0, surfaces = 0, keypoints = 0;
+  module.eval();
+  torch::NoGradGuard no_grad;
+  for (size_t start = 0; start < order.size(); start += c.batch_size) {
+    const std::vector<SampleRef> refs(order.begin() + start, order.begin() + std::min(order.size(), start + c.batch_size));
+    const Batch batch = reader.Read(refs, {}, 0, 0, 0);
+    const NetworkOutput out = RunNetwork(module, batch.partial);
+    const int B = static_cast<int>(refs.size());
+    loss += ComputeLosses(out, batch, c).total.item<double>() * B;
+    const torch::Tensor probability = torch::sigmoid(out.occupancy_logits).contiguous();
+    const torch::Tensor predicted = (probability > 0.5).to(torch::kUInt8).contiguous();
+    const torch::Tensor truth = batch.occupancy.to(torch::kUInt8).contiguous();
+    const torch::Tensor seen = (batch.partial == 2).to(torch::kUInt8).contiguous();
+    std::vector<SurfaceComparison> compared(B);
+    ParallelForEach(B, threads, [&](int n) {
+      const std::vector<Eigen::Vector3f> a = SurfacePoints(probability.data_ptr<float>() + n * count, R, voxel);
+      const std::vector<Eigen::Vector3f> b = SurfacePoints(batch.occupancy.data_ptr<float>() + n * count, R, voxel);
+      compared[n] = CompareSurfaces(a, b, kFscoreThresholdM);
+    });
+    for (int n = 0; n < B; ++n) {
+      iou += OccupancyIoU(predicted.data_ptr<uint8_t>() + n * count, truth.data_ptr<uint8_t>() + n * count, count);
+      visible += OccupancyIoU(seen.data_ptr<uint8_t>() + n * count, truth.data_ptr<uint8_t>() + n * count, count);
+      fscore += compared[n].fscore;
+      if (std::isfinite(compared[n].chamfer_m)) chamfer += compared[n].chamfer_m, ++surfaces;
+    }
+    const torch::Tensor error = (out.keypoints - batch.keypoints).norm(2, -1) * batch.valid;
+    keypoint += error.sum().item<double>();
+    keypoints += static_cast<int>(batch.valid.sum().item<double>());
+    samples += B;
+  }
+  module.train();
+  const auto mean = [](double sum, int n) { return n ? sum / n : std::nan(""); };
+  m.val_loss = mean(loss, samples);
+  m.val_iou = mean(iou, samples);
+  m.val_visible_iou = mean(visible, samples);
+  m.val_fscore = mean(fscore, samples);
+  m.val_chamfer_mm = 1e3 * mean(chamfer, surfaces);
+  m.val_keypoint_mm = 1e3 * mean(keypoint, keypoints);
+}
+
+/// Saves `module` to `path` atomically.
+void SaveModule(const torch::jit::Module& module, const fs::path& path,
+                const torch::jit::ExtraFilesMap& extra = torch::jit::ExtraFilesMap()) {
+  std::ostringstream bytes;
+  module.save(bytes, extra);
+  WriteFileAtomic(path, bytes.str());
+}
+
+void SaveOptimizer(const torch::optim::Adam& optimizer, const fs::path& path) {
+  std::ostringstream bytes;
+  torch::save(optimizer, bytes);
+  WriteFileAtomic(path, bytes.str());
+}
+
+struct Checkpoint {
+  int epoch = 0;       ///< the epoch in progress
+  int batch = 0;       ///< batches of it done
+  double loss_sum = 0, occupancy_sum = 0, keypoint_sum = 0, seconds = 0;
+  int samples = 0;
+  double best_iou = -1;
+  std::vector<EpochMetrics> rows;
+};
+
+nlohmann::json RowJson(const EpochMetrics& m) {
+  return {m.epoch, m.learning_rate, m.train_loss, m.train_occupancy_loss, m.train_keypoint_m, m.val_loss, m.val_iou,
+          m.val_visible_iou, m.val_fscore, m.val_chamfer_mm, m.val_keypoint_mm, m.seconds};
+}
+
+EpochMetrics RowFrom(const nlohmann::json& j) {
+  const auto number = [&](int i) { return j.at(i).is_number() ? j.at(i).get<double>() : std::nan(""); };
+  EpochMetrics m;
+  m.epoch = j.at(0).get<int>();
+  m.learning_rate = number(1), m.train_loss = number(2), m.train_occupancy_loss = number(3);
+  m.train_keypoint_m = number(4), m.val_loss = number(5), m.val_iou = number(6), m.val_visible_iou = number(7);
+  m.val_fscore = number(8), m.val_chamfer_mm = number(9), m.val_keypoint_mm = number(10), m.seconds = number(11);
+  return m;
+}
+
+/// Writes the checkpoint: model and optimizer files under a new step name, then state.json naming them (the commit
+/// point: a kill before it leaves the previous checkpoint whole), then removes older files.
+void SaveCheckpoint(const fs::path& run, const torch::jit::Module& module, const torch::optim::Adam& optimizer,
+                    const Checkpoint& state) {
+  const fs::path dir = run / "checkpoint";
+  fs::create_directories(dir);
+  const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
+  SaveModule(module, dir / ("model-" + step + ".pt"));
+  SaveOptimizer(optimizer, dir / ("optimizer-" + step + ".pt"));
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : state.rows) rows.push_back(RowJson(r));
+  const nlohmann::json json = {{"epoch", state.epoch},         {"batch", state.batch},
+                               {"step", step},                 {"loss_sum", state.loss_sum},
+                               {"occupancy_sum", state.occupancy_sum}, {"keypoint_sum", state.keypoint_sum},
+                               {"samples", state.samples},     {"seconds", state.seconds},
+                               {"best_iou", state.best_iou},   {"rows", rows}};
+  WriteFileAtomic(dir / "state.json", json.dump(1) + "\n");
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name != "state.json" && name != "model-" + step + ".pt" && name != "optimizer-" + step + ".pt") {
+      std::error_code error;
+      fs::remove(entry.path(), error);
+    }
+  }
+}
+
+Checkpoint LoadState(const fs::path& run) {
+  const fs::path path = run / "checkpoint" / "state.json";
+  const nlohmann::json json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
+  Checkpoint state;
+  try {
+    state.epoch = json.at("epoch").get<int>();
+    state.batch = json.at("batch").get<int>();
+    state.loss_sum = json.at("loss_sum").get<double>();
+    state.occupancy_sum = json.at("occupancy_sum").get<double>();
+    state.keypoint_sum = json.at("keypoint_sum").get<double>();
+    state.samples = json.at("samples").get<int>();
+    state.seconds = json.at("seconds").get<double>();
+    state.best_iou = json.at("best_iou").get<double>();
+    for (const auto& row : json.at("rows")) state.rows.push_back(RowFrom(row));
+  } catch (const nlohmann::json::exception& error) {
+    throw InputError(path, std::nullopt, std::string("malformed checkpoint state: ") + error.what());
+  }
+  return state;
+}
+
+std::string Csv(const std::vector<EpochMetrics>& rows) {
+  std::string out = EpochMetrics::CsvHeader() + "\n";
+  for (const auto& r : rows) out += r.CsvRow() + "\n";
+  return out;
+}
+
+}  // namespace
+
+void TrainConfig::Validate() const {
+  KS_THROW_UNLESS(epochs >= 1 && batch_size >= 1, epochs, batch_size);
+  KS_THROW_UNLESS(std::isfinite(learning_rate) && learning_rate > 0, learning_rate);
+  KS_THROW_UNLESS(final_lr_share >= 0 && final_lr_share <= 1, final_lr_share);
+  KS_THROW_UNLESS(soft_iou_weight >= 0 && keypoint_weight >= 0 && validity_weight >= 0 && pos_weight >= 0,
+                  "loss weights must not be negative");
+  KS_THROW_UNLESS(shift >= 0 && shuffle_files >= 1 && checkpoint_every >= 0 && max_batches >= 0 && threads >= 0,
+                  shift, shuffle_files, checkpoint_every, max_batches, threads);
+  if (device != "cpu") {
+    throw std::invalid_argument("--device " + device + ": this build's LibTorch runs on the CPU only (device cpu)");
+  }
+  NetworkConfig{.width = width, .levels = levels}.Validate();
+}
+
+std::string EpochMetrics::CsvHeader() {
+  return "epoch,learning_rate,train_loss,train_occupancy_loss,train_keypoint_mm,val_loss,val_iou,val_visible_iou,"
+         "val_fscore_5mm,val_chamfer_mm,val_keypoint_mm,seconds";
+}
+
+std::string EpochMetrics::CsvRow() const {
+  char line[512];
+  std::snprintf(line, sizeof line, "%d,%.6g,%.6f,%.6f,%.3f,%.6f,%.4f,%.4f,%.4f,%.3f,%.3f,%.1f", epoch, learning_rate,
+                train_loss, train_occupancy_loss, 1e3 * train_keypoint_m, val_loss, val_iou, val_visible_iou,
+                val_fscore, val_chamfer_mm, val_keypoint_mm, seconds);
+  return line;
+}
+
+TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
+                  const std::function<void(const EpochMetrics&)>& on_epoch) {
+  config.Validate();
+  const DatasetInfo info = ReadDatasetInfo(config.dataset);
+  const auto train_files = info.Split("train"), val_files = info.Split("val");
+  if (info.SplitSamples("train") < config.batch_size) {
+    throw InputError(config.dataset / "dataset.json", std::nullopt,
+                     "the train split holds " + std::to_string(info.SplitSamples("train")) +
+                         " samples, fewer than one batch of " + std::to_string(config.batch_size));
+  }
+  const int threads = ThreadCount(config.threads);
+  torch::set_num_threads(threads);
+
+  const fs::path run = config.out, run_json = run / "run.json";
+  const nlohmann::json settings = RunSettings(config, info);
+  TrainResult result;
+  Checkpoint state;
+  torch::jit::Module module;
+  const bool has_checkpoint = fs::exists(run / "checkpoint" / "state.json");
+  if (config.resume && has_checkpoint) {
+    const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
+    if (!saved.is_object() || saved.value("settings", nlohmann::json()) != settings) {
+      throw InputError(run_json, std::nullopt,
+                       "the run was started with other settings or data: resume it with the same flags and dataset, "
+                       "or train into a new folder");
+    }
+    state = LoadState(run);
+    const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
+    module = torch::jit::load((run / "checkpoint" / ("model-" + step + ".pt")).string());
+    for (auto p : module.parameters()) p.set_requires_grad(true);
+    result.resumed_at_epoch = state.epoch;
+    result.resumed_at_batch = state.batch;
+  } else {
+    if (fs::exists(run_json) && !config.resume) {
+      throw InputError(run, std::nullopt, "holds a run already: pass --resume to continue it, or train into a new folder");
+    }
+    module = MakeNetwork({.resolution = info.resolution,
+                          .extent_m = info.extent_m,
+                          .keypoints = static_cast<int>(info.keypoint_names.size()),
+                          .width = config.width,
+                          .levels = config.levels,
+                          .seed = config.seed});
+    fs::create_directories(run);
+    WriteFileAtomic(run_json, nlohmann::json{{"format", "keyshape-run"},
+                                             {"version", 1},
+                                             {"keyshape_version", KEYSHAPE_VERSION},
+                                             {"dataset", fs::absolute(config.dataset).string()},
+                                             {"category", info.category},
+                                             {"keypoint_names", info.keypoint_names},
+                                             {"grid",
+                                              {{"resolution", info.resolution},
+                                               {"extent_m", info.extent_m},
+                                               {"front_margin", info.front_margin}}},
+                                             {"settings", settings}}
+                                      .dump(2) + "\n");
+  }
+  module.train();
+  result.parameters = ParameterCount(module);
+  std::vector<torch::Tensor> parameters = Parameters(module);
+  torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(config.learning_rate));
+  if (result.resumed_at_epoch >= 0) {
+    const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
+    std::istringstream bytes(ReadFileBytes(run / "checkpoint" / ("optimizer-" + step + ".pt")));
+    torch::load(optimizer, bytes);
+  }
+
+  SampleReader train_reader(info, train_files, config.shuffle_files + 1), val_reader(info, val_files, 2);
+  int batches = info.SplitSamples("train") / config.batch_size;  // the incomplete last batch is dropped
+  if (config.max_batches > 0) batches = std::min(batches, config.max_batches);
+  const int total = batches * config.epochs;
+  const Augment augment{config.flip, config.shift};
+  result.epochs = state.rows;
+  for (int epoch = state.epoch; epoch < config.epochs; ++epoch) {
+    const auto order = EpochOrder(train_files, config.seed, epoch, config.shuffle_files, true);
+    Clock::time_point started = Clock::now();
+    for (int b = epoch == state.epoch ? state.batch : 0; b < batches; ++b) {
+      const int64_t first = int64_t(b) * config.batch_size;
+      const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + config.batch_size);
+      const Batch batch = train_reader.Read(refs, augment, config.seed, epoch, first);
+      SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
+      const Losses losses = ComputeLosses(RunNetwork(module, batch.partial), batch, config);
+      const double value = losses.total.item<double>();
+      if (!std::isfinite(value)) {
+        throw std::runtime_error("training diverged at epoch " + std::to_string(epoch + 1) + ", batch " +
+                                 std::to_string(b + 1) + " (loss " + std::to_string(value) +
+                                 "): lower --learning-rate");
+      }
+      optimizer.zero_grad();
+      losses.total.backward();
+      optimizer.step();
+      state.loss_sum += value * config.batch_size;
+      state.occupancy_sum += losses.occupancy.item<double>() * config.batch_size;
+      state.keypoint_sum += losses.keypoint_m.item<double>() * config.batch_size;
+      state.samples += config.batch_size;
+      if (progress) progress(epoch * batches + b + 1, total);
+      if (config.checkpoint_every > 0 && (b + 1) % config.checkpoint_every == 0 && b + 1 < batches) {
+        state.epoch = epoch, state.batch = b + 1;
+        state.seconds += Since(started), started = Clock::now();
+        SaveCheckpoint(run, module, optimizer, state);
+      }
+    }
+    EpochMetrics m;
+    m.epoch = epoch + 1;
+    m.learning_rate = LearningRate(config, epoch, batches, batches);
+    m.train_loss = state.loss_sum / std::max(1, state.samples);
+    m.train_occupancy_loss = state.occupancy_sum / std::max(1, state.samples);
+    m.train_keypoint_m = state.keypoint_sum / std::max(1, state.samples);
+    Validate(module, val_reader, info, config, threads, m);
+    m.seconds = state.seconds + Since(started);
+    result.epochs.push_back(m);
+    state = Checkpoint{.epoch = epoch + 1, .best_iou = state.best_iou, .rows = result.epochs};
+    if (!(m.val_iou <= state.best_iou)) {  // better, or the first (NaN without a val split: always the latest)
+      fs::create_directories(run / "best");
+      SaveModule(module, run / "best" / "model.pt");
+      WriteFileAtomic(run / "best" / "epoch.json", nlohmann::json{{"epoch", m.epoch}, {"metrics", RowJson(m)}}.dump() + "\n");
+      if (std::isfinite(m.val_iou)) state.best_iou = m.val_iou;
+    }
+    SaveCheckpoint(run, module, optimizer, state);
+    WriteFileAtomic(run / "metrics.csv", Csv(result.epochs));
+    if (on_epoch) on_epoch(m);
+  }
+  return result;
+}
+
+std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
+  const fs::path run_json = run / "run.json";
+  if (!fs::exists(run_json)) throw InputError(run, std::nullopt, "not a training run (no run.json)");
+  const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
+  if (!saved.is_object() || saved.value("format", "") != "keyshape-run") {
+    throw InputError(run_json, std::nullopt, "not a keyshape run.json");
+  }
+  fs::path model_path = run / "best" / "model.pt";
+  nlohmann::json epoch = nlohmann::json::object();
+  if (!last && fs::exists(model_path)) {
+    epoch = nlohmann::json::parse(ReadFileBytes(run / "best" / "epoch.json"), nullptr, false);
+  } else {
+    const Checkpoint state = LoadState(run);
+    model_path = run / "checkpoint" / ("model-" + std::to_string(state.epoch) + "-" + std::to_string(state.batch) + ".pt");
+    if (!state.rows.empty()) epoch = {{"epoch", state.rows.back().epoch}, {"metrics", RowJson(state.rows.back())}};
+  }
+  if (!fs::exists(model_path)) throw InputError(run, std::nullopt, "holds no trained model yet");
+  torch::jit::Module module = torch::jit::load(model_path.string());
+  module.eval();
+  nlohmann::json metrics = nlohmann::json::object();
+  if (epoch.contains("metrics")) {
+    const EpochMetrics m = RowFrom(epoch["metrics"]);
+    metrics = {{"epoch", m.epoch},           {"val_iou", m.val_iou},
+               {"val_visible_iou", m.val_visible_iou}, {"val_fscore_5mm", m.val_fscore},
+               {"val_chamfer_mm", m.val_chamfer_mm},   {"val_keypoint_mm", m.val_keypoint_mm}};
+  }
+  const nlohmann::json meta = {
+      {"format", "keyshape-model"},
+      {"version", 1},
+      {"keyshape_version", KEYSHAPE_VERSION},
+      {"category", saved.value("category", "")},
+      {"keypoint_names", saved.value("keypoint_names", nlohmann::json::array())},
+      {"grid", saved.value("grid", nlohmann::json::object())},
+      {"input", "partial: uint8 [B, R, R, R] in the viewer-centred grid (camera axes, arrays [i, j, k] along x, y, z "
+                "from the grid's corner), 0 unknown, 1 free, 2 occupied"},
+      {"outputs",
+       {"occupancy logits float [B, R, R, R] (sigmoid > 0.5: occupied)",
+        "keypoints float [B, K, 3], grid frame, metres", "keypoint validity logits float [B, K]"}},
+      {"dataset", {{"path", saved.value("dataset", "")},
+                   {"checksum", saved.value("settings", nlohmann::json::object()).value("dataset_checksum", "")}}},
+      {"settings", saved.value("settings", nlohmann::json::object())},
+      {"parameters", ParameterCount(module)},
+      {"metrics", metrics}};
+  const std::string text = meta.dump(2);
+  module.register_attribute("keyshape_metadata", c10::StringType::get(), text);
+  SaveModule(module, out, {{"keyshape.json", text}});
+  return text;
+}
+
+}  // namespace keyshape::train

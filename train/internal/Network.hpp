@@ -1,0 +1,53 @@
+#pragma once
+/// The shape completer with keypoint heads as a TorchScript module built in C++ (LibTorch: train/ and infer/ only).
+///
+/// A 3D U-Net over the partial grid: per level two 3x3x3 convolutions with group normalisation and ReLU, max pooling
+/// down, nearest-neighbour upsampling + a 3x3x3 convolution up (libtorch 1.13's ConvTranspose3d takes a slow path
+/// on CPU), skip connections by concatenation. Heads on the full-resolution features: occupancy logits, and per
+/// keypoint a heatmap whose softmax over the grid weights the voxel centres (integral regression: a position in the
+/// grid frame, metres); a validity logit per keypoint from the pooled bottleneck features.
+///
+/// forward(partial: uint8 [B, R, R, R] of 0 unknown / 1 free / 2 occupied)
+///   -> (occupancy logits float [B, R, R, R], keypoints float [B, K, 3], keypoint validity logits float [B, K])
+///
+/// The module trains with C++ autograd (its parameters require gradients) and `save()`s an archive that Python's
+/// `torch.jit.load` runs as it is.
+
+#include <cstdint>
+#include <string>
+
+#include <torch/script.h>
+
+namespace keyshape::train {
+
+struct NetworkConfig {
+  int resolution = 32;     ///< R: the grid's voxels a side (divisible by 2^(levels-1))
+  double extent_m = 0.24;  ///< the grid's edge: keypoints come out in metres
+  int keypoints = 3;
+  int width = 8;           ///< channels at full resolution; doubled per level down
+  int levels = 4;          ///< resolutions R, R/2, ..., R/2^(levels-1)
+  uint64_t seed = 0;       ///< initial weights
+
+  void Validate() const;
+};
+
+/// A freshly initialised network (PyTorch's default initialisation), in training mode.
+torch::jit::Module MakeNetwork(const NetworkConfig& config);
+
+/// The TorchScript source of the network's methods (what `MakeNetwork` defines).
+std::string NetworkSource(const NetworkConfig& config);
+
+/// The trainable tensors of `module`, in registration order.
+std::vector<torch::Tensor> Parameters(const torch::jit::Module& module);
+
+int64_t ParameterCount(const torch::jit::Module& module);
+
+struct NetworkOutput {
+  torch::Tensor occupancy_logits;  ///< [B, R, R, R]
+  torch::Tensor keypoints;         ///< [B, K, 3], grid frame, metres
+  torch::Tensor valid_logits;      ///< [B, K]
+};
+
+NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial);
+
+}  // namespace keyshape::train
