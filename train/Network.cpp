@@ -51,8 +51,14 @@ std::string NetworkSource(const NetworkConfig& c) {
   for (int l = c.levels - 2; l >= 0; --l) {
     const int side = c.resolution >> l;
     const std::string n = "dec" + std::to_string(l);
-    s << "    u = self.unit(torch.upsample_nearest3d(d, [" << side << ", " << side << ", " << side << "]), "
-      << UnitArgs("up" + std::to_string(l), Channels(c, l)) << ")\n";
+    const std::string up = "up" + std::to_string(l);
+    if (c.transposed) {
+      s << "    u = torch.relu(torch.group_norm(torch.conv_transpose3d(d, self." << up << "_w, self." << up
+        << "_b, [2, 2, 2]), " << Groups(Channels(c, l)) << ", self." << up << "_gw, self." << up << "_gb, 1e-05, False))\n";
+    } else {
+      s << "    u = self.unit(torch.upsample_nearest3d(d, [" << side << ", " << side << ", " << side << "]), "
+        << UnitArgs(up, Channels(c, l)) << ")\n";
+    }
     s << "    d = self.unit(self.unit(torch.cat([u, e" << l << "], 1), " << UnitArgs(n + "a", Channels(c, l)) << "), "
       << UnitArgs(n + "b", Channels(c, l)) << ")\n";
   }
@@ -94,7 +100,15 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
     conv(n + "b", Channels(c, l), Channels(c, l), 3, true);
   }
   for (int l = c.levels - 2; l >= 0; --l) {
-    conv("up" + std::to_string(l), Channels(c, l + 1), Channels(c, l), 3, true);
+    if (c.transposed) {  // weight [in, out, 2, 2, 2]; PyTorch's fan in of a transposed convolution: out * 8
+      const std::string up = "up" + std::to_string(l);
+      add(up + "_w", uniform({Channels(c, l + 1), Channels(c, l), 2, 2, 2}, Channels(c, l) * 8));
+      add(up + "_b", uniform({Channels(c, l)}, Channels(c, l) * 8));
+      add(up + "_gw", torch::ones({Channels(c, l)}));
+      add(up + "_gb", torch::zeros({Channels(c, l)}));
+    } else {
+      conv("up" + std::to_string(l), Channels(c, l + 1), Channels(c, l), 3, true);
+    }
     conv("dec" + std::to_string(l) + "a", 2 * Channels(c, l), Channels(c, l), 3, true);
     conv("dec" + std::to_string(l) + "b", Channels(c, l), Channels(c, l), 3, true);
   }

@@ -46,6 +46,7 @@ nlohmann::json RunSettings(const TrainConfig& c, const DatasetInfo& info) {
           {"final_lr_share", c.final_lr_share},
           {"width", c.width},
           {"levels", c.levels},
+          {"upsample", c.upsample},
           {"soft_iou_weight", c.soft_iou_weight},
           {"keypoint_weight", c.keypoint_weight},
           {"validity_weight", c.validity_weight},
@@ -248,6 +249,7 @@ void TrainConfig::Validate() const {
   if (device != "cpu") {
     throw std::invalid_argument("--device " + device + ": this build's LibTorch runs on the CPU only (device cpu)");
   }
+  KS_THROW_UNLESS(upsample == "transposed" || upsample == "nearest", "upsample: transposed or nearest", upsample);
   NetworkConfig{.width = width, .levels = levels}.Validate();
 }
 
@@ -305,7 +307,8 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
                           .keypoints = static_cast<int>(info.keypoint_names.size()),
                           .width = config.width,
                           .levels = config.levels,
-                          .seed = config.seed});
+                          .seed = config.seed,
+                          .transposed = config.upsample == "transposed"});
     fs::create_directories(run);
     WriteFileAtomic(run_json, nlohmann::json{{"format", "keyshape-run"},
                                              {"version", 1},

@@ -25,6 +25,7 @@ struct TrainConfig {
   double final_lr_share = 0.05;
   int width = 8;                  ///< network channels at full resolution
   int levels = 4;                 ///< network resolutions
+  std::string upsample = "transposed";  ///< up a level: "transposed" (2x2x2 stride 2) or "nearest" (+ 3x3x3 conv)
   double soft_iou_weight = 1.0;   ///< 0: weighted BCE alone for occupancy
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
   double validity_weight = 0.1;   ///< BCE of the keypoint validity logits

@@ -48,6 +48,9 @@ void AddTrainCommands(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--width", c.width, "Network channels at full resolution (a multiple of 4)")->capture_default_str();
   sub->add_option("--levels", c.levels, "Network resolutions (R must divide by 2^(levels-1))")->capture_default_str();
+  sub->add_option("--upsample", c.upsample, "Up a level: transposed (2x2x2 stride-2 convolution) or nearest (+ 3x3x3)")
+      ->check(CLI::IsMember({"transposed", "nearest"}))
+      ->capture_default_str();
   sub->add_option("--soft-iou", c.soft_iou_weight, "Weight of the soft-IoU loss term (0: weighted BCE alone)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -2,8 +2,8 @@
 /// The shape completer with keypoint heads as a TorchScript module built in C++ (LibTorch: train/ and infer/ only).
 ///
 /// A 3D U-Net over the partial grid: per level two 3x3x3 convolutions with group normalisation and ReLU, max pooling
-/// down, nearest-neighbour upsampling + a 3x3x3 convolution up (libtorch 1.13's ConvTranspose3d takes a slow path
-/// on CPU), skip connections by concatenation. Heads on the full-resolution features: occupancy logits, and per
+/// down, a 2x2x2 stride-2 transposed convolution up (or nearest-neighbour upsampling + a 3x3x3 convolution: slower
+/// here, see bench_train), skip connections by concatenation. Heads on the full-resolution features: occupancy logits, and per
 /// keypoint a heatmap whose softmax over the grid weights the voxel centres (integral regression: a position in the
 /// grid frame, metres); a validity logit per keypoint from the pooled bottleneck features.
 ///
@@ -27,6 +27,10 @@ struct NetworkConfig {
   int width = 8;           ///< channels at full resolution; doubled per level down
   int levels = 4;          ///< resolutions R, R/2, ..., R/2^(levels-1)
   uint64_t seed = 0;       ///< initial weights
+  /// Up a level: true, a 2x2x2 stride-2 transposed convolution; false, nearest-neighbour upsampling + a 3x3x3
+  /// convolution. On 2 cores with libtorch 1.13 (bench_train) the transposed one trains at 22.9 samples/s against
+  /// 13.0 and infers in 24.9 ms against 28.0 at batch 1.
+  bool transposed = true;
 
   void Validate() const;
 };
