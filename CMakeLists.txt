@@ -10,6 +10,9 @@ option(KEYSHAPE_WERROR "Treat warnings as errors (on in CI)" OFF)
 
 # The binary lands at build/keyshape, so the README and tests can name it.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# The stage libraries are static, folded into the shared keyshape_infer that planners link: position independent.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../lib")
 
 
 add_subdirectory(datasets)
@@ -17,6 +20,7 @@ add_subdirectory(reconstruct)
 add_subdirectory(label)
 add_subdirectory(voxelize)
 add_subdirectory(train)
+add_subdirectory(infer)
 add_subdirectory(tools)
 
 if(KEYSHAPE_BUILD_TESTS)

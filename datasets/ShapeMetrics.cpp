@@ -43,9 +43,13 @@ std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, 
   return out;
 }
 
-std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
-                                    const std::vector<Eigen::Vector3f>& points) {
+namespace {
+
+/// The nearest of `points` to each query: distances, and indices when `indices` is given.
+std::vector<float> Nearest(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& points,
+                           std::vector<int>* indices) {
   std::vector<float> out(queries.size(), std::numeric_limits<float>::infinity());
+  if (indices) indices->assign(queries.size(), -1);
   if (points.empty()) return out;
   // A hash grid of cells holding a few points each; a query searches growing shells of cells until the nearest
   // point found is nearer than any unsearched cell can be.
@@ -74,6 +78,7 @@ std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
     int first = 0;
     for (int k = 0; k < 3; ++k) first = std::max({first, -c[k], c[k] - last_cell});
     float best = std::numeric_limits<float>::infinity();
+    int best_index = -1;
     for (int r = first; r <= first + last_cell + 1; ++r) {
       if (best < (static_cast<float>(r) - 1.f) * cell) break;
       for (int dx = -r; dx <= r; ++dx)
@@ -82,13 +87,28 @@ std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
             if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;  // the shell only
             const auto range = grid.equal_range(key(c.x() + dx, c.y() + dy, c.z() + dz));
             for (auto it = range.first; it != range.second; ++it) {
-              best = std::min(best, (points[it->second] - queries[q]).norm());
+              const float d = (points[it->second] - queries[q]).norm();
+              if (d < best || (d == best && it->second < best_index)) best = d, best_index = it->second;
             }
           }
     }
     out[q] = best;
+    if (indices) (*indices)[q] = best_index;
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
+                                    const std::vector<Eigen::Vector3f>& points) {
+  return Nearest(queries, points, nullptr);
+}
+
+std::vector<int> NearestIndices(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& points) {
+  std::vector<int> indices;
+  Nearest(queries, points, &indices);
+  return indices;
 }
 
 SurfaceComparison CompareSurfaces(const std::vector<Eigen::Vector3f>& predicted,

@@ -22,6 +22,9 @@ std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, 
 std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,
                                     const std::vector<Eigen::Vector3f>& points);
 
+/// For each of `queries`, the index of the nearest of `points` (-1 when `points` is empty).
+std::vector<int> NearestIndices(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& points);
+
 struct SurfaceComparison {
   double chamfer_m = 0;  ///< mean of the two directions' mean nearest distances; infinity when a side is empty
   double precision = 0, recall = 0, fscore = 0;

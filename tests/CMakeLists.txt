@@ -80,3 +80,12 @@ keyshape_add_test(test_train
   LIBS keyshape::train keyshape::voxelize ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
 target_include_directories(test_train SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 add_dependencies(test_train keyshape)
+
+keyshape_add_test(test_infer
+  infer/test_infer.cpp
+  common/Fixtures.cpp
+  common/SyntheticDataset.cpp
+  LIBS keyshape::infer keyshape::train keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json)
+target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
+add_dependencies(test_infer keyshape)

@@ -34,10 +34,12 @@ add_executable(keyshape
   cli/scan.cpp
   cli/simulate.cpp
   cli/train.cpp
+  cli/infer.cpp
+  cli/eval.cpp
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.
@@ -62,5 +64,8 @@ if(KEYSHAPE_BUILD_BENCHMARKS)
   target_link_libraries(bench_train PRIVATE keyshape::train ${TORCH_LIBRARIES})
   target_include_directories(bench_train SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
   target_include_directories(bench_train PRIVATE ${PROJECT_SOURCE_DIR})
-  set_target_properties(bench_render bench_tsdf bench_voxelize voxelize_vs_truth bench_train PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  add_executable(bench_infer bench/bench_infer.cpp)
+  keyshape_target_defaults(bench_infer)
+  target_link_libraries(bench_infer PRIVATE keyshape::infer keyshape::datasets)
+  set_target_properties(bench_render bench_tsdf bench_voxelize voxelize_vs_truth bench_train bench_infer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endif()

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   keyshape::cli::AddVoxelizeCommand(app);
   keyshape::cli::AddDatasetCommands(app);
   keyshape::cli::AddTrainCommands(app);
+  keyshape::cli::AddInferCommand(app);
+  keyshape::cli::AddEvalCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

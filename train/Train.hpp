@@ -26,7 +26,8 @@ struct TrainConfig {
   int width = 8;                  ///< network channels at full resolution
   int levels = 4;                 ///< network resolutions
   std::string upsample = "transposed";  ///< up a level: "transposed" (2x2x2 stride 2) or "nearest" (+ 3x3x3 conv)
-  double soft_iou_weight = 1.0;   ///< 0: weighted BCE alone for occupancy
+  double soft_iou_weight = 0;     ///< > 0: add a soft-IoU term (weight 1 collapsed to "all occupied" on a small
+                                  ///< analytic dataset: off by default)
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
   double validity_weight = 0.1;   ///< BCE of the keypoint validity logits
   double pos_weight = 0;          ///< BCE weight of occupied voxels; 0: sqrt(empty / occupied) of each batch

@@ -23,12 +23,14 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
     ++made;
     voxelize::ScanSamples s;
     s.scan = name;
-    s.category = "cylinder";
+    s.category = c.handles ? "mug" : "cylinder";
     s.keypoint_names = {"bottom_center", "top_center"};
+    if (c.handles) s.keypoint_names.push_back("handle_center");
     for (int n = 0; n < c.samples_per_file; ++n) {
       const float radius = extent * (0.15f + 0.15f * u(rng)), half = extent * (0.15f + 0.2f * u(rng));
       const float cx = extent * (0.4f + 0.2f * u(rng)), cy = extent * (0.4f + 0.2f * u(rng));
       const float cz = extent * 0.15f + radius + voxel * u(rng);  // the front face near the grid's front margin
+      const float side = u(rng) < 0.5f ? 1.f : -1.f, reach = extent * 0.1f;  // the handle: a box beside the wall
       s.frames.push_back(n);
       const size_t base = s.occupancy.size();
       s.occupancy.resize(base + grid.Count(), 0);
@@ -38,7 +40,9 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
           bool seen = false;
           for (int k = 0; k < R; ++k) {
             const float x = (i + 0.5f) * voxel - cx, y = (j + 0.5f) * voxel - cy, z = (k + 0.5f) * voxel - cz;
-            const bool inside = x * x + z * z <= radius * radius && std::abs(y) <= half;
+            const bool handle = c.handles && side * x >= radius - voxel && side * x <= radius + reach &&
+                                std::abs(y) <= 0.5f * half && std::abs(z) <= 0.04f * extent;
+            const bool inside = (x * x + z * z <= radius * radius && std::abs(y) <= half) || handle;
             const size_t at = base + grid.Index(i, j, k);
             s.occupancy[at] = inside;
             s.partial[at] = seen ? 0 : inside ? 2 : 1;
@@ -48,9 +52,10 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
       const float T[16] = {1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 1, -cz, 0, 0, 0, 1};
       s.T_camera_grid.insert(s.T_camera_grid.end(), T, T + 16);
       // y points down: the bottom face is at +half.
-      const float keypoints[6] = {cx, cy + half, cz, cx, cy - half, cz};
-      s.keypoints_grid.insert(s.keypoints_grid.end(), keypoints, keypoints + 6);
-      s.keypoints_valid.insert(s.keypoints_valid.end(), {1, 1});
+      const float keypoints[9] = {cx, cy + half, cz, cx, cy - half, cz, cx + side * (radius + 0.5f * reach), cy, cz};
+      const int K = c.handles ? 3 : 2;
+      s.keypoints_grid.insert(s.keypoints_grid.end(), keypoints, keypoints + 3 * K);
+      for (int q = 0; q < K; ++q) s.keypoints_valid.push_back(1);
     }
     voxelize::AddToDataset(dataset, s, grid);
   }

@@ -14,6 +14,9 @@ struct SyntheticDatasetConfig {
   int files = 12;            ///< instances (one file each); splits come from their names' hashes
   int samples_per_file = 16;
   unsigned seed = 0;
+  /// Mugs of a kind: a box handle on the +x side (or -x, at random), keypoints bottom_center, top_center and
+  /// handle_center as the mug category's.
+  bool handles = false;
 };
 
 /// Writes the dataset into `dataset` (replacing one there). Guarantees at least one val instance.

@@ -22,10 +22,12 @@ TEST(ShapeMetrics, NearestDistancesMatchBruteForce) {
   auto queries = RandomPoints(300, 0.3f, 2);  // many beyond the points' bounds
   queries.emplace_back(5.f, -3.f, 0.f);
   const auto found = NearestDistances(queries, points);
+  const auto index = NearestIndices(queries, points);
   for (size_t q = 0; q < queries.size(); ++q) {
     float best = 1e9f;
     for (const auto& p : points) best = std::min(best, (p - queries[q]).norm());
     EXPECT_FLOAT_EQ(found[q], best) << q;
+    EXPECT_FLOAT_EQ((points[index[q]] - queries[q]).norm(), best) << q;
   }
   EXPECT_TRUE(std::isinf(NearestDistances(queries, {})[0]));
 }

@@ -59,5 +59,7 @@ void AddLabelCommand(CLI::App& app);
 void AddVoxelizeCommand(CLI::App& app);
 void AddDatasetCommands(CLI::App& app);
 void AddTrainCommands(CLI::App& app);
+void AddInferCommand(CLI::App& app);
+void AddEvalCommand(CLI::App& app);
 
 }  // namespace keyshape::cli

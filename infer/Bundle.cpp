@@ -1,0 +1,122 @@
+// The planner bundle: the completed object in the formats a planner loads (OBJ, PCD, PLY, YAML, SDFormat, OctoMap).
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Mesh.hpp"
+#include "infer/Perceive.hpp"
+#include "voxelize/Partial.hpp"
+
+namespace keyshape::infer {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string Number(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6f", x);
+  return text;
+}
+
+/// PCD v0.7, ASCII: x y z of each point.
+std::string EncodePcd(const std::vector<Eigen::Vector3f>& points) {
+  std::ostringstream s;
+  s << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+    << "WIDTH " << points.size() << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << points.size() << "\nDATA ascii\n";
+  for (const auto& p : points) s << Number(p.x()) << " " << Number(p.y()) << " " << Number(p.z()) << "\n";
+  return s.str();
+}
+
+/// SDFormat 1.7 model: one link whose visual and collision geometry is the mesh (a URI relative to the .sdf, as
+/// Drake's parser resolves it), with a nominal mass and the inertia of the mesh's bounding box.
+std::string EncodeSdf(const std::string& name, const TriangleMesh& mesh_world, double mass_kg) {
+  const Eigen::AlignedBox3f box = mesh_world.Bounds();
+  Eigen::Vector3d size = Eigen::Vector3d::Constant(0.01), centre = Eigen::Vector3d::Zero();
+  if (!box.isEmpty()) size = box.sizes().cast<double>(), centre = box.center().cast<double>();
+  const double ixx = mass_kg / 12 * (size.y() * size.y() + size.z() * size.z());
+  const double iyy = mass_kg / 12 * (size.x() * size.x() + size.z() * size.z());
+  const double izz = mass_kg / 12 * (size.x() * size.x() + size.y() * size.y());
+  std::ostringstream s;
+  s << "<?xml version=\"1.0\"?>\n"
+       "<!-- keyshape infer: the completed object in the world frame (the mesh's vertices are world coordinates, so "
+       "the model's pose is the identity). Mass nominal, inertia of the mesh's bounding box. -->\n"
+       "<sdf version=\"1.7\">\n"
+       "  <model name=\"" << name << "\">\n"
+       "    <link name=\"" << name << "_body\">\n"
+       "      <inertial>\n"
+       "        <pose>" << Number(centre.x()) << " " << Number(centre.y()) << " " << Number(centre.z()) << " 0 0 0</pose>\n"
+       "        <mass>" << Number(mass_kg) << "</mass>\n"
+       "        <inertia><ixx>" << Number(ixx) << "</ixx><ixy>0</ixy><ixz>0</ixz><iyy>" << Number(iyy)
+    << "</iyy><iyz>0</iyz><izz>" << Number(izz) << "</izz></inertia>\n"
+       "      </inertial>\n"
+       "      <visual name=\"visual\">\n"
+       "        <geometry><mesh><uri>object.obj</uri></mesh></geometry>\n"
+       "      </visual>\n"
+       "      <collision name=\"collision\">\n"
+       "        <geometry><mesh><uri>object.obj</uri></mesh></geometry>\n"
+       "      </collision>\n"
+       "    </link>\n"
+       "  </model>\n"
+       "</sdf>\n";
+  return s.str();
+}
+
+nlohmann::json PoseJson(const Eigen::Isometry3d& T) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return rows;
+}
+
+}  // namespace
+
+void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& model, const std::string& source) {
+  fs::create_directories(out);
+  WriteMesh(out / "object.obj", p.mesh_world);
+  TriangleMesh points;
+  points.vertices = p.occupied_world;
+  WriteMesh(out / "object_points.ply", points);
+  WriteFileAtomic(out / "object_points.pcd", EncodePcd(p.occupied_world));
+  std::ostringstream yaml;
+  yaml << "# keyshape infer: semantic keypoints, world frame, metres\n";
+  for (const auto& k : p.keypoints) {
+    yaml << k.name << ": [" << Number(k.world.x()) << ", " << Number(k.world.y()) << ", " << Number(k.world.z()) << "]\n";
+  }
+  WriteFileAtomic(out / "keypoints.yaml", yaml.str());
+  const std::string name = model.category.empty() ? "object" : model.category;
+  WriteFileAtomic(out / "object.sdf", EncodeSdf(name, p.mesh_world, 0.3));
+  std::vector<uint8_t> occupied(p.probabilities.size());
+  for (size_t i = 0; i < occupied.size(); ++i) occupied[i] = p.probabilities[i] > 0.5f;
+  voxelize::WriteOctomap(out / "occupancy.bt", occupied, {p.resolution, model.extent_m, model.front_margin}, false);
+  nlohmann::json keypoints = nlohmann::json::array();
+  for (const auto& k : p.keypoints) {
+    keypoints.push_back({{"name", k.name},
+                         {"world", {k.world.x(), k.world.y(), k.world.z()}},
+                         {"grid", {k.grid.x(), k.grid.y(), k.grid.z()}},
+                         {"valid_probability", k.valid_probability}});
+  }
+  const nlohmann::json result = {
+      {"format", "keyshape-bundle"},
+      {"version", 1},
+      {"source", source},
+      {"category", model.category},
+      {"files",
+       {{"mesh", "object.obj"}, {"points", {"object_points.pcd", "object_points.ply"}}, {"keypoints", "keypoints.yaml"},
+        {"sdf", "object.sdf"}, {"occupancy", "occupancy.bt (grid frame: T_world_grid)"}}},
+      {"T_world_camera", PoseJson(p.T_world_camera)},
+      {"T_camera_grid", PoseJson(p.T_camera_grid)},
+      {"T_world_grid", PoseJson(p.T_world_grid)},
+      {"grid", {{"resolution", p.resolution}, {"voxel_m", p.voxel_m}, {"extent_m", model.extent_m}}},
+      {"visible_px", p.visible_px},
+      {"occupied_voxels", p.occupied_world.size()},
+      {"mesh", {{"vertices", p.mesh_world.vertices.size()}, {"triangles", p.mesh_world.triangles.size()}}},
+      {"keypoints", keypoints},
+      {"timings_ms",
+       {{"segment", p.timings.segment_ms}, {"grid", p.timings.grid_ms}, {"network", p.timings.network_ms},
+        {"mesh", p.timings.mesh_ms}, {"total", p.timings.total_ms}}},
+      {"model", nlohmann::json::parse(model.metadata, nullptr, false)}};
+  WriteFileAtomic(out / "result.json", result.dump(2) + "\n");
+}
+
+}  // namespace keyshape::infer

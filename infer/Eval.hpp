@@ -1,0 +1,63 @@
+#pragma once
+/// `keyshape eval`: the completer against the baselines on a dataset split, and the safety experiment of kPAM-SC's
+/// Table II (placing a mug upright in a tight container, checked for collision with each method's geometry and with
+/// the true geometry). This header does not include LibTorch.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "datasets/Progress.hpp"
+
+namespace keyshape::infer {
+
+/// The container of the safety experiment, in its own frame (z up, floor at z = 0, centred on the origin): an open
+/// box of inner half-sizes half_x (along which the mug's handle is turned) and half_y, walls up to wall_height_m. The
+/// kPAM action puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top axis along +z and its
+/// handle along +x. A geometry collides when one of its points lies more than tolerance_m inside the floor or a
+/// wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m.
+struct SafetyConfig {
+  double half_x_m = 0.085;
+  double half_y_m = 0.05;
+  double wall_height_m = 0.06;
+  double clearance_m = 0.005;
+  double tolerance_m = 0.002;
+  double keypoint_radius_m = 0.01;
+};
+
+struct EvalConfig {
+  std::filesystem::path model, dataset;
+  std::string split = "test";
+  bool baselines = false;  ///< also visible-only, convex hull and 6-DoF pose + template (and keypoints-only for safety)
+  int max_samples = 0;     ///< > 0: the first this many samples of the split
+  int threads = 0;
+  SafetyConfig safety;
+  void Validate() const;
+};
+
+struct MethodResult {
+  std::string method;
+  int samples = 0;
+  double fscore = 0, chamfer_mm = 0, iou = 0;  ///< means over samples (NaN where the method has no geometry)
+  std::vector<double> keypoint_mm;             ///< per keypoint, mean over valid ones (NaN: no keypoints)
+  int safety_cases = 0, predicted_collisions = 0, true_collisions = 0;
+  int false_negatives = 0;                     ///< says collision-free, the truth collides
+  int false_positives = 0;                     ///< says it collides, the truth is free
+  double FalseNegativeRate() const;            ///< of the cases where the truth collides
+  double FalsePositiveRate() const;            ///< of the cases where the truth is free
+};
+
+struct EvalResult {
+  std::string split;
+  int samples = 0;
+  std::vector<std::string> keypoint_names;
+  std::vector<MethodResult> methods;
+  std::string template_instance;  ///< the pose baseline's template
+  std::string Json() const;       ///< metrics.json
+  std::string Table() const;      ///< the Markdown table the README shows
+};
+
+/// Runs the evaluation. Throws InputError for a bad model or dataset, or a split without samples.
+EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress = {});
+
+}  // namespace keyshape::infer

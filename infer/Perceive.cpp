@@ -1,0 +1,208 @@
+#include "infer/Perceive.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <ATen/Parallel.h>
+#include <torch/script.h>
+
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Scan.hpp"
+#include "datasets/MarchingCubes.hpp"
+#include "label/Label.hpp"
+#include "voxelize/Grid.hpp"
+#include "voxelize/Partial.hpp"
+
+namespace keyshape::infer {
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double Ms(Clock::time_point since) { return std::chrono::duration<double, std::milli>(Clock::now() - since).count(); }
+
+ModelInfo ReadInfo(const fs::path& path, torch::jit::Module& module) {
+  if (!module.hasattr("keyshape_metadata")) {
+    throw InputError(path, std::nullopt, "a TorchScript archive without keyshape metadata: write it with keyshape export");
+  }
+  ModelInfo info;
+  info.metadata = module.attr("keyshape_metadata").toStringRef();
+  const nlohmann::json json = nlohmann::json::parse(info.metadata, nullptr, false);
+  try {
+    if (json.at("format").get<std::string>() != "keyshape-model") throw std::runtime_error("format");
+    info.category = json.value("category", "");
+    info.keypoint_names = json.at("keypoint_names").get<std::vector<std::string>>();
+    info.resolution = json.at("grid").at("resolution").get<int>();
+    info.extent_m = json.at("grid").at("extent_m").get<double>();
+    info.front_margin = json.at("grid").at("front_margin").get<double>();
+  } catch (const std::exception& error) {
+    throw InputError(path, std::nullopt, std::string("malformed keyshape metadata: ") + error.what());
+  }
+  if (info.resolution < 2 || !(info.extent_m > 0)) throw InputError(path, std::nullopt, "bad grid in the metadata");
+  return info;
+}
+
+}  // namespace
+
+struct Perceiver::Impl {
+  PerceiveConfig config;
+  ModelInfo info;
+  torch::jit::Module module;
+};
+
+Perceiver::Perceiver(const fs::path& model, const PerceiveConfig& config) : impl_(std::make_unique<Impl>()) {
+  KS_THROW_UNLESS(config.threshold > 0 && config.threshold < 1 && config.min_visible_px >= 1 &&
+                      config.ray_stride_px >= 1 && config.threads >= 0,
+                  config.threshold, config.min_visible_px, config.ray_stride_px, config.threads);
+  impl_->config = config;
+  if (!fs::exists(model)) throw InputError(model, std::nullopt, "missing");
+  try {
+    impl_->module = torch::jit::load(model.string());
+  } catch (const c10::Error& error) {
+    throw InputError(model, std::nullopt, "not a TorchScript archive (torch::jit::load failed)");
+  }
+  impl_->module.eval();
+  impl_->info = ReadInfo(model, impl_->module);
+  if (config.threads > 0) at::set_num_threads(config.threads);
+}
+
+Perceiver::~Perceiver() = default;
+
+const ModelInfo& Perceiver::info() const { return impl_->info; }
+const PerceiveConfig& Perceiver::config() const { return impl_->config; }
+
+GridPrediction Perceiver::Predict(const std::vector<uint8_t>& partial, int count) const {
+  const int R = impl_->info.resolution;
+  const int64_t cells = int64_t(R) * R * R;
+  KS_THROW_UNLESS(count >= 1 && static_cast<int64_t>(partial.size()) == count * cells, partial.size(), count, R);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor input =
+      torch::from_blob(const_cast<uint8_t*>(partial.data()), {count, R, R, R}, torch::kUInt8);
+  torch::jit::Module module = impl_->module;  // a handle: the methods and parameters are shared
+  const auto out = module.forward({input}).toTuple();
+  const torch::Tensor probabilities = torch::sigmoid(out->elements()[0].toTensor()).contiguous();
+  const torch::Tensor keypoints = out->elements()[1].toTensor().contiguous();
+  const torch::Tensor valid = torch::sigmoid(out->elements()[2].toTensor()).contiguous();
+  GridPrediction p;
+  p.probabilities.assign(probabilities.data_ptr<float>(), probabilities.data_ptr<float>() + probabilities.numel());
+  p.keypoints.assign(keypoints.data_ptr<float>(), keypoints.data_ptr<float>() + keypoints.numel());
+  p.valid.assign(valid.data_ptr<float>(), valid.data_ptr<float>() + valid.numel());
+  return p;
+}
+
+cv::Mat SegmentObject(const cv::Mat& depth_m, const CameraIntrinsics& camera, double max_depth_m) {
+  const label::FrameSegmentation found = label::SegmentFrame(depth_m, camera, label::SegmentConfig{}, max_depth_m);
+  if (found.found.empty()) throw std::runtime_error("no object stands on a table in view");
+  // The object the camera looks at: the instance whose centroid lies nearest the optical axis.
+  int best = 0;
+  double nearest = 1e30;
+  for (size_t k = 0; k < found.found.size(); ++k) {
+    const Eigen::Vector3d& c = found.found[k].centroid;
+    const double off_axis = std::hypot(c.x(), c.y()) / std::max(c.z(), 1e-3);
+    if (off_axis < nearest) nearest = off_axis, best = static_cast<int>(k);
+  }
+  cv::Mat mask = found.instances == static_cast<uint16_t>(best + 1);
+  return mask;
+}
+
+Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, const CameraIntrinsics& camera,
+                               const Eigen::Isometry3d& T_world_camera) const {
+  const Clock::time_point start = Clock::now();
+  const PerceiveConfig& config = impl_->config;
+  const ModelInfo& info = impl_->info;
+  if (depth_m.type() != CV_32FC1 || depth_m.cols != camera.width || depth_m.rows != camera.height) {
+    throw std::invalid_argument("Perceive: depth must be CV_32FC1 of the camera's size");
+  }
+  if (!T_world_camera.matrix().allFinite()) throw std::invalid_argument("Perceive: T_world_camera is not finite");
+  Perception out;
+  out.resolution = info.resolution;
+  out.voxel_m = info.Voxel();
+  out.T_world_camera = T_world_camera;
+  Clock::time_point t = Clock::now();
+  if (mask_in.empty()) {
+    out.mask = SegmentObject(depth_m, camera, config.max_depth_m);
+  } else {
+    if (mask_in.size() != depth_m.size() || mask_in.type() != CV_8UC1) {
+      throw std::invalid_argument("Perceive: the mask must be CV_8UC1 of the depth's size");
+    }
+    out.mask = mask_in;
+  }
+  out.timings.segment_ms = Ms(t);
+
+  t = Clock::now();
+  std::vector<Eigen::Vector3f> visible;
+  for (int v = 0; v < depth_m.rows; ++v) {
+    const float* d = depth_m.ptr<float>(v);
+    const uint8_t* m = out.mask.ptr<uint8_t>(v);
+    for (int u = 0; u < depth_m.cols; ++u) {
+      if (m[u] && d[u] > 0) visible.push_back(camera.Unproject({u, v}, d[u]).cast<float>());
+    }
+  }
+  out.visible_px = static_cast<int>(visible.size());
+  if (out.visible_px < config.min_visible_px) {
+    throw std::runtime_error("the object is seen in " + std::to_string(out.visible_px) + " pixels with depth, fewer than " +
+                             std::to_string(config.min_visible_px));
+  }
+  const voxelize::GridSpec spec{info.resolution, info.extent_m, info.front_margin};
+  out.T_camera_grid = voxelize::ViewerGrid(visible, spec);
+  out.T_world_grid = T_world_camera * out.T_camera_grid;
+  out.partial = voxelize::PartialObservation(depth_m, out.mask, camera, out.T_camera_grid, spec,
+                                             voxelize::PartialConfig{config.ray_stride_px});
+  out.timings.grid_ms = Ms(t);
+
+  t = Clock::now();
+  const GridPrediction p = Predict(out.partial, 1);
+  out.probabilities = p.probabilities;
+  out.timings.network_ms = Ms(t);
+
+  t = Clock::now();
+  const int R = info.resolution;
+  out.mesh_world = MarchingCubesGrid(out.probabilities, {R, R, R}, static_cast<float>(out.voxel_m), config.threshold);
+  out.mesh_world.Transform(out.T_world_grid.cast<float>());
+  const Eigen::Isometry3f T = out.T_world_grid.cast<float>();
+  const float voxel = static_cast<float>(out.voxel_m);
+  for (int i = 0; i < R; ++i)
+    for (int j = 0; j < R; ++j)
+      for (int k = 0; k < R; ++k) {
+        if (out.probabilities[spec.Index(i, j, k)] > config.threshold) {
+          out.occupied_world.push_back(T * ((Eigen::Vector3f(i, j, k) + Eigen::Vector3f::Constant(0.5f)) * voxel));
+        }
+      }
+  for (size_t q = 0; q < info.keypoint_names.size(); ++q) {
+    Keypoint k;
+    k.name = info.keypoint_names[q];
+    k.grid = Eigen::Vector3d(p.keypoints[3 * q], p.keypoints[3 * q + 1], p.keypoints[3 * q + 2]);
+    k.world = out.T_world_grid * k.grid;
+    k.valid_probability = p.valid[q];
+    out.keypoints.push_back(k);
+  }
+  out.timings.mesh_ms = Ms(t);
+  out.timings.total_ms = Ms(start);
+  return out;
+}
+
+Perception PerceiveScanFrame(const Perceiver& perceiver, const fs::path& scan_path, int frame, const fs::path& mask_png) {
+  const ScanReader scan(scan_path);
+  if (frame < 0 || frame >= scan.size()) {
+    throw InputError(scan_path, frame, "no such frame: the scan has " + std::to_string(scan.size()));
+  }
+  const cv::Mat depth = scan.ReadDepth(frame);
+  cv::Mat mask;
+  if (!mask_png.empty()) {
+    mask = ReadMaskImage(mask_png, frame);
+    if (mask.size() != depth.size()) throw InputError(mask_png, frame, "mask and depth sizes differ");
+  }
+  try {
+    return perceiver.Perceive(depth, mask, scan.info().camera, scan.poses()[frame]);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& error) {
+    throw InputError(mask_png.empty() ? scan_path : mask_png, frame, error.what());
+  }
+}
+
+}  // namespace keyshape::infer

@@ -1,0 +1,117 @@
+#pragma once
+/// The inference library a planner links: load a keyshape model.pt, and from one RGBD frame of an object (its depth,
+/// its mask or none, the intrinsics and T_world_camera) get the hybrid representation of kPAM-SC in the world frame:
+/// the completed occupancy (probabilities in the frame's grid), its surface mesh, the occupied voxel centres, and the
+/// semantic keypoints, with timings. LibTorch stays inside the library: this header includes none of it.
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
+
+#include "datasets/Camera.hpp"
+#include "datasets/Mesh.hpp"
+
+namespace keyshape::infer {
+
+/// What model.pt's metadata says (keyshape export writes it).
+struct ModelInfo {
+  std::string category;
+  std::vector<std::string> keypoint_names;
+  int resolution = 0;
+  double extent_m = 0, front_margin = 0;
+  std::string metadata;  ///< the whole JSON text
+  double Voxel() const { return extent_m / resolution; }
+};
+
+struct PerceiveConfig {
+  int threads = 0;            ///< LibTorch's threads (0: one per core); set when the model is loaded
+  float threshold = 0.5f;     ///< occupancy probability above which a voxel is the object's
+  int min_visible_px = 200;   ///< fewer object pixels with depth: the frame is refused
+  int ray_stride_px = 2;      ///< free-space rays from every n-th pixel (as voxelize, so as the model was trained)
+  double max_depth_m = 2.0;   ///< automatic segmentation: readings beyond are ignored
+};
+
+struct Keypoint {
+  std::string name;
+  Eigen::Vector3d world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d grid = Eigen::Vector3d::Zero();
+  double valid_probability = 0;  ///< the model's belief that the keypoint lies inside the grid
+};
+
+struct Timings {
+  double segment_ms = 0, grid_ms = 0, network_ms = 0, mesh_ms = 0, total_ms = 0;
+};
+
+struct Perception {
+  int resolution = 0;
+  double voxel_m = 0;
+  Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_camera_grid = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_grid = Eigen::Isometry3d::Identity();
+  cv::Mat mask;                               ///< CV_8UC1, the object's pixels (given or segmented)
+  int visible_px = 0;
+  std::vector<uint8_t> partial;               ///< [R, R, R] the model's input: 0 unknown, 1 free, 2 occupied
+  std::vector<float> probabilities;           ///< [R, R, R] occupancy probabilities, grid frame
+  TriangleMesh mesh_world;                    ///< marching cubes of the probabilities at the threshold
+  std::vector<Eigen::Vector3f> occupied_world;  ///< centres of the voxels above the threshold
+  std::vector<Keypoint> keypoints;
+  Timings timings;
+};
+
+/// Grids through the network at once: probabilities [n, R, R, R], keypoints [n, K, 3] (grid frame, metres),
+/// validity probabilities [n, K].
+struct GridPrediction {
+  std::vector<float> probabilities, keypoints, valid;
+};
+
+class Perceiver {
+ public:
+  /// Loads `model` (keyshape export's archive). Throws InputError naming the file when it is missing, not a
+  /// TorchScript archive, or has no keyshape metadata.
+  explicit Perceiver(const std::filesystem::path& model, const PerceiveConfig& config = {});
+  ~Perceiver();
+  Perceiver(const Perceiver&) = delete;
+  Perceiver& operator=(const Perceiver&) = delete;
+
+  const ModelInfo& info() const;
+  const PerceiveConfig& config() const;
+
+  /// One frame: `depth_m` CV_32FC1 (0 = no reading) in `camera`'s image, `mask` CV_8UC1 (non-zero: the object) or
+  /// empty to segment the object automatically (table plane + clustering: the cluster nearest the optical axis).
+  /// Safe to call from several threads at once. Throws std::runtime_error when the object is not seen well enough.
+  Perception Perceive(const cv::Mat& depth_m, const cv::Mat& mask, const CameraIntrinsics& camera,
+                      const Eigen::Isometry3d& T_world_camera) const;
+
+  /// The network on `count` partial grids (C order, [count, R, R, R]).
+  GridPrediction Predict(const std::vector<uint8_t>& partial, int count) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Frame `frame` of the scan folder `scan` (its depth, and T_world_camera from its poses.txt), with the mask in
+/// `mask_png` or, when empty, segmented. Throws InputError naming the file and frame on bad input or an object not
+/// seen well enough.
+Perception PerceiveScanFrame(const Perceiver& perceiver, const std::filesystem::path& scan, int frame,
+                             const std::filesystem::path& mask_png = {});
+
+/// The object's pixels in a frame without a mask: the table plane and the clusters above it (label's single-view
+/// segmentation), the cluster whose centroid lies nearest the optical axis. Throws std::runtime_error when no object
+/// stands on a table in view.
+cv::Mat SegmentObject(const cv::Mat& depth_m, const CameraIntrinsics& camera, double max_depth_m = 2.0);
+
+/// The planner bundle (DESIGN.md) in `out` (created; files replaced atomically): object.obj (completed mesh, world),
+/// object_points.pcd and .ply (occupied voxel centres, world), keypoints.yaml (name: [x, y, z], world), object.sdf
+/// (SDFormat 1.7, the mesh as visual and collision geometry), occupancy.bt (OctoMap, grid frame: T_world_grid in
+/// result.json), result.json (poses, keypoints with validity, counts, timings, the model's metadata).
+void WriteBundle(const std::filesystem::path& out, const Perception& perception, const ModelInfo& model,
+                 const std::string& source = "");
+
+}  // namespace keyshape::infer

@@ -1,0 +1,199 @@
+// The inference library: a frame of a simulated mug through a small trained model into the planner bundle (which
+// Open3D and an XML parser load), automatic segmentation, calls from two threads, bad models; keyshape eval with
+// every baseline and the safety experiment; the installed CMake package linked by the example planner program.
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Scan.hpp"
+#include "infer/Eval.hpp"
+#include "infer/Perceive.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tests/common/SyntheticDataset.hpp"
+#include "tools/sim/Simulate.hpp"
+#include "train/Train.hpp"
+
+namespace keyshape::infer {
+namespace {
+namespace fs = std::filesystem;
+
+/// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported: made once per test binary.
+const fs::path& SmallModel() {
+  static const fs::path model = [] {
+    const fs::path dir = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .handles = true});
+    train::TrainConfig c;
+    c.dataset = dir / "ds";
+    c.out = dir / "run";
+    c.epochs = 6;
+    c.batch_size = 4;
+    c.width = 4;
+    c.levels = 3;
+    c.learning_rate = 3e-3;
+    train::Train(c);
+    train::ExportModel(dir / "run", dir / "model.pt");
+    return dir / "model.pt";
+  }();
+  return model;
+}
+
+fs::path SimulatedScan(const fs::path& dir) {
+  sim::SimulateConfig simulate;
+  simulate.scenes = 1;
+  simulate.frames = 2;
+  simulate.width = 320;
+  simulate.height = 240;
+  return sim::Simulate(simulate, dir / "scans").scans.front();
+}
+
+bool HavePythonOpen3d() { return std::system("/usr/bin/python3 -c 'import open3d' > /dev/null 2>&1") == 0; }
+
+TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
+  const fs::path dir = test::TempDir();
+  const fs::path scan_path = SimulatedScan(dir);
+  const Perceiver perceiver(SmallModel());
+  EXPECT_EQ(perceiver.info().keypoint_names, (std::vector<std::string>{"bottom_center", "top_center", "handle_center"}));
+  const Perception p = PerceiveScanFrame(perceiver, scan_path, 0, scan_path / "truth" / "masks" / "000000.png");
+  const int R = perceiver.info().resolution;
+  ASSERT_EQ(p.probabilities.size(), static_cast<size_t>(R * R * R));
+  ASSERT_EQ(p.partial.size(), p.probabilities.size());
+  EXPECT_GT(p.visible_px, 200);
+  EXPECT_TRUE(p.T_world_grid.isApprox(p.T_world_camera * p.T_camera_grid));
+  // Everything lies in the frame's grid, in the world frame.
+  const Eigen::Isometry3d T_grid_world = p.T_world_grid.inverse();
+  for (const auto& v : p.mesh_world.vertices) {
+    const Eigen::Vector3d g = T_grid_world * v.cast<double>();
+    EXPECT_TRUE((g.array() > -1e-4).all() && (g.array() < perceiver.info().extent_m + 1e-4).all()) << g.transpose();
+  }
+  ASSERT_FALSE(p.occupied_world.empty());
+  ASSERT_EQ(p.keypoints.size(), 3u);
+  for (const auto& k : p.keypoints) EXPECT_TRUE(k.world.isApprox(p.T_world_grid * k.grid));
+  EXPECT_GT(p.timings.total_ms, 0);
+
+  WriteBundle(dir / "bundle", p, perceiver.info(), "test");
+  for (const char* name : {"object.obj", "object_points.pcd", "object_points.ply", "keypoints.yaml", "object.sdf",
+                           "occupancy.bt", "result.json"}) {
+    EXPECT_TRUE(fs::exists(dir / "bundle" / name)) << name;
+  }
+  const std::string yaml = ReadFileBytes(dir / "bundle" / "keypoints.yaml");
+  EXPECT_NE(yaml.find("handle_center: ["), std::string::npos);
+  const auto result = nlohmann::json::parse(ReadFileBytes(dir / "bundle" / "result.json"));
+  EXPECT_EQ(result["keypoints"].size(), 3u);
+  EXPECT_EQ(result["occupied_voxels"].get<size_t>(), p.occupied_world.size());
+  if (!HavePythonOpen3d()) GTEST_SKIP() << "python3-open3d absent: the bundle's files were not opened by Open3D";
+  test::WriteText(dir / "load.py",
+                  "import sys, xml.etree.ElementTree as ET, open3d as o3d\n"
+                  "d = sys.argv[1]\n"
+                  "m = o3d.io.read_triangle_mesh(d + '/object.obj')\n"
+                  "assert len(m.triangles) == int(sys.argv[2]), (len(m.triangles), sys.argv[2])\n"
+                  "for f in ['object_points.ply', 'object_points.pcd']:\n"
+                  "    assert len(o3d.io.read_point_cloud(d + '/' + f).points) == int(sys.argv[3]), f\n"
+                  "root = ET.parse(d + '/object.sdf').getroot()\n"
+                  "assert root.tag == 'sdf' and root.get('version') == '1.7'\n"
+                  "link = root.find('model/link')\n"
+                  "assert link.find('visual/geometry/mesh/uri').text == 'object.obj'\n"
+                  "assert link.find('collision/geometry/mesh/uri').text == 'object.obj'\n"
+                  "assert float(link.find('inertial/mass').text) > 0\n"
+                  "keys = dict(l.split(':', 1) for l in open(d + '/keypoints.yaml') if not l.startswith('#'))\n"
+                  "assert set(keys) == {'bottom_center', 'top_center', 'handle_center'}, keys\n"
+                  "assert all(len(eval(v)) == 3 for v in keys.values())\n");
+  const std::string command = "/usr/bin/python3 " + (dir / "load.py").string() + " " + (dir / "bundle").string() + " " +
+                              std::to_string(p.mesh_world.triangles.size()) + " " +
+                              std::to_string(p.occupied_world.size());
+  EXPECT_EQ(std::system(command.c_str()), 0);
+}
+
+TEST(Perceive, SegmentsTheObjectItselfAndIsSafeFromTwoThreads) {
+  const fs::path dir = test::TempDir();
+  const fs::path scan_path = SimulatedScan(dir);
+  const Perceiver perceiver(SmallModel());
+  const ScanReader scan(scan_path);
+  const cv::Mat depth = scan.ReadDepth(1);
+  const cv::Mat truth = ReadMaskImage(scan_path / "truth" / "masks" / "000001.png");
+  const Perception p = perceiver.Perceive(depth, cv::Mat(), scan.info().camera, scan.poses()[1]);
+  // The segmented object against the true visible mask (the segmentation drops a few millimetres above the table).
+  const double both = cv::countNonZero(p.mask & truth), either = cv::countNonZero(p.mask | truth);
+  EXPECT_GT(both / either, 0.75);
+  Perception a, b;
+  std::thread first([&] { a = perceiver.Perceive(depth, truth, scan.info().camera, scan.poses()[1]); });
+  std::thread second([&] { b = perceiver.Perceive(depth, truth, scan.info().camera, scan.poses()[1]); });
+  first.join();
+  second.join();
+  const Perception serial = perceiver.Perceive(depth, truth, scan.info().camera, scan.poses()[1]);
+  EXPECT_EQ(a.probabilities, serial.probabilities);
+  EXPECT_EQ(b.probabilities, serial.probabilities);
+}
+
+TEST(Perceive, BadModelsAndFramesGiveClearErrors) {
+  const fs::path dir = test::TempDir();
+  EXPECT_THROW(Perceiver(dir / "missing.pt"), InputError);
+  test::WriteText(dir / "junk.pt", "not an archive");
+  EXPECT_THROW(Perceiver(dir / "junk.pt"), InputError);
+  const Perceiver perceiver(SmallModel());
+  const CameraIntrinsics camera = test::SmallCamera(64, 48);
+  const cv::Mat depth(48, 64, CV_32FC1, cv::Scalar(0.5f)), empty_mask(48, 64, CV_8UC1, cv::Scalar(0));
+  EXPECT_THROW(perceiver.Perceive(depth, empty_mask, camera, Eigen::Isometry3d::Identity()), std::runtime_error);
+  Eigen::Isometry3d nan_pose = Eigen::Isometry3d::Identity();
+  nan_pose(0, 3) = std::nan("");
+  EXPECT_THROW(perceiver.Perceive(depth, empty_mask, camera, nan_pose), std::invalid_argument);
+}
+
+TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .handles = true});
+  EvalConfig c;
+  c.model = SmallModel();
+  c.dataset = dir / "ds";
+  c.split = "val";
+  c.baselines = true;
+  c.safety.half_x_m = 0.09;  // these synthetic mugs are 72-144 mm across
+  c.safety.half_y_m = 0.055;
+  const EvalResult r = Evaluate(c);
+  std::printf("%s", r.Table().c_str());
+  ASSERT_EQ(r.methods.size(), 5u);
+  EXPECT_FALSE(r.template_instance.empty());
+  for (size_t m = 0; m < 4; ++m) {
+    EXPECT_TRUE(std::isfinite(r.methods[m].iou) && std::isfinite(r.methods[m].fscore) &&
+                std::isfinite(r.methods[m].chamfer_mm)) << r.methods[m].method;
+    EXPECT_GT(r.methods[m].safety_cases, 0) << r.methods[m].method;
+  }
+  // visible only and the hull give no keypoints; keypoints only gives no geometry.
+  EXPECT_TRUE(std::isnan(r.methods[1].keypoint_mm[0]));
+  EXPECT_TRUE(std::isnan(r.methods[4].iou));
+  EXPECT_GT(r.methods[4].safety_cases, 0);
+  // The hull holds the observed voxels, so it is at least as complete as visible-only.
+  EXPECT_GE(r.methods[2].iou, r.methods[1].iou - 1e-9);
+  // The completer beats visible-only on this easily learnt shape.
+  EXPECT_GT(r.methods[0].iou, r.methods[1].iou);
+  const auto json = nlohmann::json::parse(r.Json());
+  EXPECT_EQ(json["methods"].size(), 5u);
+}
+
+TEST(Package, TheExamplePlannerBuildsAgainstTheInstalledLibraryAndRuns) {
+  const fs::path dir = test::TempDir();
+  const fs::path source = fs::path(KEYSHAPE_SOURCE_DIR);
+  const std::string prefix = (dir / "prefix").string();
+  const auto run = [](const std::string& command) { return std::system((command + " > /dev/null 2>&1").c_str()); };
+  ASSERT_EQ(run("cmake --install " + std::string(KEYSHAPE_BUILD_DIR) + " --prefix " + prefix), 0);
+  ASSERT_EQ(run("cmake -S " + (source / "examples" / "planner").string() + " -B " + (dir / "example").string() +
+                " -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=" + prefix),
+            0);
+  ASSERT_EQ(run("cmake --build " + (dir / "example").string()), 0);
+  const fs::path scan = SimulatedScan(dir);
+  ASSERT_EQ(run((dir / "example" / "perceive_object").string() + " " + SmallModel().string() + " " + scan.string() +
+                " 0 " + (dir / "bundle").string()),
+            0);
+  EXPECT_TRUE(fs::exists(dir / "bundle" / "object.sdf"));
+}
+
+}  // namespace
+}  // namespace keyshape::infer

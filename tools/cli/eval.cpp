@@ -1,0 +1,57 @@
+// `keyshape eval --model model.pt --dataset DS [--split test] [--baselines] --out metrics.json`: flags -> EvalConfig ->
+// Evaluate; metrics.json and the table on stdout.
+#include <cstdio>
+#include <memory>
+
+#include "datasets/AtomicFile.hpp"
+#include "infer/Eval.hpp"
+#include "tools/cli/Cli.hpp"
+
+namespace keyshape::cli {
+namespace {
+
+struct EvalFlags {
+  infer::EvalConfig config;
+  std::string out;
+};
+
+void RunEval(const EvalFlags& f) {
+  ValidateFlags(f.config);
+  infer::EvalResult result;
+  {
+    Progress progress("eval");
+    result = infer::Evaluate(f.config, std::ref(progress));
+  }
+  WriteFileAtomic(f.out, result.Json());
+  std::printf("%d %s samples of %s%s\n\n%s\nmetrics in %s\n", result.samples, result.split.c_str(),
+              f.config.dataset.c_str(),
+              result.template_instance.empty() ? "" : (" (pose baseline template: " + result.template_instance + ")").c_str(),
+              result.Table().c_str(), f.out.c_str());
+}
+
+}  // namespace
+
+void AddEvalCommand(CLI::App& app) {
+  auto flags = std::make_shared<EvalFlags>();
+  auto& c = flags->config;
+  CLI::App* sub = app.add_subcommand(
+      "eval", "The completer against the baselines on a dataset split: F-score, Chamfer, IoU, keypoints, safety");
+  sub->add_option("--model", c.model, "model.pt (keyshape export)")->required();
+  sub->add_option("--dataset", c.dataset, "Dataset folder")->required();
+  sub->add_option("--split", c.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}))->capture_default_str();
+  sub->add_flag("--baselines", c.baselines,
+                "Also visible-only, convex hull of the observed voxels, 6-DoF pose + template, keypoints only");
+  sub->add_option("--max-samples", c.max_samples, "Only the split's first this many samples (0: all)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--container", c.safety.half_x_m, "Safety: the container's inner half-size along the handle, m")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--container-width", c.safety.half_y_m, "Safety: the container's inner half-size across, m")
+      ->check(kPositive)
+      ->capture_default_str();
+  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--out", flags->out, "metrics.json to write")->required();
+  sub->callback([flags] { RunEval(*flags); });
+}
+
+}  // namespace keyshape::cli
