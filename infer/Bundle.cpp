@@ -78,6 +78,17 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
   points.vertices = p.occupied_world;
   WriteMesh(out / "object_points.ply", points);
   WriteFileAtomic(out / "object_points.pcd", EncodePcd(p.occupied_world));
+  TriangleMesh observed;  // the voxels the frame saw occupied: the input, for comparison
+  const Eigen::Isometry3f T = p.T_world_grid.cast<float>();
+  const int R = p.resolution;
+  for (int i = 0; i < R; ++i)
+    for (int j = 0; j < R; ++j)
+      for (int k = 0; k < R; ++k) {
+        if (p.partial[(static_cast<size_t>(i) * R + j) * R + k] != 2) continue;
+        observed.vertices.push_back(T * ((Eigen::Vector3f(i, j, k) + Eigen::Vector3f::Constant(0.5f)) *
+                                         static_cast<float>(p.voxel_m)));
+      }
+  WriteMesh(out / "observed_points.ply", observed);
   std::ostringstream yaml;
   yaml << "# keyshape infer: semantic keypoints, world frame, metres\n";
   for (const auto& k : p.keypoints) {
@@ -102,7 +113,8 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
       {"source", source},
       {"category", model.category},
       {"files",
-       {{"mesh", "object.obj"}, {"points", {"object_points.pcd", "object_points.ply"}}, {"keypoints", "keypoints.yaml"},
+       {{"mesh", "object.obj"}, {"points", {"object_points.pcd", "object_points.ply"}}, {"observed", "observed_points.ply"},
+        {"keypoints", "keypoints.yaml"},
         {"sdf", "object.sdf"}, {"occupancy", "occupancy.bt (grid frame: T_world_grid)"}}},
       {"T_world_camera", PoseJson(p.T_world_camera)},
       {"T_camera_grid", PoseJson(p.T_camera_grid)},

@@ -184,10 +184,11 @@ Eigen::Isometry3f PlaceAction(const std::vector<Vec3>& k, const SafetyConfig& c)
   return T;
 }
 
-/// Whether a point (container frame) padded by `radius` reaches into the floor or a wall by more than the tolerance.
+/// Whether a point (container frame) reaches into the floor, or padded by `radius` into a wall, by more than the
+/// tolerance. (The floor takes the point itself: the bottom keypoint lies on the object's underside by definition.)
 bool Hits(const Vec3& p, double radius, const SafetyConfig& c) {
   const double r = radius - c.tolerance_m;
-  if (p.z() - r < 0) return true;
+  if (p.z() + c.tolerance_m < 0) return true;
   if (p.z() - r >= c.wall_height_m) return false;  // above the walls
   return std::abs(p.x()) + r > c.half_x_m || std::abs(p.y()) + r > c.half_y_m;
 }

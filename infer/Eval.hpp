@@ -15,7 +15,8 @@ namespace keyshape::infer {
 /// box of inner half-sizes half_x (along which the mug's handle is turned) and half_y, walls up to wall_height_m. The
 /// kPAM action puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top axis along +z and its
 /// handle along +x. A geometry collides when one of its points lies more than tolerance_m inside the floor or a
-/// wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m.
+/// wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m against the walls (the points themselves
+/// against the floor, which the bottom keypoint touches by definition).
 struct SafetyConfig {
   double half_x_m = 0.085;
   double half_y_m = 0.05;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <sstream>
 
 #include <octomap/OcTree.h>
@@ -109,8 +110,13 @@ void WriteOctomap(const std::filesystem::path& path, const std::vector<uint8_t>&
     }
   }
   tree.updateInnerOccupancy();
-  std::ostringstream out;
-  tree.writeBinary(out);
+  std::ostringstream out, chatter;
+  {
+    // OctoMap logs " done." to std::cerr as it writes: keep it off the user's terminal.
+    std::streambuf* const cerr = std::cerr.rdbuf(chatter.rdbuf());
+    tree.writeBinary(out);
+    std::cerr.rdbuf(cerr);
+  }
   WriteFileAtomic(path, out.str());
 }
 

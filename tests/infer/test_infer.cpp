@@ -25,9 +25,14 @@ namespace keyshape::infer {
 namespace {
 namespace fs = std::filesystem;
 
-/// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported: made once per test binary.
+/// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported. CTest runs each test in its own
+/// process: the model is trained once per build of this binary (keyed by its modification time) and published by an
+/// atomic rename, so later tests load it.
 const fs::path& SmallModel() {
   static const fs::path model = [] {
+    const auto built = fs::last_write_time("/proc/self/exe").time_since_epoch().count();
+    const fs::path cached = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(built) + ".pt");
+    if (fs::exists(cached)) return cached;
     const fs::path dir = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(::getpid()));
     fs::remove_all(dir);
     testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .handles = true});
@@ -41,7 +46,9 @@ const fs::path& SmallModel() {
     c.learning_rate = 3e-3;
     train::Train(c);
     train::ExportModel(dir / "run", dir / "model.pt");
-    return dir / "model.pt";
+    fs::rename(dir / "model.pt", cached);
+    fs::remove_all(dir);
+    return cached;
   }();
   return model;
 }
