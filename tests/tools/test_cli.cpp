@@ -47,7 +47,8 @@ std::vector<std::string> MessageLines(const std::string& err) {
 
 TEST(Cli, HelpForEverySubcommand) {
   for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
-                              "label", "voxelize", "dataset", "dataset build", "dataset merge"}) {
+                              "label", "voxelize", "dataset", "dataset build", "dataset merge", "train", "export",
+                              "infer", "eval"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -67,7 +68,9 @@ TEST(Cli, BadUsageExitsTwo) {
         "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0", "voxelize s",
         "voxelize s --dataset d --resolution 2", "voxelize s --dataset d --extent 0", "dataset", "dataset build --scans x",
         "dataset build --scans x --out y --shard 3", "dataset build --scans x --out y --shard 2/2",
-        "dataset build --scans x --out y --shard a/b", "dataset merge --out y"}) {
+        "dataset build --scans x --out y --shard a/b", "dataset merge --out y", "train --dataset d",
+        "train --dataset d --out r --device cuda", "train --dataset d --out r --width 6", "export r",
+        "infer --model m --scan s --frame -1 --out o", "eval --model m --dataset d --out o --split nope"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -213,6 +216,16 @@ std::vector<BadInput> BadInputs() {
        "label/frames.json: missing: run `keyshape label` on the scan first", ""},
       {"dataset build without scans", [](const fs::path& tum, const fs::path&) { fs::create_directories(tum / "none"); },
        "dataset build --scans TUM/nothing --out OUT", "nothing: scans folder not found", ""},
+      {"train on a folder that is no dataset", [](const fs::path&, const fs::path&) {}, "train --dataset TUM --out OUT",
+       "dataset.json: missing: not a dataset folder", ""},
+      {"export of a folder that is no run", [](const fs::path&, const fs::path&) {}, "export TUM --out OUT",
+       "not a training run (no run.json)", ""},
+      {"infer with a missing model", [](const fs::path&, const fs::path&) {},
+       "infer --model TUM/model.pt --scan SCAN --frame 0 --out OUT", "model.pt: missing", ""},
+      {"infer with a file that is no model", [](const fs::path& tum, const fs::path&) { test::WriteText(tum / "junk.pt", "junk"); },
+       "infer --model TUM/junk.pt --scan SCAN --frame 0 --out OUT", "junk.pt: not a TorchScript archive", ""},
+      {"eval with a missing model", [](const fs::path&, const fs::path&) {},
+       "eval --model TUM/none.pt --dataset TUM --out OUT", "none.pt: missing", ""},
       {"label before reconstruct", [](const fs::path&, const fs::path&) {}, "label SCAN",
        "poses_refined.txt: missing: run `keyshape reconstruct` on the scan first", ""},
       {"label: recon/ without its mesh", [](const fs::path& tum, const fs::path& scan) {
