@@ -1,8 +1,12 @@
 #include "voxelize/Partial.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
-#include <iostream>
+#include <cstdio>
+#include <mutex>
 #include <sstream>
 
 #include <octomap/OcTree.h>
@@ -110,12 +114,19 @@ void WriteOctomap(const std::filesystem::path& path, const std::vector<uint8_t>&
     }
   }
   tree.updateInnerOccupancy();
-  std::ostringstream out, chatter;
+  std::ostringstream out;
   {
-    // OctoMap logs " done." to std::cerr as it writes: keep it off the user's terminal.
-    std::streambuf* const cerr = std::cerr.rdbuf(chatter.rdbuf());
+    // OctoMap's writer prints " done." on stderr (C stdio, Debian's build keeps its debug output): keep it off the
+    // user's terminal by pointing file descriptor 2 at /dev/null for the call.
+    static std::mutex lock;
+    const std::lock_guard guard(lock);
+    std::fflush(stderr);
+    const int saved = ::dup(2), null = ::open("/dev/null", O_WRONLY);
+    if (null >= 0) ::dup2(null, 2);
     tree.writeBinary(out);
-    std::cerr.rdbuf(cerr);
+    std::fflush(stderr);
+    if (saved >= 0) ::dup2(saved, 2), ::close(saved);
+    if (null >= 0) ::close(null);
   }
   WriteFileAtomic(path, out.str());
 }
