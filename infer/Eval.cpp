@@ -190,11 +190,14 @@ bool Hits(const Vec3& p, double radius, const SafetyConfig& c) {
   const double r = radius - c.tolerance_m;
   if (p.z() + c.tolerance_m < 0) return true;
   if (p.z() - r >= c.wall_height_m) return false;  // above the walls
-  return std::abs(p.x()) + r > c.half_x_m || std::abs(p.y()) + r > c.half_y_m;
+  return std::hypot(p.x(), p.y()) + r > c.radius_m;
 }
 
-bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& T, double radius, const SafetyConfig& c) {
-  return std::any_of(points.begin(), points.end(), [&](const Vec3& p) { return Hits(T * p, radius, c); });
+bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& T, double radius, const SafetyConfig& c,
+              int min_points) {
+  int hits = 0;
+  for (const auto& p : points) hits += Hits(T * p, radius, c);
+  return hits >= min_points;
 }
 
 struct Accumulator {
@@ -210,7 +213,7 @@ struct Accumulator {
 void EvalConfig::Validate() const {
   KS_THROW_UNLESS(split == "train" || split == "val" || split == "test", "split: train, val or test", split);
   KS_THROW_UNLESS(max_samples >= 0 && threads >= 0, max_samples, threads);
-  KS_THROW_UNLESS(safety.half_x_m > 0 && safety.half_y_m > 0 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
+  KS_THROW_UNLESS(safety.radius_m > 0 && safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
                       safety.keypoint_radius_m >= 0,
                   "bad container");
 }
@@ -327,10 +330,11 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
           if (m == 3 && !pose_template.ok) continue;
           const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
           const bool said = answer.has_geometry
-                                ? Collides(Occupied(answer.grid, R, voxel), action, 0.0, config.safety)
+                                ? Collides(Occupied(answer.grid, R, voxel), action, 0.0, config.safety,
+                                           config.safety.min_points)
                                 : Collides(std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3), action,
-                                           config.safety.keypoint_radius_m, config.safety);
-          const bool real = Collides(truth_points, action, 0.0, config.safety);
+                                           config.safety.keypoint_radius_m, config.safety, 1);
+          const bool real = Collides(truth_points, action, 0.0, config.safety, config.safety.min_points);
           ++a.cases;
           a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
         }

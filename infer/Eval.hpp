@@ -11,19 +11,19 @@
 
 namespace keyshape::infer {
 
-/// The container of the safety experiment, in its own frame (z up, floor at z = 0, centred on the origin): an open
-/// box of inner half-sizes half_x (along which the mug's handle is turned) and half_y, walls up to wall_height_m. The
-/// kPAM action puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top axis along +z and its
-/// handle along +x. A geometry collides when one of its points lies more than tolerance_m inside the floor or a
-/// wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m against the walls (the points themselves
-/// against the floor, which the bottom keypoint touches by definition).
+/// The container of the safety experiment, in its own frame (z up, floor at z = 0): an open cylinder of inner radius
+/// radius_m about the z axis, walls up to wall_height_m (a mug's holder: the handle must fit too, whichever way it
+/// turns). The kPAM action puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top axis along +z
+/// (the handle turned towards +x). A geometry collides when one of its points lies more than tolerance_m inside the
+/// floor or the wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m against the wall (the
+/// points themselves against the floor, which the bottom keypoint touches by definition).
 struct SafetyConfig {
-  double half_x_m = 0.085;
-  double half_y_m = 0.05;
+  double radius_m = 0.08;
   double wall_height_m = 0.06;
   double clearance_m = 0.005;
   double tolerance_m = 0.002;
   double keypoint_radius_m = 0.01;
+  int min_points = 1;  ///< a geometry collides when at least this many of its points do
 };
 
 struct EvalConfig {

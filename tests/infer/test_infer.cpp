@@ -162,8 +162,7 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   c.dataset = dir / "ds";
   c.split = "val";
   c.baselines = true;
-  c.safety.half_x_m = 0.09;  // these synthetic mugs are 72-144 mm across
-  c.safety.half_y_m = 0.055;
+  c.safety.radius_m = 0.09;  // these synthetic mugs reach 60-96 mm from their axis
   const EvalResult r = Evaluate(c);
   std::printf("%s", r.Table().c_str());
   ASSERT_EQ(r.methods.size(), 5u);

@@ -43,11 +43,12 @@ void AddEvalCommand(CLI::App& app) {
                 "Also visible-only, convex hull of the observed voxels, 6-DoF pose + template, keypoints only");
   sub->add_option("--max-samples", c.max_samples, "Only the split's first this many samples (0: all)")
       ->check(CLI::NonNegativeNumber);
-  sub->add_option("--container", c.safety.half_x_m, "Safety: the container's inner half-size along the handle, m")
+  sub->add_option("--container-radius", c.safety.radius_m, "Safety: the cylindrical container's inner radius, m")
       ->check(kPositive)
       ->capture_default_str();
-  sub->add_option("--container-width", c.safety.half_y_m, "Safety: the container's inner half-size across, m")
-      ->check(kPositive)
+  sub->add_option("--collision-points", c.safety.min_points,
+                  "Safety: a geometry collides when at least this many of its voxels reach into the container")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->add_option("--out", flags->out, "metrics.json to write")->required();
