@@ -6,6 +6,8 @@
 #include <random>
 #include <unordered_map>
 
+#include "datasets/MarchingCubes.hpp"
+
 namespace keyshape {
 
 double OccupancyIoU(const uint8_t* a, const uint8_t* b, int64_t n) {
@@ -41,6 +43,11 @@ std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, 
     out.push_back(a + static_cast<float>(u) * (b - a) + static_cast<float>(v) * (c - a));
   }
   return out;
+}
+
+std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float voxel_m) {
+  const std::vector<float> grid(values, values + int64_t(R) * R * R);
+  return SampleSurface(MarchingCubesGrid(grid, {R, R, R}, voxel_m, 0.5f), kGridSurfacePoints, 0);
 }
 
 namespace {

@@ -27,8 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kFscoreThresholdM = 0.005;
-constexpr int kSurfacePoints = 2000;
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 using Vec3 = Eigen::Vector3f;
@@ -42,7 +40,7 @@ struct Answer {
 };
 
 std::vector<Vec3> Surface(const std::vector<float>& grid, int R, float voxel) {
-  return SampleSurface(MarchingCubesGrid(grid, {R, R, R}, voxel, 0.5f), kSurfacePoints, 0);
+  return GridSurfacePoints(grid.data(), R, voxel);
 }
 
 /// Centres of the cells above 0.5.

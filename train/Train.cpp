@@ -15,7 +15,6 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
-#include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "train/internal/Loader.hpp"
@@ -32,8 +31,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-constexpr double kFscoreThresholdM = 0.005;
-constexpr int kSurfacePoints = 2000;
 
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -92,12 +89,6 @@ void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
   for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
 }
 
-/// The surface of a grid of occupancy probabilities at 0.5, as evenly spread points (grid frame).
-std::vector<Eigen::Vector3f> SurfacePoints(const float* probabilities, int R, float voxel) {
-  const std::vector<float> values(probabilities, probabilities + int64_t(R) * R * R);
-  return SampleSurface(MarchingCubesGrid(values, {R, R, R}, voxel), kSurfacePoints, 0);
-}
-
 /// Validation metrics of `module` over `reader`'s samples (in file order, no augmentation).
 void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInfo& info, const TrainConfig& c,
               int threads, EpochMetrics& m) {
@@ -121,8 +112,8 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
     const torch::Tensor seen = (batch.partial == 2).to(torch::kUInt8).contiguous();
     std::vector<SurfaceComparison> compared(B);
     ParallelForEach(B, threads, [&](int n) {
-      const std::vector<Eigen::Vector3f> a = SurfacePoints(probability.data_ptr<float>() + n * count, R, voxel);
-      const std::vector<Eigen::Vector3f> b = SurfacePoints(batch.occupancy.data_ptr<float>() + n * count, R, voxel);
+      const std::vector<Eigen::Vector3f> a = GridSurfacePoints(probability.data_ptr<float>() + n * count, R, voxel);
+      const std::vector<Eigen::Vector3f> b = GridSurfacePoints(batch.occupancy.data_ptr<float>() + n * count, R, voxel);
       compared[n] = CompareSurfaces(a, b, kFscoreThresholdM);
     });
     for (int n = 0; n < B; ++n) {
