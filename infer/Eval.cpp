@@ -43,13 +43,13 @@ std::vector<Vec3> Surface(const std::vector<float>& grid, int R, float voxel) {
   return GridSurfacePoints(grid.data(), R, voxel);
 }
 
-/// Centres of the cells above 0.5.
-std::vector<Vec3> Occupied(const std::vector<float>& grid, int R, float voxel) {
+/// Centres of the cells above `threshold`.
+std::vector<Vec3> Occupied(const std::vector<float>& grid, int R, float voxel, float threshold = 0.5f) {
   std::vector<Vec3> out;
   for (int i = 0; i < R; ++i)
     for (int j = 0; j < R; ++j)
       for (int k = 0; k < R; ++k)
-        if (grid[(int64_t(i) * R + j) * R + k] > 0.5f) out.push_back((Vec3(i, j, k) + Vec3::Constant(0.5f)) * voxel);
+        if (grid[(int64_t(i) * R + j) * R + k] > threshold) out.push_back((Vec3(i, j, k) + Vec3::Constant(0.5f)) * voxel);
   return out;
 }
 
@@ -97,8 +97,10 @@ Eigen::Isometry3f Rigid(const std::vector<Vec3>& from, const std::vector<Vec3>& 
   return Eigen::Isometry3f(T.cast<float>());
 }
 
-/// The 6-DoF pose baseline's template: one training instance's complete shape and keypoints, from the sample whose
-/// bottom-to-top keypoint distance is the median of the train split's (a typical instance).
+/// The 6-DoF pose baseline's template: one training instance's complete shape and keypoints. The instance is the
+/// train split's typical one: the first sample of each file is measured by its height (bottom to top keypoint) and
+/// its reach from that axis (the farthest occupied voxel centre, the handle's end), and the template is the
+/// instance nearest to both medians (relative differences summed).
 struct Template {
   std::string instance;
   TriangleMesh mesh;           // its grid frame
@@ -110,8 +112,10 @@ struct Template {
 Template MakeTemplate(const DatasetInfo& info) {
   Template best;
   const int K = static_cast<int>(info.keypoint_names.size());
+  const int R = info.resolution;
+  const float voxel = static_cast<float>(info.Voxel());
   struct Candidate {
-    double size;
+    double height, reach;
     size_t file;
   };
   std::vector<Candidate> candidates;
@@ -121,17 +125,31 @@ Template MakeTemplate(const DatasetInfo& info) {
     if (block.count == 0 || !block.keypoints_valid[0] || !block.keypoints_valid[1]) continue;
     const Vec3 a(block.keypoints_grid[0], block.keypoints_grid[1], block.keypoints_grid[2]);
     const Vec3 b(block.keypoints_grid[3], block.keypoints_grid[4], block.keypoints_grid[5]);
-    candidates.push_back({(a - b).norm(), f});
+    const Vec3 axis = (b - a).normalized();
+    const std::vector<float> grid(block.occupancy.begin(), block.occupancy.begin() + info.GridCount());
+    double reach = 0;
+    for (const Vec3& p : Occupied(grid, R, voxel)) reach = std::max(reach, double(((p - a) - (p - a).dot(axis) * axis).norm()));
+    candidates.push_back({(b - a).norm(), reach, f});
   }
   if (candidates.empty()) return best;
-  std::nth_element(candidates.begin(), candidates.begin() + candidates.size() / 2, candidates.end(),
-                   [](const Candidate& x, const Candidate& y) { return x.size < y.size; });
-  const DatasetFile& file = files[candidates[candidates.size() / 2].file];
+  const auto median = [&](double Candidate::*field) {
+    std::vector<double> values;
+    for (const auto& c : candidates) values.push_back(c.*field);
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    return values[values.size() / 2];
+  };
+  const double height = median(&Candidate::height), reach = median(&Candidate::reach);
+  const auto distance = [&](const Candidate& c) {
+    return std::abs(c.height / height - 1) + std::abs(c.reach / std::max(reach, 1e-9) - 1);
+  };
+  const Candidate& typical = *std::min_element(candidates.begin(), candidates.end(), [&](const Candidate& x, const Candidate& y) {
+    return distance(x) < distance(y);
+  });
+  const DatasetFile& file = files[typical.file];
   const SampleBlock block = ReadSampleFile(info, file);
-  const int R = info.resolution;
   const std::vector<float> grid(block.occupancy.begin(), block.occupancy.begin() + info.GridCount());
   best.instance = file.instance;
-  best.mesh = MarchingCubesGrid(grid, {R, R, R}, static_cast<float>(info.Voxel()), 0.5f);
+  best.mesh = MarchingCubesGrid(grid, {R, R, R}, voxel, 0.5f);
   best.surface = SampleSurface(best.mesh, 1000, 1);
   for (int q = 0; q < K; ++q) {
     best.keypoints.emplace_back(block.keypoints_grid[3 * q], block.keypoints_grid[3 * q + 1], block.keypoints_grid[3 * q + 2]);
@@ -168,9 +186,10 @@ Eigen::Isometry3f PoseTemplate(const Template& t, const std::vector<Vec3>& keypo
   return T;
 }
 
-/// The kPAM action placing a mug upright in the container (SafetyConfig): its bottom keypoint to (0, 0, clearance),
-/// bottom-to-top along +z, the handle turned towards +x. Keypoints: bottom, top, handle (grid frame).
+}  // namespace
+
 Eigen::Isometry3f PlaceAction(const std::vector<Vec3>& k, const SafetyConfig& c) {
+  KS_THROW_UNLESS(k.size() >= 3, "the kPAM action needs the bottom, top and handle keypoints", k.size());
   const Vec3 z = (k[1] - k[0]).normalized();
   Vec3 x = (k[2] - k[0]) - (k[2] - k[0]).dot(z) * z;
   x = x.norm() > 1e-6f ? x.normalized() : z.unitOrthogonal();
@@ -182,21 +201,17 @@ Eigen::Isometry3f PlaceAction(const std::vector<Vec3>& k, const SafetyConfig& c)
   return T;
 }
 
-/// Whether a point (container frame) reaches into the floor, or padded by `radius` into a wall, by more than the
-/// tolerance. (The floor takes the point itself: the bottom keypoint lies on the object's underside by definition.)
-bool Hits(const Vec3& p, double radius, const SafetyConfig& c) {
+bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& action, double radius, const SafetyConfig& c) {
   const double r = radius - c.tolerance_m;
-  if (p.z() + c.tolerance_m < 0) return true;
-  if (p.z() - r >= c.wall_height_m) return false;  // above the walls
-  return std::hypot(p.x(), p.y()) + r > c.radius_m;
+  int hits = 0;
+  for (const auto& point : points) {
+    const Vec3 p = action * point;
+    hits += p.z() - r < c.wall_height_m && std::hypot(p.x(), p.y()) + r > c.radius_m;
+  }
+  return hits >= c.min_points;
 }
 
-bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& T, double radius, const SafetyConfig& c,
-              int min_points) {
-  int hits = 0;
-  for (const auto& p : points) hits += Hits(T * p, radius, c);
-  return hits >= min_points;
-}
+namespace {
 
 struct Accumulator {
   double fscore = 0, chamfer = 0, iou = 0;
@@ -211,8 +226,10 @@ struct Accumulator {
 void EvalConfig::Validate() const {
   KS_THROW_UNLESS(split == "train" || split == "val" || split == "test", "split: train, val or test", split);
   KS_THROW_UNLESS(max_samples >= 0 && threads >= 0, max_samples, threads);
-  KS_THROW_UNLESS(safety.radius_m > 0 && safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
-                      safety.keypoint_radius_m >= 0,
+  KS_THROW_UNLESS(!container_radii_m.empty(), "no container");
+  for (const double r : container_radii_m) KS_THROW_UNLESS(r > 0, "container radius", r);
+  KS_THROW_UNLESS(safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
+                      safety.keypoint_radius_m >= 0 && safety.threshold > 0 && safety.threshold < 1,
                   "bad container");
 }
 
@@ -327,14 +344,18 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
           const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].keypoints;
           if (m == 3 && !pose_template.ok) continue;
           const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
-          const bool said = answer.has_geometry
-                                ? Collides(Occupied(answer.grid, R, voxel), action, 0.0, config.safety,
-                                           config.safety.min_points)
-                                : Collides(std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3), action,
-                                           config.safety.keypoint_radius_m, config.safety, 1);
-          const bool real = Collides(truth_points, action, 0.0, config.safety, config.safety.min_points);
-          ++a.cases;
-          a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
+          const std::vector<Vec3> points = answer.has_geometry
+                                               ? Occupied(answer.grid, R, voxel, config.safety.threshold)
+                                               : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
+          for (const double radius : config.container_radii_m) {
+            SafetyConfig container = config.safety;
+            container.radius_m = radius;
+            const bool real = Collides(truth_points, action, 0.0, container);
+            if (!answer.has_geometry) container.min_points = 1;  // any keypoint's sphere
+            const bool said = Collides(points, action, answer.has_geometry ? 0.0 : container.keypoint_radius_m, container);
+            ++a.cases;
+            a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
+          }
         }
       });
       for (int b = 0; b < count; ++b) {

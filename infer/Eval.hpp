@@ -7,24 +7,37 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "datasets/Progress.hpp"
 
 namespace keyshape::infer {
 
 /// The container of the safety experiment, in its own frame (z up, floor at z = 0): an open cylinder of inner radius
 /// radius_m about the z axis, walls up to wall_height_m (a mug's holder: the handle must fit too, whichever way it
-/// turns). The kPAM action puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top axis along +z
-/// (the handle turned towards +x). A geometry collides when one of its points lies more than tolerance_m inside the
-/// floor or the wall; keypoints-only checks its keypoints as spheres of keypoint_radius_m against the wall (the
-/// points themselves against the floor, which the bottom keypoint touches by definition).
+/// turns). The kPAM action (PlaceAction) puts the mug's bottom keypoint at (0, 0, clearance_m) with its bottom-to-top
+/// axis along +z (the handle turned towards +x), reached by lowering the mug straight down into the holder. A
+/// geometry collides when at least min_points of its points end up more than tolerance_m into the wall below its rim
+/// (lowered vertically, a point that ends below the rim inside the wall has swept through the rim). The floor is not
+/// checked: the mug is lowered until it rests on it. Keypoints-only checks its keypoints as spheres of
+/// keypoint_radius_m. Geometry is the occupied voxel centres: probabilities above threshold.
 struct SafetyConfig {
   double radius_m = 0.08;
   double wall_height_m = 0.06;
   double clearance_m = 0.005;
   double tolerance_m = 0.002;
   double keypoint_radius_m = 0.01;
-  int min_points = 1;  ///< a geometry collides when at least this many of its points do
+  float threshold = 0.5f;  ///< the completer's probability above which a voxel is checked (infer's --threshold)
+  int min_points = 1;      ///< a geometry collides when at least this many of its points do
 };
+
+/// The kPAM action of SafetyConfig for mug keypoints (bottom, top, handle; any frame): the rigid motion from that
+/// frame to the container's.
+Eigen::Isometry3f PlaceAction(const std::vector<Eigen::Vector3f>& keypoints, const SafetyConfig& config);
+
+/// Whether `points` moved by `action` collide with the container of `config` (each point padded by radius_m).
+bool Collides(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3f& action, double radius_m,
+              const SafetyConfig& config);
 
 struct EvalConfig {
   std::filesystem::path model, dataset;
@@ -32,7 +45,10 @@ struct EvalConfig {
   bool baselines = false;  ///< also visible-only, convex hull and 6-DoF pose + template (and keypoints-only for safety)
   int max_samples = 0;     ///< > 0: the first this many samples of the split
   int threads = 0;
-  SafetyConfig safety;
+  SafetyConfig safety;  ///< its radius_m is replaced by each of container_radii_m in turn
+  /// The safety experiment places every sample in each of these holders (a case per sample and holder): the mugs'
+  /// reach from their axis (body radius plus handle) is 65-100 mm, so no one size tells the methods apart.
+  std::vector<double> container_radii_m = {0.070, 0.075, 0.080, 0.085, 0.090, 0.095};
   void Validate() const;
 };
 

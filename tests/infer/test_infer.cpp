@@ -154,6 +154,47 @@ TEST(Perceive, BadModelsAndFramesGiveClearErrors) {
   EXPECT_THROW(perceiver.Perceive(depth, empty_mask, camera, nan_pose), std::invalid_argument);
 }
 
+TEST(Eval, ThePlacementAndTheHolderCheckMatchAnAnalyticMug) {
+  // A mug in its own frame: body radius 40 mm, 100 mm tall, a handle reaching 75 mm from the axis at mid-height;
+  // some points 20 mm under the bottom (they rest on the floor) and a rim flare reaching 90 mm above the walls.
+  std::vector<Eigen::Vector3f> points, keypoints = {{0, 0, 0}, {0, 0, 0.1f}, {0.06f, 0, 0.05f}};
+  for (int i = 0; i < 64; ++i) {
+    const float a = 2 * float(M_PI) * i / 64;
+    for (int j = 0; j <= 10; ++j) points.emplace_back(0.04f * std::cos(a), 0.04f * std::sin(a), 0.01f * j);
+  }
+  for (int j = 0; j <= 10; ++j) points.emplace_back(0.045f + 0.003f * j, 0, 0.05f);
+  points.emplace_back(0, 0, -0.02f);
+  points.emplace_back(0, 0.09f, 0.1f);
+  // Seen in an arbitrary frame.
+  const Eigen::Isometry3f G = Eigen::Translation3f(0.1f, -0.2f, 0.3f) *
+                              Eigen::AngleAxisf(1.1f, Eigen::Vector3f(0.3f, -0.5f, 0.8f).normalized());
+  for (auto& p : points) p = G * p;
+  for (auto& k : keypoints) k = G * k;
+  SafetyConfig c;  // 5 mm clearance, 2 mm tolerance, walls 60 mm
+  const Eigen::Isometry3f action = PlaceAction(keypoints, c);
+  EXPECT_LT((action * keypoints[0] - Eigen::Vector3f(0, 0, 0.005f)).norm(), 1e-6f);
+  EXPECT_LT((action * keypoints[1] - Eigen::Vector3f(0, 0, 0.105f)).norm(), 1e-6f);
+  EXPECT_NEAR((action * keypoints[2]).y(), 0, 1e-6f);  // the handle turned towards +x
+  EXPECT_GT((action * keypoints[2]).x(), 0);
+  // The handle's end (75 mm) decides, less the 2 mm tolerance; the floor and the flare above the walls do not.
+  for (const auto& [radius, collides] :
+       std::vector<std::pair<double, bool>>{{0.060, true}, {0.0725, true}, {0.0735, false}, {0.080, false}}) {
+    c.radius_m = radius;
+    EXPECT_EQ(Collides(points, action, 0.0, c), collides) << radius;
+  }
+  c.radius_m = 0.066;  // three handle points (69, 72, 75 mm) reach past 68 mm
+  c.min_points = 3;
+  EXPECT_TRUE(Collides(points, action, 0.0, c));
+  c.min_points = 4;
+  EXPECT_FALSE(Collides(points, action, 0.0, c));
+  // Keypoints as 1 cm spheres: the handle keypoint reaches 60 + 10 - 2 mm.
+  c.min_points = 1;
+  c.radius_m = 0.067;
+  EXPECT_TRUE(Collides(keypoints, action, 0.01, c));
+  c.radius_m = 0.069;
+  EXPECT_FALSE(Collides(keypoints, action, 0.01, c));
+}
+
 TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   const fs::path dir = test::TempDir();
   testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .handles = true});
@@ -162,7 +203,7 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   c.dataset = dir / "ds";
   c.split = "val";
   c.baselines = true;
-  c.safety.radius_m = 0.09;  // these synthetic mugs reach 60-96 mm from their axis
+  c.container_radii_m = {0.07, 0.08, 0.09};  // these synthetic mugs reach 60-96 mm from their axis
   const EvalResult r = Evaluate(c);
   std::printf("%s", r.Table().c_str());
   ASSERT_EQ(r.methods.size(), 5u);

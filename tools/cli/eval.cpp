@@ -43,12 +43,18 @@ void AddEvalCommand(CLI::App& app) {
                 "Also visible-only, convex hull of the observed voxels, 6-DoF pose + template, keypoints only");
   sub->add_option("--max-samples", c.max_samples, "Only the split's first this many samples (0: all)")
       ->check(CLI::NonNegativeNumber);
-  sub->add_option("--container-radius", c.safety.radius_m, "Safety: the cylindrical container's inner radius, m")
+  sub->add_option("--container-radius", c.container_radii_m,
+                  "Safety: the cylindrical holders' inner radii, m (each sample is placed in each)")
       ->check(kPositive)
+      ->delimiter(',')
       ->capture_default_str();
   sub->add_option("--collision-points", c.safety.min_points,
                   "Safety: a geometry collides when at least this many of its voxels reach into the container")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--collision-threshold", c.safety.threshold,
+                  "Safety: the completer's occupancy probability above which a voxel is checked")
+      ->check(CLI::Range(0.0, 1.0).description("in (0, 1)"))
       ->capture_default_str();
   sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->add_option("--out", flags->out, "metrics.json to write")->required();
