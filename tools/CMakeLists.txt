@@ -24,8 +24,17 @@ keyshape_target_defaults(keyshape_pipeline)
 target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::label keyshape::voxelize
   PRIVATE nlohmann_json::nlohmann_json)
 
+# keyshape_report: pictures (figures, contact sheets, training curves) and the end-to-end demo.
+add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp)
+add_library(keyshape::report ALIAS keyshape_report)
+keyshape_target_defaults(keyshape_report)
+target_link_libraries(keyshape_report PUBLIC keyshape::datasets keyshape::train
+  PRIVATE keyshape::sim keyshape::pipeline keyshape::infer nlohmann_json::nlohmann_json)
+
 add_executable(keyshape
   main.cpp
+  cli/demo.cpp
+  cli/inspect.cpp
   cli/Progress.cpp
   cli/dataset.cpp
   cli/label.cpp
@@ -39,7 +48,7 @@ add_executable(keyshape
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer keyshape::report CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.

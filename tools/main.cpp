@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
   keyshape::cli::AddTrainCommands(app);
   keyshape::cli::AddInferCommand(app);
   keyshape::cli::AddEvalCommand(app);
+  keyshape::cli::AddInspectCommand(app);
+  keyshape::cli::AddDemoCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <unistd.h>
@@ -17,6 +18,7 @@
 #include "datasets/Error.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
+#include "datasets/Text.hpp"
 #include "train/internal/Loader.hpp"
 #include "train/internal/Network.hpp"
 
@@ -255,6 +257,22 @@ std::string EpochMetrics::CsvRow() const {
                 train_loss, train_occupancy_loss, 1e3 * train_keypoint_m, val_loss, val_iou, val_visible_iou,
                 val_fscore, val_chamfer_mm, val_keypoint_mm, seconds);
   return line;
+}
+
+EpochMetrics EpochMetrics::ParseCsvRow(const std::string& row) {
+  std::vector<double> v;
+  std::stringstream fields(row);
+  for (std::string field; std::getline(fields, field, ',');) {
+    const auto value = ParseDouble(field);
+    if (!value && field != "nan") throw std::invalid_argument("not a number: " + field);
+    v.push_back(value ? *value : std::numeric_limits<double>::quiet_NaN());
+  }
+  if (v.size() != 12) throw std::invalid_argument("a metrics row has 12 fields, this one " + std::to_string(v.size()));
+  EpochMetrics m;
+  m.epoch = static_cast<int>(v[0]), m.learning_rate = v[1], m.train_loss = v[2], m.train_occupancy_loss = v[3];
+  m.train_keypoint_m = v[4] / 1e3, m.val_loss = v[5], m.val_iou = v[6], m.val_visible_iou = v[7], m.val_fscore = v[8];
+  m.val_chamfer_mm = v[9], m.val_keypoint_mm = v[10], m.seconds = v[11];
+  return m;
 }
 
 TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,

@@ -59,6 +59,8 @@ struct EpochMetrics {
 
   static std::string CsvHeader();
   std::string CsvRow() const;
+  /// The inverse of CsvRow. Throws std::invalid_argument on a row of other fields.
+  static EpochMetrics ParseCsvRow(const std::string& row);
 };
 
 struct TrainResult {

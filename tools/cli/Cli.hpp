@@ -52,6 +52,8 @@ class Progress {
 };
 
 void AddScanCommands(CLI::App& app);
+void AddDemoCommand(CLI::App& app);
+void AddInspectCommand(CLI::App& app);
 void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);

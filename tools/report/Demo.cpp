@@ -1,0 +1,288 @@
+#include "tools/report/Demo.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
+#include "datasets/Error.hpp"
+#include "datasets/Image.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/Scan.hpp"
+#include "datasets/ShapeMetrics.hpp"
+#include "infer/Eval.hpp"
+#include "infer/Perceive.hpp"
+#include "tools/pipeline/Build.hpp"
+#include "tools/report/Figures.hpp"
+#include "tools/sim/Simulate.hpp"
+#include "train/Train.hpp"
+
+namespace keyshape::report {
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// One never-seen instance through `infer`, compared with the simulator's truth.
+struct NovelInstance {
+  std::string scan, split;
+  int frame = 0;
+  double fscore = 0, chamfer_mm = 0;
+  std::vector<double> keypoint_mm;
+  cv::Mat row_tiles[4];
+};
+
+std::string Escape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (c == '<') out += "&lt;";
+    else if (c == '>') out += "&gt;";
+    else if (c == '&') out += "&amp;";
+    else out += c;
+  }
+  return out;
+}
+
+std::string Fixed(double x, int digits) {
+  if (!std::isfinite(x)) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", digits, x);
+  return text;
+}
+
+std::vector<Eigen::Vector3d> TruthKeypoints(const fs::path& scan) {
+  const fs::path path = scan / "truth" / "keypoints.json";
+  const auto json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
+  if (!json.is_object() || !json.contains("keypoints")) throw InputError(path, std::nullopt, "not a keypoints file");
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& k : json["keypoints"]) out.emplace_back(k["world"][0], k["world"][1], k["world"][2]);
+  return out;
+}
+
+/// The frame of `scan` that sees most of the object (its label's visible pixels).
+int ChooseFrame(const fs::path& scan, int frames) {
+  const fs::path path = scan / "label" / "frames.json";
+  const auto json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
+  int best = 0;
+  double best_px = -1;
+  if (json.is_object() && json.contains("frames")) {
+    for (const auto& f : json["frames"]) {
+      const double px = f.value("px_count_visib", 0.0);
+      const int index = f.value("index", -1);
+      if (index >= 0 && index < frames && px > best_px) best = index, best_px = px;
+    }
+  }
+  return best;
+}
+
+NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_path, const std::string& split,
+                       const fs::path& bundle, int tile_px) {
+  NovelInstance n;
+  n.scan = scan_path.filename().string(), n.split = split;
+  const ScanReader scan(scan_path);
+  n.frame = ChooseFrame(scan_path, scan.size());
+  char mask_name[32];
+  std::snprintf(mask_name, sizeof mask_name, "%06d.png", n.frame);
+  const fs::path mask_path = scan_path / "label" / "masks" / mask_name;
+  const RgbdFrame frame = scan.ReadFrame(n.frame);
+  const cv::Mat mask = ReadMaskImage(mask_path, n.frame);
+  // The true pose puts the result in the truth's frame (the reported one is 5 mm / 1 degree off): the completer
+  // itself works in the camera's frame, so this changes only where the output is drawn.
+  const auto truth_poses = ReadTumTrajectory(scan_path / "truth" / "poses.txt");
+  if (n.frame >= static_cast<int>(truth_poses.size())) throw InputError(scan_path / "truth" / "poses.txt", n.frame, "no pose");
+  const Eigen::Isometry3d T_world_camera = truth_poses[n.frame].T_world_camera;
+  const infer::Perception p = perceiver.Perceive(frame.depth_m, mask, scan.info().camera, T_world_camera);
+  infer::WriteBundle(bundle, p, perceiver.info(), scan_path.string() + " frame " + std::to_string(n.frame));
+
+  const TriangleMesh truth = ReadMesh(scan_path / "truth" / "object.ply");
+  const std::vector<Eigen::Vector3d> true_keypoints = TruthKeypoints(scan_path);
+  const SurfaceComparison compared =
+      CompareSurfaces(SampleSurface(p.mesh_world, kGridSurfacePoints, 1), SampleSurface(truth, kGridSurfacePoints, 2), kFscoreThresholdM);
+  n.fscore = compared.fscore, n.chamfer_mm = 1e3 * compared.chamfer_m;
+  std::vector<Eigen::Vector3d> predicted;
+  for (size_t k = 0; k < p.keypoints.size(); ++k) {
+    predicted.push_back(p.keypoints[k].world);
+    n.keypoint_mm.push_back(k < true_keypoints.size() ? 1e3 * (p.keypoints[k].world - true_keypoints[k]).norm() : NAN);
+  }
+
+  // The observed points: the depth pixels of the mask, in the world frame.
+  std::vector<Eigen::Vector3f> observed;
+  const CameraIntrinsics& camera = scan.info().camera;
+  for (int y = 0; y < mask.rows; y += 2)
+    for (int x = 0; x < mask.cols; x += 2) {
+      const float d = frame.depth_m.at<float>(y, x);
+      if (!mask.at<uint8_t>(y, x) || !(d > 0)) continue;
+      const Eigen::Vector3d c((x - camera.cx_px) / camera.fx_px * d, (y - camera.cy_px) / camera.fy_px * d, d);
+      observed.push_back((T_world_camera * c).cast<float>());
+    }
+  std::vector<Eigen::Vector3d> keypoints_camera;
+  for (const auto& k : predicted) keypoints_camera.push_back(T_world_camera.inverse() * k);
+  const Eigen::AlignedBox3f box = truth.Bounds();
+  const Eigen::Vector3d centre = box.center().cast<double>();
+  const double radius = 0.55 * box.diagonal().norm();
+  const Eigen::Vector3d eye = T_world_camera.translation();
+  Eigen::Vector3d side = eye - centre;  // a quarter turn about the vertical: what the camera could not see
+  side = Eigen::Vector3d(-side.y(), side.x(), 0.4 * side.head<2>().norm());
+  const cv::Scalar grey(190, 190, 190), blue(220, 120, 30), green(120, 190, 120);
+  n.row_tiles[0] = FrameTile(frame.color_bgr, mask, camera, keypoints_camera, tile_px);
+  n.row_tiles[1] = RenderScene({{{&p.mesh_world, grey}}, {{observed, blue}}, predicted}, eye, centre, radius, tile_px);
+  n.row_tiles[2] = RenderScene({{{&p.mesh_world, grey}}, {{observed, blue}}, predicted}, centre + side, centre, radius, tile_px);
+  n.row_tiles[3] = RenderScene({{{&truth, green}}, {}, true_keypoints}, centre + side, centre, radius, tile_px);
+  return n;
+}
+
+void WritePng(const fs::path& path, const cv::Mat& image) {
+  std::vector<uchar> bytes;
+  cv::imencode(".png", image, bytes);
+  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
+}
+
+std::string MetricsHtml(const infer::EvalResult& eval) {
+  std::ostringstream s;
+  s << "<table><tr><th>method</th><th>F@5mm</th><th>Chamfer mm</th><th>IoU</th>";
+  for (const auto& k : eval.keypoint_names) s << "<th>" << Escape(k) << " mm</th>";
+  s << "<th>false negatives</th><th>false positives</th></tr>\n";
+  for (const auto& m : eval.methods) {
+    s << "<tr><td>" << Escape(m.method) << "</td><td>" << Fixed(m.fscore, 3) << "</td><td>" << Fixed(m.chamfer_mm, 2)
+      << "</td><td>" << Fixed(m.iou, 3) << "</td>";
+    for (const double k : m.keypoint_mm) s << "<td>" << Fixed(k, 1) << "</td>";
+    s << "<td>" << Fixed(100 * m.FalseNegativeRate(), 0) << " % (" << m.false_negatives << "/" << m.true_collisions
+      << ")</td><td>" << Fixed(100 * m.FalsePositiveRate(), 0) << " % (" << m.false_positives << "/"
+      << m.safety_cases - m.true_collisions << ")</td></tr>\n";
+  }
+  s << "</table>\n";
+  return s.str();
+}
+
+}  // namespace
+
+void DemoConfig::Validate() const {
+  KS_THROW_UNLESS(!out.empty(), "an output folder");
+  KS_THROW_UNLESS(scenes >= 4 && scenes <= 10000, "scenes: 4 to 10000", scenes);
+  KS_THROW_UNLESS(frames >= 8 && frames <= 1000, "frames: 8 to 1000", frames);
+  KS_THROW_UNLESS(epochs >= 1 && epochs <= 1000, "epochs: 1 to 1000", epochs);
+  KS_THROW_UNLESS(threads >= 0, threads);
+}
+
+DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallback(const std::string&)>& stage) {
+  config.Validate();
+  const fs::path out = config.out;
+  fs::create_directories(out);
+  DemoResult result;
+  const auto step = [&](const std::string& name, const std::string& command, const auto& body) {
+    const Clock::time_point start = Clock::now();
+    ProgressCallback progress = stage ? stage(name) : ProgressCallback{};
+    body(progress);
+    result.steps.push_back({name, command, std::chrono::duration<double>(Clock::now() - start).count()});
+  };
+  const std::string o = out.string();
+
+  sim::SimulateConfig simulate;
+  simulate.category = "mug";
+  simulate.scenes = config.scenes, simulate.frames = config.frames, simulate.seed = config.seed;
+  simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
+  simulate.threads = config.threads;
+  step("simulate",
+       "keyshape simulate --category mug --scenes " + std::to_string(config.scenes) + " --frames " +
+           std::to_string(config.frames) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " + std::to_string(config.seed) +
+           " --out " + o + "/scans",
+       [&](const ProgressCallback& progress) { sim::Simulate(simulate, out / "scans", false, progress); });
+
+  pipeline::BuildConfig build;
+  build.jobs = config.threads;
+  pipeline::BuildResult built;
+  step("dataset build", "keyshape dataset build --scans " + o + "/scans --out " + o + "/dataset",
+       [&](const ProgressCallback& progress) { built = pipeline::BuildDataset(out / "scans", out / "dataset", build, progress); });
+  const DatasetInfo info = ReadDatasetInfo(out / "dataset");
+  if (info.SplitSamples("train") == 0 || info.SplitSamples("test") == 0) {
+    throw InputError(out / "dataset" / "dataset.json", std::nullopt,
+                     "the demo needs training and test instances: built " + std::to_string(built.built + built.up_to_date) +
+                         " scans, " + std::to_string(built.failed) + " failed");
+  }
+
+  train::TrainConfig training;
+  training.dataset = out / "dataset", training.out = out / "run";
+  training.epochs = config.epochs, training.seed = config.seed, training.threads = config.threads;
+  training.resume = fs::exists(out / "run" / "run.json");
+  train::TrainResult trained;
+  step("train", "keyshape train --dataset " + o + "/dataset --out " + o + "/run --epochs " + std::to_string(config.epochs),
+       [&](const ProgressCallback& progress) { trained = train::Train(training, progress); });
+  step("export", "keyshape export " + o + "/run --out " + o + "/model.pt",
+       [&](const ProgressCallback&) { train::ExportModel(out / "run", out / "model.pt"); });
+
+  infer::EvalConfig eval;
+  eval.model = out / "model.pt", eval.dataset = out / "dataset", eval.split = "test", eval.baselines = true;
+  eval.threads = config.threads;
+  infer::EvalResult evaluated;
+  step("eval", "keyshape eval --model " + o + "/model.pt --dataset " + o + "/dataset --split test --baselines --out " + o +
+                   "/metrics.json",
+       [&](const ProgressCallback& progress) {
+         evaluated = infer::Evaluate(eval, progress);
+         WriteFileAtomic(out / "metrics.json", evaluated.Json());
+       });
+
+  const int tile = 256;
+  std::vector<NovelInstance> novel;
+  step("infer", "keyshape infer --model " + o + "/model.pt --scan SCAN --frame I --mask SCAN/label/masks/I.png --out " + o +
+                    "/infer/SCAN  (each never-seen instance)",
+       [&](const ProgressCallback& progress) {
+         const infer::Perceiver perceiver(out / "model.pt", {.threads = config.threads});
+         std::vector<std::pair<std::string, std::string>> scans;  // (scan, split)
+         for (const DatasetFile& f : info.files)
+           if (f.split != "train") scans.emplace_back(f.scan, f.split);
+         for (size_t i = 0; i < scans.size(); ++i) {
+           novel.push_back(RunNovel(perceiver, out / "scans" / scans[i].first, scans[i].second,
+                                    out / "infer" / scans[i].first, tile));
+           if (progress) progress(static_cast<int>(i + 1), static_cast<int>(scans.size()));
+         }
+       });
+
+  // The report.
+  Sheet sheet;
+  sheet.title = "keyshape demo: never-seen mugs completed from one frame";
+  sheet.columns = {"frame, label mask, keypoints", "completed (grey), observed (blue)", "the same, a quarter turn",
+                   "simulator truth"};
+  sheet.legend = info.keypoint_names;
+  for (const auto& n : novel) {
+    std::string caption = n.scan + "\n" + n.split + ", frame " + std::to_string(n.frame) + "\nF@5mm " + Fixed(n.fscore, 2) +
+                          "\nChamfer " + Fixed(n.chamfer_mm, 1) + " mm";
+    for (size_t k = 0; k < n.keypoint_mm.size(); ++k) caption += "\nkeypoint " + std::to_string(k) + ": " + Fixed(n.keypoint_mm[k], 0) + " mm";
+    sheet.rows.push_back({caption, {n.row_tiles[0], n.row_tiles[1], n.row_tiles[2], n.row_tiles[3]}});
+  }
+  WritePng(out / "summary.png", sheet.Compose());
+  WritePng(out / "training.png", PlotTrainingCurves(trained.epochs));
+
+  std::ostringstream html;
+  html << "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>keyshape demo</title>\n<style>body{font-family:"
+          "sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:"
+          "1px solid #ccc;padding:4px 8px;text-align:right}td:first-child,th:first-child{text-align:left}code{background:"
+          "#f4f4f4;padding:1px 4px}img{max-width:100%}</style></head><body>\n<h1>keyshape demo</h1>\n<p>"
+       << config.scenes << " simulated mug instances, " << config.frames << " frames each; dataset "
+       << info.SplitSamples("train") << " train / " << info.SplitSamples("val") << " val / " << info.SplitSamples("test")
+       << " test samples (splits by instance); " << config.epochs << " epochs.</p>\n<h2>Steps</h2>\n<table><tr><th>step</th>"
+          "<th>seconds</th><th>equivalent command</th></tr>\n";
+  for (const auto& s : result.steps) {
+    html << "<tr><td>" << s.name << "</td><td>" << Fixed(s.seconds, 0) << "</td><td style=\"text-align:left\"><code>"
+         << Escape(s.command) << "</code></td></tr>\n";
+  }
+  html << "</table>\n<h2>Test split against the baselines</h2>\n<p>" << evaluated.samples
+       << " frames of never-seen instances (<code>metrics.json</code>). False negatives and positives: the safety "
+          "experiment (placing each mug upright in cylindrical holders of 70-95 mm radius; see README).</p>\n"
+       << MetricsHtml(evaluated) << "<h2>Never-seen instances</h2>\n<p>One frame each, with the label stage's mask; "
+       << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
+       << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Training</h2>\n<img src=\"training.png\" alt=\"training "
+          "curves\">\n</body></html>\n";
+  WriteFileAtomic(out / "index.html", html.str());
+  result.report = out / "index.html";
+  return result;
+}
+
+}  // namespace keyshape::report
