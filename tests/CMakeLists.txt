@@ -89,3 +89,10 @@ keyshape_add_test(test_infer
 target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_infer keyshape)
+
+keyshape_add_test(test_report
+  tools/test_report.cpp
+  common/Fixtures.cpp
+  common/SyntheticDataset.cpp
+  LIBS keyshape::report keyshape::sim keyshape::voxelize nlohmann_json::nlohmann_json)
+add_dependencies(test_report keyshape)

@@ -16,6 +16,8 @@ void AddDemoCommand(CLI::App& app) {
       ->check(CLI::Range(4, 10000))
       ->capture_default_str();
   sub->add_option("--frames", c->frames, "Frames per scan")->check(CLI::Range(8, 1000))->capture_default_str();
+  sub->add_option("--width", c->width, "Simulated image width")->check(CLI::Range(64, 4096))->capture_default_str();
+  sub->add_option("--height", c->height, "Simulated image height")->check(CLI::Range(48, 4096))->capture_default_str();
   sub->add_option("--epochs", c->epochs, "Training epochs")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--seed", c->seed, "Simulation and training seed")->capture_default_str();
   sub->add_option("--threads", c->threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);

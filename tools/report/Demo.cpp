@@ -168,6 +168,7 @@ void DemoConfig::Validate() const {
   KS_THROW_UNLESS(!out.empty(), "an output folder");
   KS_THROW_UNLESS(scenes >= 4 && scenes <= 10000, "scenes: 4 to 10000", scenes);
   KS_THROW_UNLESS(frames >= 8 && frames <= 1000, "frames: 8 to 1000", frames);
+  KS_THROW_UNLESS(width >= 64 && height >= 48, "image of at least 64 x 48", width, height);
   KS_THROW_UNLESS(epochs >= 1 && epochs <= 1000, "epochs: 1 to 1000", epochs);
   KS_THROW_UNLESS(threads >= 0, threads);
 }
@@ -188,11 +189,13 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
   sim::SimulateConfig simulate;
   simulate.category = "mug";
   simulate.scenes = config.scenes, simulate.frames = config.frames, simulate.seed = config.seed;
+  simulate.width = config.width, simulate.height = config.height;
   simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
   simulate.threads = config.threads;
   step("simulate",
        "keyshape simulate --category mug --scenes " + std::to_string(config.scenes) + " --frames " +
-           std::to_string(config.frames) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " + std::to_string(config.seed) +
+           std::to_string(config.frames) + " --width " + std::to_string(config.width) + " --height " +
+           std::to_string(config.height) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " + std::to_string(config.seed) +
            " --out " + o + "/scans",
        [&](const ProgressCallback& progress) { sim::Simulate(simulate, out / "scans", false, progress); });
 
@@ -267,7 +270,13 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
           "#f4f4f4;padding:1px 4px}img{max-width:100%}</style></head><body>\n<h1>keyshape demo</h1>\n<p>"
        << config.scenes << " simulated mug instances, " << config.frames << " frames each; dataset "
        << info.SplitSamples("train") << " train / " << info.SplitSamples("val") << " val / " << info.SplitSamples("test")
-       << " test samples (splits by instance); " << config.epochs << " epochs.</p>\n<h2>Steps</h2>\n<table><tr><th>step</th>"
+       << " test samples (splits by instance); " << config.epochs << " epochs.</p>\n";
+  if (!info.failed.empty()) {
+    html << "<p>" << info.failed.size() << " scans failed and were left out of the dataset:</p>\n<ul>\n";
+    for (const auto& [scan, why] : info.failed) html << "<li>" << Escape(scan) << ": " << Escape(why) << "</li>\n";
+    html << "</ul>\n";
+  }
+  html << "<h2>Steps</h2>\n<table><tr><th>step</th>"
           "<th>seconds</th><th>equivalent command</th></tr>\n";
   for (const auto& s : result.steps) {
     html << "<tr><td>" << s.name << "</td><td>" << Fixed(s.seconds, 0) << "</td><td style=\"text-align:left\"><code>"

@@ -23,6 +23,7 @@ struct DemoConfig {
   std::filesystem::path out = "keyshape-demo";
   int scenes = 20;   ///< mug instances; by the instance hash, 20 gives 16 train, 1 val and 3 test
   int frames = 40;   ///< per scan
+  int width = 640, height = 480;  ///< the simulated camera's image
   int epochs = 12;
   uint64_t seed = 0;
   int threads = 0;   ///< 0: one per core

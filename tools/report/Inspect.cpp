@@ -155,9 +155,6 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
     const DatasetFile& file = info.files[f];
     SplitStats& split = splits[file.split];
     split.instances.insert(file.instance), ++split.files, split.samples += file.samples;
-    if (file.split != "train" && file.split != "val" && file.split != "test") {
-      result.problems.push_back((path / file.path).string() + ": split \"" + file.split + "\" is not train, val or test");
-    }
     SampleBlock block;
     if (Try(result.problems, [&] { block = ReadSampleFile(info, file); })) {
       for (int s = 0; s < block.count; ++s) {
@@ -185,11 +182,10 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
     }
     if (progress) progress(static_cast<int>(f + 1), static_cast<int>(info.files.size()));
   }
-  int listed = 0;
-  for (const auto& f : info.files) listed += f.samples;
-  if (listed != info.samples) {
-    result.problems.push_back((path / "dataset.json").string() + ": \"samples\" says " + std::to_string(info.samples) +
-                              ", its files hold " + std::to_string(listed));
+  const auto index = nlohmann::json::parse(ReadFileBytes(path / "dataset.json"), nullptr, false);
+  if (index.is_object() && index.value("samples", -1) != info.samples) {
+    result.problems.push_back((path / "dataset.json").string() + ": \"samples\" says " +
+                              std::to_string(index.value("samples", -1)) + ", its files hold " + std::to_string(info.samples));
   }
   if (config.check && fs::is_directory(path / "samples")) {
     std::set<std::string> known;

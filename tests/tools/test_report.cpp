@@ -1,0 +1,178 @@
+// keyshape inspect (--check catches each kind of damage; --render writes sheets a person can read) and keyshape demo
+// end to end on a small simulated category, resumed.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <set>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
+#include "tests/common/Fixtures.hpp"
+#include "tests/common/SyntheticDataset.hpp"
+#include "tools/report/Demo.hpp"
+#include "tools/report/Inspect.hpp"
+#include "tools/sim/Simulate.hpp"
+#include "train/Train.hpp"
+
+namespace keyshape::report {
+namespace {
+namespace fs = std::filesystem;
+
+bool Mentions(const std::vector<std::string>& problems, const std::string& a, const std::string& b) {
+  for (const auto& p : problems)
+    if (p.find(a) != std::string::npos && p.find(b) != std::string::npos) return true;
+  return false;
+}
+
+std::string Joined(const std::vector<std::string>& lines) {
+  std::string out;
+  for (const auto& l : lines) out += l + "\n";
+  return out;
+}
+
+/// A PNG that decodes to a picture with more than `colours` distinct colours (not blank, not one flat fill).
+void ExpectPicture(const fs::path& png, int colours = 20) {
+  const cv::Mat image = cv::imread(png.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty()) << png;
+  std::set<int> seen;
+  for (int y = 0; y < image.rows; y += 3)
+    for (int x = 0; x < image.cols; x += 3) {
+      const cv::Vec3b c = image.at<cv::Vec3b>(y, x);
+      seen.insert(c[0] << 16 | c[1] << 8 | c[2]);
+    }
+  EXPECT_GT(static_cast<int>(seen.size()), colours) << png;
+}
+
+TEST(Inspect, CheckNamesEachKindOfDamage) {
+  const fs::path dir = test::TempDir();
+  const auto fresh = [&](const std::string& name) {
+    const fs::path ds = dir / name;
+    testing::WriteSyntheticDataset(ds, {.files = 6, .samples_per_file = 4});
+    return ds;
+  };
+  const fs::path good = fresh("good");
+  const InspectResult sound = Inspect(good, {.check = true});
+  EXPECT_TRUE(sound.problems.empty()) << Joined(sound.problems);
+  EXPECT_NE(sound.summary.find("6 scans, 24 samples"), std::string::npos) << sound.summary;
+  EXPECT_NE(sound.summary.find("occupancy fill"), std::string::npos) << sound.summary;
+
+  const DatasetInfo info = ReadDatasetInfo(good);
+  const std::string victim = info.files[1].path, other = info.files[3].path;
+  struct Damage {
+    std::string name;
+    std::function<void(const fs::path&)> apply;
+    std::string file, what;
+  };
+  const std::vector<Damage> damages = {
+      {"flipped byte", [&](const fs::path& ds) {
+         std::string bytes = ReadFileBytes(ds / victim);
+         bytes[bytes.size() / 2] ^= 0x20;
+         WriteFileAtomic(ds / victim, bytes); }, victim, "checksum"},
+      {"truncated file", [&](const fs::path& ds) {
+         const std::string bytes = ReadFileBytes(ds / victim);
+         WriteFileAtomic(ds / victim, bytes.substr(0, bytes.size() / 3)); }, victim, ""},
+      {"missing sample file", [&](const fs::path& ds) { fs::remove(ds / other); }, other, "missing"},
+      {"unlisted sample file", [&](const fs::path& ds) { fs::copy_file(ds / other, ds / "samples" / "stray.npz"); },
+       "stray.npz", "not listed"},
+      {"wrong sample count", [&](const fs::path& ds) {
+         auto json = nlohmann::json::parse(ReadFileBytes(ds / "dataset.json"));
+         json["samples"] = 999;
+         WriteFileAtomic(ds / "dataset.json", json.dump(1)); }, "dataset.json", "999"},
+  };
+  for (const auto& d : damages) {
+    SCOPED_TRACE(d.name);
+    const fs::path ds = fresh(test::TempDir().filename().string());
+    d.apply(ds);
+    const InspectResult r = Inspect(ds, {.check = true});
+    ASSERT_FALSE(r.problems.empty());
+    EXPECT_TRUE(Mentions(r.problems, fs::path(d.file).filename().string(), d.what)) << Joined(r.problems);
+    // The damage is named, the rest still summarised.
+    EXPECT_NE(r.summary.find("samples"), std::string::npos);
+  }
+  // The command: exit 1, each damaged file named on stderr.
+  const fs::path ds = fresh("cli");
+  fs::remove(ds / other);
+  const std::string command = std::string(KEYSHAPE_BINARY) + " inspect " + ds.string() + " --check > " +
+                              (dir / "out.txt").string() + " 2> " + (dir / "err.txt").string();
+  const int status = std::system(command.c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::string err = ReadFileBytes(dir / "err.txt");
+  EXPECT_NE(err.find(fs::path(other).filename().string()), std::string::npos) << err;
+  EXPECT_NE(err.find("keyshape: error: "), std::string::npos) << err;
+}
+
+TEST(Inspect, ScanCheckNamesTheDamagedFrame) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig c;
+  c.frames = 4, c.width = 160, c.height = 120;
+  const fs::path scan = sim::Simulate(c, dir / "scans").scans.at(0);
+  EXPECT_TRUE(Inspect(scan, {.check = true}).problems.empty());
+  const fs::path depth = scan / "depth" / "000002.png";
+  const std::string png = ReadFileBytes(depth);
+  WriteFileAtomic(depth, png.substr(0, png.size() / 2));
+  const InspectResult r = Inspect(scan, {.check = true});
+  EXPECT_TRUE(Mentions(r.problems, "000002.png", "(frame 2)")) << Joined(r.problems);
+  EXPECT_NE(r.summary.find("1 damaged"), std::string::npos) << r.summary;
+}
+
+TEST(Inspect, RenderWritesSheetsAPersonCanRead) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 6, .samples_per_file = 4, .handles = true});
+  const InspectResult r = Inspect(dir / "ds", {.render = dir / "png", .render_items = 3});
+  ASSERT_EQ(r.rendered.size(), 1u);
+  ExpectPicture(dir / "png" / "samples.png");
+  // A run's curves from its metrics.csv.
+  fs::create_directories(dir / "run");
+  WriteFileAtomic(dir / "run" / "run.json", "{\"category\": \"mug\", \"dataset\": \"ds\"}\n");
+  WriteFileAtomic(dir / "run" / "metrics.csv",
+                  "epoch,learning_rate,train_loss,train_occupancy_loss,train_keypoint_mm,val_loss,val_iou,val_visible_iou,"
+                  "val_fscore_5mm,val_chamfer_mm,val_keypoint_mm,seconds\n"
+                  "1,0.001,1.2,0.5,40,1.0,0.30,0.40,0.3,nan,30,10\n2,0.0005,0.8,0.3,20,0.7,0.60,0.40,0.6,5.0,12,10\n");
+  const InspectResult run = Inspect(dir / "run", {.render = dir / "png"});
+  EXPECT_TRUE(run.problems.empty()) << Joined(run.problems);
+  EXPECT_NE(run.summary.find("2 epochs"), std::string::npos) << run.summary;
+  ExpectPicture(dir / "png" / "training.png", 5);
+  WriteFileAtomic(dir / "run" / "metrics.csv", train::EpochMetrics::CsvHeader() + "\n1,2,3\n");
+  EXPECT_TRUE(Mentions(Inspect(dir / "run", {}).problems, "metrics.csv", "line 2"));
+}
+
+TEST(Demo, RunsEndToEndAndResumes) {
+  const fs::path dir = test::TempDir();
+  DemoConfig c;
+  c.out = dir / "demo";
+  c.scenes = 20, c.frames = 8, c.width = 320, c.height = 240, c.epochs = 1;
+  const DemoResult first = RunDemo(c);
+  ASSERT_EQ(first.steps.size(), 6u);  // simulate, dataset build, train, export, eval, infer
+  const std::string html = ReadFileBytes(first.report);
+  EXPECT_NE(html.find("shape completion (keyshape)"), std::string::npos);
+  EXPECT_NE(html.find("6-DoF pose + template"), std::string::npos);
+  EXPECT_NE(html.find("summary.png"), std::string::npos);
+  ExpectPicture(c.out / "summary.png");
+  ExpectPicture(c.out / "training.png", 5);
+  const auto metrics = nlohmann::json::parse(ReadFileBytes(c.out / "metrics.json"));
+  EXPECT_EQ(metrics["methods"].size(), 5u);
+  // Every never-seen instance of the dataset has its bundle (at 320 x 240 and 8 frames some handles are not
+  // reconstructed well enough to label: those scans are recorded as failed and left out).
+  const DatasetInfo info = ReadDatasetInfo(c.out / "dataset");
+  int novel = 0;
+  for (const auto& f : info.files) {
+    if (f.split == "train") continue;
+    ++novel;
+    EXPECT_TRUE(fs::exists(c.out / "infer" / f.scan / "object.sdf")) << f.scan;
+  }
+  EXPECT_GE(novel, 2);
+  EXPECT_EQ(info.failed.empty(), html.find("failed") == std::string::npos);
+  // Again: everything is up to date, the same numbers come out.
+  const DemoResult second = RunDemo(c);
+  EXPECT_EQ(ReadFileBytes(c.out / "metrics.json"), metrics.dump(2) + "\n");
+  double first_total = 0, second_total = 0;
+  for (const auto& s : first.steps) first_total += s.seconds;
+  for (const auto& s : second.steps) second_total += s.seconds;
+  EXPECT_LT(second_total, first_total / 2);
+}
+
+}  // namespace
+}  // namespace keyshape::report
