@@ -25,9 +25,42 @@ target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::l
   PRIVATE nlohmann_json::nlohmann_json)
 
 # keyshape_report: pictures (figures, contact sheets, training curves) and the end-to-end demo.
-add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp)
+add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp report/Serve.cpp)
 add_library(keyshape::report ALIAS keyshape_report)
 keyshape_target_defaults(keyshape_report)
+
+# The browser viewer's page and three.js, vendored into build/web by npm at build time (the lock file pins it); the
+# server finds them there, or in share/keyshape/web when installed. No CDN at run time.
+set(KEYSHAPE_WEB_DIR ${PROJECT_BINARY_DIR}/web)
+set(web_source ${CMAKE_CURRENT_SOURCE_DIR}/report/web)
+find_program(KEYSHAPE_NPM npm)
+if(KEYSHAPE_NPM)
+  add_custom_command(OUTPUT ${KEYSHAPE_WEB_DIR}/node_modules/three/build/three.module.js
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${KEYSHAPE_WEB_DIR}
+    COMMAND ${CMAKE_COMMAND} -E copy ${web_source}/package.json ${web_source}/package-lock.json ${KEYSHAPE_WEB_DIR}
+    COMMAND ${KEYSHAPE_NPM} ci --no-audit --no-fund --silent
+    COMMAND ${CMAKE_COMMAND} -E touch ${KEYSHAPE_WEB_DIR}/node_modules/three/build/three.module.js
+    WORKING_DIRECTORY ${KEYSHAPE_WEB_DIR}
+    DEPENDS ${web_source}/package.json ${web_source}/package-lock.json
+    COMMENT "npm: vendoring three.js for the viewer")
+  set(web_three ${KEYSHAPE_WEB_DIR}/node_modules/three/build/three.module.js)
+else()
+  message(WARNING "npm not found: keyshape inspect --serve will have no three.js (tools/setup installs npm)")
+endif()
+add_custom_command(OUTPUT ${KEYSHAPE_WEB_DIR}/index.html
+  COMMAND ${CMAKE_COMMAND} -E copy ${web_source}/index.html ${KEYSHAPE_WEB_DIR}/index.html
+  DEPENDS ${web_source}/index.html)
+add_custom_target(keyshape_web ALL DEPENDS ${KEYSHAPE_WEB_DIR}/index.html ${web_three})
+add_dependencies(keyshape_report keyshape_web)
+target_compile_definitions(keyshape_report PRIVATE KEYSHAPE_WEB_DIR="${KEYSHAPE_WEB_DIR}")
+install(FILES ${KEYSHAPE_WEB_DIR}/index.html DESTINATION share/keyshape/web)
+set(three ${KEYSHAPE_WEB_DIR}/node_modules/three)
+install(FILES ${three}/build/three.module.js ${three}/build/three.core.js ${three}/LICENSE
+  DESTINATION share/keyshape/web/node_modules/three/build OPTIONAL)
+install(FILES ${three}/examples/jsm/loaders/PLYLoader.js DESTINATION share/keyshape/web/node_modules/three/examples/jsm/loaders
+  OPTIONAL)
+install(FILES ${three}/examples/jsm/controls/OrbitControls.js
+  DESTINATION share/keyshape/web/node_modules/three/examples/jsm/controls OPTIONAL)
 target_link_libraries(keyshape_report PUBLIC keyshape::datasets keyshape::train
   PRIVATE keyshape::sim keyshape::pipeline keyshape::infer nlohmann_json::nlohmann_json)
 

@@ -4,12 +4,14 @@
 
 #include <cstdlib>
 #include <set>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
+#include "datasets/Mesh.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
 #include "tools/report/Demo.hpp"
@@ -137,6 +139,63 @@ TEST(Inspect, RenderWritesSheetsAPersonCanRead) {
   ExpectPicture(dir / "png" / "training.png", 5);
   WriteFileAtomic(dir / "run" / "metrics.csv", train::EpochMetrics::CsvHeader() + "\n1,2,3\n");
   EXPECT_TRUE(Mentions(Inspect(dir / "run", {}).problems, "metrics.csv", "line 2"));
+}
+
+/// Runs `command` (a shell line), returning its stdout.
+std::string Output(const std::string& command) {
+  std::string out;
+  if (FILE* pipe = popen(command.c_str(), "r")) {
+    char buffer[4096];
+    for (size_t n; (n = fread(buffer, 1, sizeof buffer, pipe)) > 0;) out.append(buffer, n);
+    pclose(pipe);
+  }
+  return out;
+}
+
+TEST(Viewer, HeadlessChromiumRendersASampleAndAMesh) {
+  const char* chromium = "/usr/bin/chromium";
+  if (!fs::exists(chromium)) GTEST_SKIP() << "Debian's chromium is not installed (tools/setup --test installs it)";
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 4, .samples_per_file = 2, .handles = true});
+  const DatasetInfo info = ReadDatasetInfo(dir / "ds");
+  // The scan folders beside the dataset hold the meshes; a tetrahedron stands in for the first scan's object.
+  fs::create_directories(dir / "scans" / info.files[0].scan / "label");
+  TriangleMesh tetra;
+  tetra.vertices = {{0, 0, 0}, {0.1f, 0, 0}, {0, 0.1f, 0}, {0, 0, 0.1f}};
+  tetra.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  WriteMesh(dir / "scans" / info.files[0].scan / "label" / "object.ply", tetra);
+
+  const fs::path log = dir / "serve.log";
+  const std::string pid = Output(std::string(KEYSHAPE_BINARY) + " inspect " + (dir / "ds").string() + " --serve 0 > " +
+                                 log.string() + " 2>&1 & echo $!");
+  std::string port;
+  for (int wait = 0; wait < 100 && port.empty(); ++wait) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::string text = fs::exists(log) ? ReadFileBytes(log) : "";
+    const size_t at = text.find("http://127.0.0.1:");
+    if (at != std::string::npos) port = text.substr(at + 17, text.find('/', at + 17) - at - 17);
+  }
+  ASSERT_FALSE(port.empty()) << (fs::exists(log) ? ReadFileBytes(log) : "no log");
+  const std::string browser = std::string(chromium) +
+                              " --headless --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader "
+                              "--window-size=1100,700 --virtual-time-budget=15000 ";
+  const std::string page = "'http://127.0.0.1:" + port + "/?file=0&sample=1";
+  const std::string dom = Output(browser + "--dump-dom " + page + "' 2>/dev/null");
+  EXPECT_NE(dom.find("rendered sample 1 of"), std::string::npos) << dom.substr(0, 2000);
+  Output(browser + "--screenshot=" + (dir / "viewer.png").string() + " " + page + "' 2>/dev/null");
+  const std::string mesh = Output(browser + "--dump-dom " + page + "&show=object' 2>/dev/null");
+  EXPECT_NE(mesh.find("rendered the object mesh of"), std::string::npos) << mesh.substr(0, 2000);
+  Output("kill " + pid);
+  // The 3D view (right of the 260 px file list, below the bar) is not blank: the voxels are drawn.
+  const cv::Mat shot = cv::imread((dir / "viewer.png").string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(shot.empty());
+  int coloured = 0;
+  for (int y = 80; y < shot.rows; y += 2)
+    for (int x = 270; x < shot.cols - 400; x += 2) {
+      const cv::Vec3b c = shot.at<cv::Vec3b>(y, x);
+      coloured += std::abs(int(c[0]) - int(c[2])) > 40;  // blue or green voxels, not the grey background
+    }
+  EXPECT_GT(coloured, 200) << "screenshot: " << (dir / "viewer.png");
 }
 
 TEST(Demo, RunsEndToEndAndResumes) {

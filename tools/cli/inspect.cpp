@@ -7,6 +7,7 @@
 #include "datasets/Error.hpp"
 #include "tools/cli/Cli.hpp"
 #include "tools/report/Inspect.hpp"
+#include "tools/report/Serve.hpp"
 
 namespace keyshape::cli {
 
@@ -19,7 +20,23 @@ void AddInspectCommand(CLI::App& app) {
   sub->add_flag("--check", c->check, "Read and verify every file; exit 1 naming each damaged or missing one");
   sub->add_option("--render", c->render, "Folder for PNG contact sheets");
   sub->add_option("--items", c->render_items, "Samples or frames per sheet")->check(CLI::Range(1, 100))->capture_default_str();
-  sub->callback([path, c] {
+  auto serve = std::make_shared<report::ServeConfig>();
+  auto port = std::make_shared<int>(-1);
+  sub->add_option("--serve", *port, "Serve the browser viewer of a dataset on this port (0: any free one)")
+      ->check(CLI::Range(0, 65535));
+  sub->add_option("--address", serve->address, "The viewer's address (loopback unless you need another)")
+      ->capture_default_str();
+  sub->add_option("--scans", serve->scans, "The viewer's scan folders (default: DS/../scans)");
+  sub->callback([path, c, serve, port] {
+    if (*port >= 0) {
+      if (report::KindOf(*path) != report::InspectKind::kDataset) throw UsageError("--serve needs a dataset folder");
+      serve->dataset = *path, serve->port = *port;
+      report::Serve(*serve, [&](int bound) {
+        std::printf("viewer of %s on http://%s:%d/ (Ctrl-C stops it)\n", path->c_str(), serve->address.c_str(), bound);
+        std::fflush(stdout);
+      });
+      return;
+    }
     report::InspectResult result;
     {
       Progress progress("inspect");
