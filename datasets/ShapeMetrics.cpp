@@ -86,7 +86,13 @@ std::vector<float> Nearest(const std::vector<Eigen::Vector3f>& queries, const st
     for (int k = 0; k < 3; ++k) first = std::max({first, -c[k], c[k] - last_cell});
     float best = std::numeric_limits<float>::infinity();
     int best_index = -1;
-    for (int r = first; r <= first + last_cell + 1; ++r) {
+    if (first > 1) {  // outside the points' box: its shells would be mostly empty cells, so look at every point
+      for (int i = 0; i < static_cast<int>(points.size()); ++i) {
+        const float d = (points[i] - queries[q]).norm();
+        if (d < best) best = d, best_index = i;
+      }
+    }
+    for (int r = first; first <= 1 && r <= first + last_cell + 1; ++r) {
       if (best < (static_cast<float>(r) - 1.f) * cell) break;
       for (int dx = -r; dx <= r; ++dx)
         for (int dy = -r; dy <= r; ++dy)

@@ -24,6 +24,7 @@ struct GridSpec {
 
 /// T_camera_grid for an object whose visible surface points (camera frame) are `visible`: centred on their extent
 /// across the view (x, y); along the view the nearest point sits front_margin of the extent behind the grid's face.
+/// Points farther than 3/4 of the grid's edge from the median point (along any axis) are strays and do not count.
 /// Throws std::invalid_argument when `visible` is empty.
 Eigen::Isometry3d ViewerGrid(const std::vector<Eigen::Vector3f>& visible, const GridSpec& spec);
 

@@ -21,6 +21,7 @@ TEST(ShapeMetrics, NearestDistancesMatchBruteForce) {
   const auto points = RandomPoints(500, 0.1f, 1);
   auto queries = RandomPoints(300, 0.3f, 2);  // many beyond the points' bounds
   queries.emplace_back(5.f, -3.f, 0.f);
+  queries.emplace_back(1000.f, 20.f, -300.f);  // far away: looked up without searching empty shells out to it
   const auto found = NearestDistances(queries, points);
   const auto index = NearestIndices(queries, points);
   for (size_t q = 0; q < queries.size(); ++q) {

@@ -14,6 +14,7 @@
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SurfaceDistance.hpp"
 #include "tools/sim/Simulate.hpp"
+#include "voxelize/Grid.hpp"
 #include "voxelize/Occupancy.hpp"
 #include "voxelize/Partial.hpp"
 #include "voxelize/Voxelize.hpp"
@@ -31,6 +32,26 @@ struct Analytic {
 // Issue 6: every voxel centre farther than half a voxel from the surface is classified exactly; the complete
 // occupancy also holds every voxel the surface passes within half a voxel of its centre, and nothing farther
 // than half the voxel's diagonal outside.
+TEST(Grid, ViewerGridCentresOnTheObjectAndIgnoresStrayReadings) {
+  // The front of a 40 mm sphere 0.5 m away, off the optical axis.
+  std::vector<Eigen::Vector3f> visible;
+  for (int i = 0; i < 40; ++i)
+    for (int j = 0; j < 40; ++j) {
+      const float a = 3.14159f * i / 39, b = 3.14159f * j / 39;  // the half facing the camera
+      visible.emplace_back(0.01f + 0.04f * std::cos(a), -0.02f + 0.04f * std::cos(b) * std::sin(a), 0.5f - 0.04f * std::sin(a) * std::sin(b));
+    }
+  const GridSpec spec;  // 0.24 m, front margin 0.15
+  const Eigen::Isometry3d clean = ViewerGrid(visible, spec);
+  const Eigen::Vector3d centre = clean * Eigen::Vector3d(0.12, 0.12, 0.0);
+  EXPECT_NEAR(centre.x(), 0.01, 1e-3);
+  EXPECT_NEAR(centre.y(), -0.02, 1e-3);
+  EXPECT_NEAR(clean.translation().z(), 0.46 - 0.15 * 0.24, 1e-3);
+  // A mixed pixel that saw the wall 1.5 m behind, and a speck in front: the grid does not move.
+  visible.emplace_back(0.03f, 0.0f, 2.0f);
+  visible.emplace_back(-0.2f, 0.1f, 0.1f);
+  EXPECT_TRUE(ViewerGrid(visible, spec).isApprox(clean, 1e-9));
+}
+
 TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
   const GridSpec spec{.resolution = 32, .extent_m = 0.24};
   const Eigen::Vector3d c(0.1213, 0.1177, 0.1251);  // off the voxel lattice
