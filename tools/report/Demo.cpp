@@ -257,7 +257,10 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
   for (const auto& n : novel) {
     std::string caption = n.scan + "\n" + n.split + ", frame " + std::to_string(n.frame) + "\nF@5mm " + Fixed(n.fscore, 2) +
                           "\nChamfer " + Fixed(n.chamfer_mm, 1) + " mm";
-    for (size_t k = 0; k < n.keypoint_mm.size(); ++k) caption += "\nkeypoint " + std::to_string(k) + ": " + Fixed(n.keypoint_mm[k], 0) + " mm";
+    for (size_t k = 0; k < n.keypoint_mm.size(); ++k) {  // "bottom_center" -> "bottom"
+      const std::string& name = k < info.keypoint_names.size() ? info.keypoint_names[k] : std::to_string(k);
+      caption += "\n" + name.substr(0, name.find('_')) + " " + Fixed(n.keypoint_mm[k], 0) + " mm";
+    }
     sheet.rows.push_back({caption, {n.row_tiles[0], n.row_tiles[1], n.row_tiles[2], n.row_tiles[3]}});
   }
   WritePng(out / "summary.png", sheet.Compose());
