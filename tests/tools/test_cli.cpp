@@ -48,7 +48,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 TEST(Cli, HelpForEverySubcommand) {
   for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
                               "label", "voxelize", "dataset", "dataset build", "dataset merge", "train", "export",
-                              "infer", "eval"}) {
+                              "infer", "eval", "inspect", "demo"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -226,6 +226,12 @@ std::vector<BadInput> BadInputs() {
        "infer --model TUM/junk.pt --scan SCAN --frame 0 --out OUT", "junk.pt: not a TorchScript archive", ""},
       {"eval with a missing model", [](const fs::path&, const fs::path&) {},
        "eval --model TUM/none.pt --dataset TUM --out OUT", "none.pt: missing", ""},
+      {"inspect of a folder that is no keyshape folder", [](const fs::path&, const fs::path&) {}, "inspect TUM",
+       "not a dataset, scan or run folder", ""},
+      {"inspect --check of a scan with a truncated depth PNG", [](auto&, auto& scan) {
+         const std::string png = test::ReadText(DepthPath(scan, 1));
+         test::WriteText(DepthPath(scan, 1), png.substr(0, png.size() / 2)); }, "inspect SCAN --check",
+       "1 damaged or missing file, the first: ", "(frame 1)"},
       {"label before reconstruct", [](const fs::path&, const fs::path&) {}, "label SCAN",
        "poses_refined.txt: missing: run `keyshape reconstruct` on the scan first", ""},
       {"label: recon/ without its mesh", [](const fs::path& tum, const fs::path& scan) {

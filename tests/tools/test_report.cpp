@@ -101,9 +101,10 @@ TEST(Inspect, CheckNamesEachKindOfDamage) {
                               (dir / "out.txt").string() + " 2> " + (dir / "err.txt").string();
   const int status = std::system(command.c_str());
   EXPECT_EQ(WEXITSTATUS(status), 1);
-  const std::string err = ReadFileBytes(dir / "err.txt");
-  EXPECT_NE(err.find(fs::path(other).filename().string()), std::string::npos) << err;
+  const std::string err = ReadFileBytes(dir / "err.txt"), out = ReadFileBytes(dir / "out.txt");
+  EXPECT_NE(out.find("damaged: "), std::string::npos) << out;
   EXPECT_NE(err.find("keyshape: error: "), std::string::npos) << err;
+  EXPECT_NE(err.find(fs::path(other).filename().string()), std::string::npos) << err;
 }
 
 TEST(Inspect, ScanCheckNamesTheDamagedFrame) {

@@ -1,5 +1,5 @@
 // `keyshape inspect DS|SCAN|RUN [--check] [--render OUT]`: flags -> InspectConfig -> Inspect; the summary on stdout,
-// every problem on stderr, exit 1 when --check finds any.
+// every problem in it, and with --check one error line on stderr (exit 1) when there is any.
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -44,11 +44,11 @@ void AddInspectCommand(CLI::App& app) {
     }
     std::cout << result.summary;
     for (const auto& png : result.rendered) std::cout << "wrote " << png.string() << "\n";
-    for (const auto& problem : result.problems) std::cerr << "keyshape: damaged: " << problem << "\n";
+    for (const auto& problem : result.problems) std::cout << "damaged: " << problem << "\n";
     if (!result.problems.empty() && c->check) {
       throw InputError(*path, std::nullopt,
                        std::to_string(result.problems.size()) + " damaged or missing file" +
-                           (result.problems.size() == 1 ? "" : "s") + " (listed above)");
+                           (result.problems.size() == 1 ? "" : "s") + ", the first: " + result.problems[0]);
     }
     if (c->check) {
       std::cout << "check: every file is sound\n";
