@@ -225,6 +225,10 @@ TEST(Demo, RunsEndToEndAndResumes) {
   }
   EXPECT_GE(novel, 2);
   EXPECT_EQ(info.failed.empty(), html.find("failed") == std::string::npos);
+  // inspect --check follows the dataset to its scans (beside it): sound, until a scan loses frames.
+  const InspectResult checked = Inspect(c.out / "dataset", {.check = true});
+  EXPECT_TRUE(checked.problems.empty()) << Joined(checked.problems);
+  EXPECT_NE(checked.summary.find("scan folders found for " + std::to_string(info.files.size())), std::string::npos);
   // Again: everything is up to date, the same numbers come out.
   const DemoResult second = RunDemo(c);
   EXPECT_EQ(ReadFileBytes(c.out / "metrics.json"), metrics.dump(2) + "\n");
@@ -232,6 +236,10 @@ TEST(Demo, RunsEndToEndAndResumes) {
   for (const auto& s : first.steps) first_total += s.seconds;
   for (const auto& s : second.steps) second_total += s.seconds;
   EXPECT_LT(second_total, first_total / 2);
+  const fs::path scan = c.out / "scans" / info.files[0].scan;
+  for (int frame = 4; frame < 8; ++frame) fs::remove(scan / "depth" / (std::string("00000") + char('0' + frame) + ".png"));
+  const InspectResult damaged = Inspect(c.out / "dataset", {.check = true});
+  EXPECT_TRUE(Mentions(damaged.problems, info.files[0].scan, "")) << Joined(damaged.problems);
 }
 
 }  // namespace

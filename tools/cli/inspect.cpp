@@ -26,8 +26,9 @@ void AddInspectCommand(CLI::App& app) {
       ->check(CLI::Range(0, 65535));
   sub->add_option("--address", serve->address, "The viewer's address (loopback unless you need another)")
       ->capture_default_str();
-  sub->add_option("--scans", serve->scans, "The viewer's scan folders (default: DS/../scans)");
+  sub->add_option("--scans", serve->scans, "A dataset's scan folders, for --check and the viewer (default: DS/../scans)");
   sub->callback([path, c, serve, port] {
+    c->scans = serve->scans;
     if (*port >= 0) {
       if (report::KindOf(*path) != report::InspectKind::kDataset) throw UsageError("--serve needs a dataset folder");
       serve->dataset = *path, serve->port = *port;

@@ -144,7 +144,8 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
   std::map<std::string, SplitStats> splits;
   double fill = 0, seen = 0, unknown = 0;
   std::vector<double> keypoint_valid(K, 0);
-  int read = 0;
+  int read = 0, scans_found = 0;
+  const fs::path scans = config.scans.empty() ? path.parent_path() / "scans" : config.scans;
   // Samples for the sheet: spread over the files.
   Sheet sheet;
   sheet.title = "dataset " + path.filename().string() + ": samples";
@@ -157,6 +158,21 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
     split.instances.insert(file.instance), ++split.files, split.samples += file.samples;
     SampleBlock block;
     if (Try(result.problems, [&] { block = ReadSampleFile(info, file); })) {
+      // Cross-references: the scan folder, when it is at hand, holds the frames the samples came from.
+      const fs::path scan = scans / file.scan;
+      if (config.check && fs::exists(scan / "scan.json")) {
+        ++scans_found;
+        Try(result.problems, [&] {
+          const int frames = ScanReader(scan).size();
+          for (int s = 0; s < block.count; ++s) {
+            if (block.frames[s] < 0 || block.frames[s] >= frames) {
+              throw InputError(path / file.path, std::nullopt,
+                               "sample " + std::to_string(s) + " names frame " + std::to_string(block.frames[s]) + " of " +
+                                   scan.string() + ", which has " + std::to_string(frames));
+            }
+          }
+        });
+      }
       for (int s = 0; s < block.count; ++s) {
         int64_t occupied = 0, observed = 0, unseen = 0;
         for (int64_t c = 0; c < cells; ++c) {
@@ -214,6 +230,7 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
     for (int k = 0; k < K; ++k) s << Format(" %s %.0f %%", info.keypoint_names[k].c_str(), 100 * keypoint_valid[k] / read);
     s << "\n";
   }
+  if (config.check) s << "scan folders found for " << scans_found << " of " << info.files.size() << " files in " << scans.string() << "\n";
   s << info.failed.size() << " failed scans" << (info.failed.empty() ? "" : ":") << "\n";
   for (const auto& [scan, why] : info.failed) s << "  " << scan << ": " << why << "\n";
   result.summary = s.str();

@@ -25,6 +25,7 @@ struct InspectConfig {
   bool check = false;                ///< read and verify everything; problems make the command fail
   std::filesystem::path render;      ///< non-empty: write contact sheets here
   int render_items = 8;              ///< samples or frames per sheet
+  std::filesystem::path scans;       ///< a dataset's scan folders, for the cross-references; empty: DS/../scans
 };
 
 /// Every file is read once: a damaged one is listed in `problems` and the rest still summarised. Without `check`,
