@@ -27,7 +27,10 @@ struct SafetyConfig {
   double clearance_m = 0.005;
   double tolerance_m = 0.002;
   double keypoint_radius_m = 0.01;
-  float threshold = 0.5f;  ///< the completer's probability above which a voxel is checked (infer's --threshold)
+  /// The completer's probability above which a voxel is checked. 0.2: the largest of 0.5, 0.3, 0.2, 0.15, 0.1 with
+  /// at most 5 % false negatives on the val split of the 100-scan mug dataset (README); 0.5 is the likeliest surface,
+  /// 0.2 the cautious one a collision check wants (infer --threshold 0.2 gives the planner that geometry).
+  float threshold = 0.2f;
   int min_points = 1;      ///< a geometry collides when at least this many of its points do
 };
 
