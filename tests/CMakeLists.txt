@@ -36,6 +36,7 @@ keyshape_add_test(test_cli
   tools/test_cli.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)
+target_compile_definitions(test_cli PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_cli keyshape)
 
 find_package(CGAL REQUIRED)

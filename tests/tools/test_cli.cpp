@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <array>
 #include <cstdlib>
 #include <functional>
 #include <sstream>
@@ -242,9 +243,27 @@ std::vector<BadInput> BadInputs() {
   };
 }
 
+/// docs/bad_inputs.md: the table of bad inputs and the message each gives, kept equal to what the binary prints.
+/// KEYSHAPE_UPDATE_DOCS=1 rewrites it from this run.
+std::string BadInputDoc(const std::vector<std::array<std::string, 3>>& rows) {
+  const auto cell = [](std::string text) { return Substitute(text, "|", "\\|"); };
+  std::string out =
+      "# Bad inputs and what keyshape says\n\n"
+      "Each row breaks a good input (a small TUM sequence `TUM`, a scan imported from it `SCAN`) in one way and runs one\n"
+      "command. Every one exits 1 with this one line on stderr, naming the file (and the frame), and writes nothing at\n"
+      "the output path `OUT`. The table is a test (`Cli.BadInputTable` in tests/tools/test_cli.cpp): the messages are\n"
+      "compared with what the binary prints; `KEYSHAPE_UPDATE_DOCS=1 build/test_cli --gtest_filter=Cli.BadInputTable`\n"
+      "rewrites it.\n\n| case | command | message |\n|---|---|---|\n";
+  for (const auto& [name, command, message] : rows) {
+    out += "| " + cell(name) + " | `keyshape " + cell(command) + "` | `" + cell(message) + "` |\n";
+  }
+  return out;
+}
+
 TEST(Cli, BadInputTable) {
   const auto rows = BadInputs();
-  ASSERT_GE(rows.size(), 12u);
+  ASSERT_GE(rows.size(), 25u);
+  std::vector<std::array<std::string, 3>> documented;
   for (const BadInput& row : rows) {
     SCOPED_TRACE(row.name);
     const auto dir = test::TempDir() / Substitute(row.name, " ", "_");
@@ -269,7 +288,18 @@ TEST(Cli, BadInputTable) {
     if (!scan_json_before.empty()) {
       EXPECT_EQ(test::ReadText(scan / "scan.json"), scan_json_before);  // the input is untouched
     }
+    // For the docs, the folders by their names in the table.
+    std::string message = lines[0];
+    for (const auto& [path, name] : {std::pair{tum, "TUM"}, {scan, "SCAN"}, {out, "OUT"}}) {
+      message = Substitute(message, path.string(), name);
+    }
+    documented.push_back({row.name, row.command, message});
   }
+  const fs::path doc = fs::path(KEYSHAPE_SOURCE_DIR) / "docs" / "bad_inputs.md";
+  const std::string expected = BadInputDoc(documented);
+  if (std::getenv("KEYSHAPE_UPDATE_DOCS")) test::WriteText(doc, expected);
+  EXPECT_EQ(fs::exists(doc) ? test::ReadText(doc) : "", expected)
+      << doc << " differs from what the binary prints: KEYSHAPE_UPDATE_DOCS=1 build/test_cli --gtest_filter=Cli.BadInputTable";
 }
 
 TEST(Cli, SimulateThenScanInfo) {
