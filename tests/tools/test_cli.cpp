@@ -302,6 +302,32 @@ TEST(Cli, BadInputTable) {
       << doc << " differs from what the binary prints: KEYSHAPE_UPDATE_DOCS=1 build/test_cli --gtest_filter=Cli.BadInputTable";
 }
 
+TEST(Cli, AFullDiskGivesOneClearErrorAndKeepsEarlierOutputs) {
+  const auto dir = test::TempDir();
+  const fs::path small = dir / "small";
+  fs::create_directories(small);
+  if (std::system(("mount -t tmpfs -o size=3m tmpfs " + small.string() + " 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): full-disk test skipped";
+  }
+  struct Unmount {
+    fs::path at;
+    ~Unmount() { [[maybe_unused]] const int status = std::system(("umount " + at.string()).c_str()); }
+  } unmount{small};
+  RunResult result = RunKeyshape("simulate --scenes 1 --frames 2 --width 80 --height 60 --out " + (small / "a").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  const std::string poses = test::ReadText(small / "a" / "mug_0000" / "poses.txt");
+  // 30 frames at 640 x 480 need some 15 MB: the disk fills up part way.
+  result = RunKeyshape("simulate --scenes 1 --frames 30 --out " + (small / "b").string());
+  EXPECT_EQ(result.code, 1);
+  const auto lines = MessageLines(result.err);
+  ASSERT_EQ(lines.size(), 1u) << result.err;
+  EXPECT_NE(lines[0].find("write failed (disk full?)"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("mug_0000.partial/"), std::string::npos) << lines[0];  // the file, in the staging folder
+  EXPECT_FALSE(fs::exists(small / "b" / "mug_0000" / "scan.json"));              // no half scan in place
+  EXPECT_EQ(ScanReader(small / "a" / "mug_0000").size(), 2);                      // the earlier scan is intact
+  EXPECT_EQ(test::ReadText(small / "a" / "mug_0000" / "poses.txt"), poses);
+}
+
 TEST(Cli, SimulateThenScanInfo) {
   const auto dir = test::TempDir();
   const std::string simulate = "simulate --category mug --scenes 2 --frames 3 --width 80 --height 60 --out " +
