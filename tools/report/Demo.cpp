@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
@@ -120,8 +119,7 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
     for (int x = 0; x < mask.cols; x += 2) {
       const float d = frame.depth_m.at<float>(y, x);
       if (!mask.at<uint8_t>(y, x) || !(d > 0)) continue;
-      const Eigen::Vector3d c((x - camera.cx_px) / camera.fx_px * d, (y - camera.cy_px) / camera.fy_px * d, d);
-      observed.push_back((T_world_camera * c).cast<float>());
+      observed.push_back((T_world_camera * camera.Unproject({x, y}, d)).cast<float>());
     }
   std::vector<Eigen::Vector3d> keypoints_camera;
   for (const auto& k : predicted) keypoints_camera.push_back(T_world_camera.inverse() * k);
@@ -137,12 +135,6 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
   n.row_tiles[2] = RenderScene({{{&p.mesh_world, grey}}, {{observed, blue}}, predicted}, centre + side, centre, radius, tile_px);
   n.row_tiles[3] = RenderScene({{{&truth, green}}, {}, true_keypoints}, centre + side, centre, radius, tile_px);
   return n;
-}
-
-void WritePng(const fs::path& path, const cv::Mat& image) {
-  std::vector<uchar> bytes;
-  cv::imencode(".png", image, bytes);
-  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
 }
 
 std::string MetricsHtml(const infer::EvalResult& eval) {

@@ -9,25 +9,23 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "datasets/AtomicFile.hpp"
+#include "datasets/Image.hpp"
 #include "datasets/Rasterizer.hpp"
 #include "tools/sim/Camera.hpp"
+#include "tools/sim/Sheet.hpp"
 
 namespace keyshape::report {
 namespace {
 
-const cv::Scalar kKeypointBgr[] = {{40, 40, 230}, {40, 200, 40}, {230, 120, 30}, {30, 200, 230},
-                                   {200, 40, 200}, {200, 200, 40}, {120, 120, 120}, {0, 0, 0}};
+using sim::DrawKeypoint;
+using sim::KeypointColor;
 
 const cv::Scalar kInk(40, 40, 40), kGridLine(225, 225, 225), kPaper(255, 255, 255);
 
 void Text(cv::Mat& image, const std::string& text, cv::Point at, double scale = 0.45, int thickness = 1,
           cv::Scalar color = kInk) {
   cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, color, thickness, cv::LINE_AA);
-}
-
-void DrawKeypoint(cv::Mat& image, cv::Point at, size_t k, bool visible, int radius) {
-  cv::circle(image, at, radius + 1, cv::Scalar(255, 255, 255), visible ? cv::FILLED : 2, cv::LINE_AA);
-  cv::circle(image, at, radius, KeypointColor(k), visible ? cv::FILLED : 1, cv::LINE_AA);
 }
 
 std::optional<cv::Point> Pixel(const CameraIntrinsics& camera, const Eigen::Vector3d& p_camera) {
@@ -38,7 +36,9 @@ std::optional<cv::Point> Pixel(const CameraIntrinsics& camera, const Eigen::Vect
 
 }  // namespace
 
-cv::Scalar KeypointColor(size_t k) { return kKeypointBgr[k % std::size(kKeypointBgr)]; }
+void WritePng(const std::filesystem::path& path, const cv::Mat& image_bgr) {
+  WriteFileAtomic(path, EncodeColorPng(image_bgr));
+}
 
 cv::Mat RenderScene(const Scene3d& scene, const Eigen::Vector3d& eye, const Eigen::Vector3d& centre, double radius_m,
                     int size_px) {

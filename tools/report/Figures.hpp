@@ -2,6 +2,7 @@
 /// Pictures for people: meshes with points and keypoints from a chosen eye, a frame with its mask outline and
 /// keypoints, training curves, and tiles laid out as a captioned sheet. BGR images (OpenCV), written as PNG.
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -14,14 +15,14 @@
 
 namespace keyshape::report {
 
-/// The colour of keypoint k in every picture (the same as the simulator's instance sheets).
-cv::Scalar KeypointColor(size_t k);
+/// `image_bgr` as a PNG at `path`, written atomically.
+void WritePng(const std::filesystem::path& path, const cv::Mat& image_bgr);
 
 /// What a 3D view shows, all in one (world) frame.
 struct Scene3d {
   std::vector<std::pair<const TriangleMesh*, cv::Scalar>> meshes;        ///< shaded, each in one colour (BGR)
   std::vector<std::pair<std::vector<Eigen::Vector3f>, cv::Scalar>> points;  ///< dots, hidden ones behind meshes left out
-  std::vector<Eigen::Vector3d> keypoints;                                 ///< KeypointColor(k); rings where hidden
+  std::vector<Eigen::Vector3d> keypoints;                                 ///< sim::KeypointColor(k); rings where hidden
 };
 
 /// `scene` seen from the direction of `eye` (towards `centre`, world z up), at the distance that fits a sphere of

@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "datasets/AtomicFile.hpp"
@@ -36,9 +35,7 @@ std::string Format(const char* format, auto... values) {
 }
 
 void WritePng(const fs::path& path, const cv::Mat& image, InspectResult& result) {
-  std::vector<uchar> bytes;
-  cv::imencode(".png", image, bytes);
-  WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
+  report::WritePng(path, image);
   result.rendered.push_back(path);
 }
 

@@ -13,7 +13,6 @@
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
@@ -160,9 +159,7 @@ class Viewer {
       std::snprintf(name, sizeof name, "%06d.png", frame);
       const fs::path mask_path = scan_path / "label" / "masks" / name;
       const cv::Mat mask = fs::exists(mask_path) ? ReadMaskImage(mask_path, frame) : cv::Mat();
-      std::vector<uchar> png;
-      cv::imencode(".png", FrameTile(rgbd.color_bgr, mask, scan.info().camera, {}, 384), png);
-      return {200, "image/png", std::string(png.begin(), png.end())};
+      return {200, "image/png", EncodeColorPng(FrameTile(rgbd.color_bgr, mask, scan.info().camera, {}, 384))};
     } catch (const std::exception& error) {
       return Error(500, error.what());
     }

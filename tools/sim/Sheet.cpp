@@ -15,9 +15,14 @@ namespace {
 const cv::Scalar kKeypointBgr[] = {{40, 40, 230}, {40, 200, 40}, {230, 120, 30}, {30, 200, 230},
                                    {200, 40, 200}, {200, 200, 40}, {120, 120, 120}, {0, 0, 0}};
 
+}  // namespace
+
 cv::Scalar KeypointColor(size_t k) { return kKeypointBgr[k % std::size(kKeypointBgr)]; }
 
-}  // namespace
+void DrawKeypoint(cv::Mat& image_bgr, cv::Point at, size_t k, bool visible, int radius_px) {
+  cv::circle(image_bgr, at, radius_px + 1, cv::Scalar(255, 255, 255), visible ? cv::FILLED : 2, cv::LINE_AA);
+  cv::circle(image_bgr, at, radius_px, KeypointColor(k), visible ? cv::FILLED : 1, cv::LINE_AA);
+}
 
 cv::Mat RenderInstanceTile(const ObjectModel& model, int size_px) {
   const Eigen::AlignedBox3f box = model.mesh.Bounds();
@@ -46,9 +51,7 @@ cv::Mat RenderInstanceTile(const ObjectModel& model, int size_px) {
     if (at.x < 0 || at.y < 0 || at.x >= size_px || at.y >= size_px) continue;
     const float seen = view.depth_m.at<float>(at);
     const bool visible = seen == 0 || p.z() < seen + 0.004;
-    const int r = std::max(3, size_px / 64);
-    cv::circle(view.color_bgr, at, r + 1, cv::Scalar(255, 255, 255), visible ? cv::FILLED : 2, cv::LINE_AA);
-    cv::circle(view.color_bgr, at, r, KeypointColor(k), visible ? cv::FILLED : 1, cv::LINE_AA);
+    DrawKeypoint(view.color_bgr, at, k, visible, std::max(3, size_px / 64));
   }
   return view.color_bgr;
 }

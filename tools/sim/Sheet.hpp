@@ -5,10 +5,17 @@
 #include <string>
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
 
 #include "tools/sim/ObjectModel.hpp"
 
 namespace keyshape::sim {
+
+/// The colour of keypoint k in every picture keyshape draws (BGR).
+cv::Scalar KeypointColor(size_t k);
+
+/// Keypoint k as a dot at `at` with a white rim, a ring where `visible` is false.
+void DrawKeypoint(cv::Mat& image_bgr, cv::Point at, size_t k, bool visible, int radius_px);
 
 /// Renders `model` alone from a three-quarter view, framed to fit, with its keypoints drawn as coloured dots
 /// (hidden ones as rings); BGR, `size_px` square.
