@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 
+#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
@@ -121,6 +122,18 @@ SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
   }
   for (const uint8_t v : block.occupancy) {
     if (v > 1) throw InputError(path, std::nullopt, "occupancy holds a value other than 0, 1");
+  }
+  for (const uint8_t v : block.keypoints_valid) {
+    if (v > 1) throw InputError(path, std::nullopt, "keypoints_valid holds a value other than 0, 1");
+  }
+  for (int64_t i = 0; i < n; ++i) {
+    if (block.frames[i] < 0) throw InputError(path, std::nullopt, "a negative frame number (sample " + std::to_string(i) + ")");
+    const Eigen::Matrix4f T = Eigen::Map<const Eigen::Matrix<float, 4, 4, Eigen::RowMajor>>(&block.T_camera_grid[16 * i]);
+    const Eigen::Matrix3f rotation = T.topLeftCorner<3, 3>();
+    if (!T.allFinite() || (rotation * rotation.transpose() - Eigen::Matrix3f::Identity()).norm() > 1e-3f ||
+        (T.row(3) - Eigen::RowVector4f(0, 0, 0, 1)).norm() > 1e-6f) {
+      throw InputError(path, std::nullopt, "T_camera_grid is not a rigid motion (sample " + std::to_string(i) + ")");
+    }
   }
   for (size_t i = 0; i < block.keypoints_grid.size(); ++i) {
     if (block.keypoints_valid[i / 3] && !std::isfinite(block.keypoints_grid[i])) {

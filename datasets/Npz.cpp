@@ -1,6 +1,7 @@
 #include "datasets/Npz.hpp"
 
 #include <bit>
+#include <charconv>
 #include <cstdio>
 #include <cstring>
 #include <regex>
@@ -89,8 +90,15 @@ NpyArray DecodeNpy(const std::filesystem::path& path, const std::string& name, c
   if (!std::regex_search(header, match, std::regex("'shape':\\s*\\(([^)]*)\\)"))) throw bad("no shape in the .npy header");
   const std::string dims = match[1];
   const std::regex number("\\d+");
+  int64_t count = 1;
   for (std::sregex_iterator it(dims.begin(), dims.end(), number), end; it != end; ++it) {
-    array.shape.push_back(std::stoll(it->str()));
+    int64_t dim = 0;
+    const std::string digits = it->str();
+    if (std::from_chars(digits.data(), digits.data() + digits.size(), dim).ec != std::errc() ||
+        __builtin_mul_overflow(count, dim, &count) || count > int64_t(npy.size())) {
+      throw bad("shape (" + dims + ") holds more elements than the file");
+    }
+    array.shape.push_back(dim);
   }
   int item = 0;
   if (array.dtype == "|u1" || array.dtype == "<u1" || array.dtype == "|b1") item = 1;
@@ -188,6 +196,10 @@ std::map<std::string, NpyArray> ReadNpz(const std::filesystem::path& path) {
     std::string npy;
     if (method == 0) {
       npy = zip.substr(data, packed);
+    } else if (method == 8 && size / 1032 > packed + 1) {
+      // Deflate packs at most 1032 bytes into one: a larger claimed size is a corrupt (or hostile) entry.
+      throw InputError(path, name + ": claims " + std::to_string(size) + " bytes from " + std::to_string(packed) +
+                                 " compressed, more than deflate can pack");
     } else if (method != 8 || !Inflate(zip.substr(data, packed), size, &npy)) {
       throw InputError(path, name + ": corrupt compressed data");
     }

@@ -8,6 +8,7 @@ find_package(CGAL REQUIRED)
 add_library(keyshape_infer SHARED
   Bundle.cpp
   Eval.cpp
+  ModelInfo.cpp
   Perceive.cpp
 )
 add_library(keyshape::infer ALIAS keyshape_infer)
@@ -27,7 +28,7 @@ include(CMakePackageConfigHelpers)
 install(TARGETS keyshape_infer EXPORT keyshapeTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION include/keyshape)
-install(FILES Perceive.hpp Eval.hpp DESTINATION include/keyshape/infer)
+install(FILES ModelInfo.hpp Perceive.hpp Eval.hpp DESTINATION include/keyshape/infer)
 install(FILES ${PROJECT_SOURCE_DIR}/datasets/Camera.hpp ${PROJECT_SOURCE_DIR}/datasets/Mesh.hpp ${PROJECT_SOURCE_DIR}/datasets/Progress.hpp
         DESTINATION include/keyshape/datasets)
 install(EXPORT keyshapeTargets NAMESPACE keyshape:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/keyshape)

@@ -29,21 +29,7 @@ ModelInfo ReadInfo(const fs::path& path, torch::jit::Module& module) {
   if (!module.hasattr("keyshape_metadata")) {
     throw InputError(path, std::nullopt, "a TorchScript archive without keyshape metadata: write it with keyshape export");
   }
-  ModelInfo info;
-  info.metadata = module.attr("keyshape_metadata").toStringRef();
-  const nlohmann::json json = nlohmann::json::parse(info.metadata, nullptr, false);
-  try {
-    if (json.at("format").get<std::string>() != "keyshape-model") throw std::runtime_error("format");
-    info.category = json.value("category", "");
-    info.keypoint_names = json.at("keypoint_names").get<std::vector<std::string>>();
-    info.resolution = json.at("grid").at("resolution").get<int>();
-    info.extent_m = json.at("grid").at("extent_m").get<double>();
-    info.front_margin = json.at("grid").at("front_margin").get<double>();
-  } catch (const std::exception& error) {
-    throw InputError(path, std::nullopt, std::string("malformed keyshape metadata: ") + error.what());
-  }
-  if (info.resolution < 2 || !(info.extent_m > 0)) throw InputError(path, std::nullopt, "bad grid in the metadata");
-  return info;
+  return ParseModelMetadata(module.attr("keyshape_metadata").toStringRef(), path);
 }
 
 }  // namespace

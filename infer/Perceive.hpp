@@ -16,18 +16,9 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Mesh.hpp"
+#include "infer/ModelInfo.hpp"
 
 namespace keyshape::infer {
-
-/// What model.pt's metadata says (keyshape export writes it).
-struct ModelInfo {
-  std::string category;
-  std::vector<std::string> keypoint_names;
-  int resolution = 0;
-  double extent_m = 0, front_margin = 0;
-  std::string metadata;  ///< the whole JSON text
-  double Voxel() const { return extent_m / resolution; }
-};
 
 struct PerceiveConfig {
   int threads = 0;            ///< LibTorch's threads (0: one per core); set when the model is loaded

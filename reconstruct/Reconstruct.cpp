@@ -6,12 +6,14 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Pose.hpp"
+#include "datasets/Text.hpp"
 #include "reconstruct/PoseGraph.hpp"
 
 namespace keyshape::reconstruct {
@@ -124,10 +126,14 @@ void ReconstructConfig::Validate() const {
                   loop_min_gap, loop_max_distance_m, loop_max_angle_deg, max_loops);
   KS_THROW_UNLESS(model_downscale >= 1 && model_downscale <= 8, model_downscale);
   KS_THROW_UNLESS(max_failed_fraction >= 0 && max_failed_fraction <= 1, max_failed_fraction);
+  KS_THROW_UNLESS(max_coarsenings >= 0 && max_coarsenings <= 4, max_coarsenings);
 }
 
-Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& config, const ProgressCallback& progress) {
-  config.Validate();
+namespace {
+
+/// One reconstruction at config's voxel size; nullopt as soon as the volume reaches config.tsdf.max_blocks.
+std::optional<Reconstruction> ReconstructAt(const ScanReader& scan, const ReconstructConfig& config,
+                                            const ProgressCallback& progress) {
   const CameraIntrinsics camera = scan.info().camera.Undistorted();
   const CameraIntrinsics model_camera = Downscaled(camera, config.model_downscale);
   const auto& reported = scan.poses();
@@ -162,6 +168,7 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
       const auto integrate = std::chrono::steady_clock::now();
       result.volume.Integrate(frame, camera, pose);
       result.integrate_s += Seconds(integrate);
+      if (result.volume.dropped_blocks() > 0) return std::nullopt;
     } else {
       ++failed;
     }
@@ -189,12 +196,37 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
     for (int i = 0; i < scan.size(); ++i) {
       if (result.frames[i].aligned) result.volume.Integrate(Prepared(scan, i, config.tsdf), camera, result.poses[i]);
     }
+    if (result.volume.dropped_blocks() > 0) return std::nullopt;
     result.integrate_s += Seconds(integrate);
   }
   const auto meshing = std::chrono::steady_clock::now();
   result.mesh = ExtractMesh(result.volume, config.meshing);
   result.mesh_s = Seconds(meshing);
   return result;
+}
+
+}  // namespace
+
+Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& config, const ProgressCallback& progress) {
+  config.Validate();
+  ReconstructConfig attempt = config;
+  if (config.max_memory_bytes > 0) attempt.tsdf.max_blocks = std::max<size_t>(1, TsdfVolume::BlocksWithin(config.max_memory_bytes));
+  for (int coarsenings = 0;; ++coarsenings) {
+    if (auto result = ReconstructAt(scan, attempt, progress)) {
+      result->coarsenings = coarsenings;
+      return std::move(*result);
+    }
+    if (coarsenings == config.max_coarsenings) {
+      throw InputError(scan.path(), "the TSDF volume needs more than --max-memory " +
+                                        std::to_string(config.max_memory_bytes / 1000000) + " MB (" +
+                                        std::to_string(attempt.tsdf.max_blocks) + " blocks) even at " +
+                                        FormatDouble(attempt.tsdf.voxel_size_m * 1e3) +
+                                        " mm voxels: raise --max-memory, or lower --max-depth");
+    }
+    // Twice the voxel: a surface needs about a quarter of the blocks.
+    attempt.tsdf.voxel_size_m *= 2;
+    attempt.tsdf.truncation_m *= 2;
+  }
 }
 
 void WriteReconstruction(const fs::path& scan, const Reconstruction& result, const ReconstructConfig& config) {
@@ -220,8 +252,10 @@ void WriteReconstruction(const fs::path& scan, const Reconstruction& result, con
       {"format", "keyshape-recon-report"},
       {"version", 1},
       {"refine", config.refine},
-      {"voxel_size_m", config.tsdf.voxel_size_m},
-      {"truncation_m", config.tsdf.truncation_m},
+      {"voxel_size_m", result.volume.config().voxel_size_m},
+      {"truncation_m", result.volume.config().truncation_m},
+      {"coarsenings", result.coarsenings},
+      {"max_memory_mb", config.max_memory_bytes / 1e6},
       {"max_depth_m", config.tsdf.max_depth_m},
       {"frames", frames},
       {"failed_frames", failed},
@@ -231,7 +265,7 @@ void WriteReconstruction(const fs::path& scan, const Reconstruction& result, con
       {"blocks", result.volume.blocks().size()},
       {"voxels", result.volume.VoxelCount()},
       {"bytes_per_voxel", result.volume.BytesPerVoxel()},
-      {"memory_mb", result.volume.BytesPerVoxel() * result.volume.VoxelCount() / 1e6},
+      {"memory_mb", result.volume.AllocatedBytes() / 1e6},
       {"mesh", {{"vertices", result.mesh.vertices.size()}, {"triangles", result.mesh.triangles.size()}}}};
   WriteFileAtomic(staging / "report.json", report.dump(2) + "\n");
   ReplaceFolder(staging, out);

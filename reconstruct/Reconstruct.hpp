@@ -26,6 +26,9 @@ struct ReconstructConfig {
   double loop_max_distance_m = 0.45; ///< ... when their cameras are this close
   double loop_max_angle_deg = 60;    ///< ... and look this much alike
   int max_loops = 60;
+  size_t max_memory_bytes = 0;       ///< 0: no limit; else the TSDF volume's budget: when a frame's band would not fit,
+                                     ///< reconstruction starts again at twice the voxel size (and truncation) ...
+  int max_coarsenings = 2;           ///< ... at most this often, then fails with an InputError
 
   void Validate() const;
 };
@@ -49,10 +52,11 @@ struct Reconstruction {
   TriangleMesh mesh;
   double integrate_s = 0, track_s = 0, mesh_s = 0, graph_s = 0;
   int loop_candidates = 0, loop_edges = 0;  ///< full: pairs tried, and those aligned and added to the graph
+  int coarsenings = 0;  ///< times the voxel size was doubled to keep within max_memory_bytes (volume.config() has it)
 };
 
 /// Reconstructs the scan. Throws InputError naming the scan when more than max_failed_fraction of its frames fail
-/// to align, or a frame cannot be read.
+/// to align, a frame cannot be read, or the volume does not fit max_memory_bytes even after max_coarsenings.
 Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& config, const ProgressCallback& progress = {});
 
 /// Writes SCAN/recon/ (poses_refined.txt, scene.ply, scene.tsdf, report.json) through SCAN/recon.partial/, replacing

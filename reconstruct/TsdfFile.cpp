@@ -88,6 +88,11 @@ TsdfVolume TsdfVolume::Load(const std::filesystem::path& path) {
   for (uint64_t b = 0; b < count; ++b) {
     BlockIndex index;
     for (int k = 0; k < 3; ++k) index[k] = in.Get<int32_t>();
+    // The hash key holds 21 bits per axis: an index beyond would alias another block.
+    if ((index.array() < -(1 << 20)).any() || (index.array() >= (1 << 20)).any()) {
+      throw InputError(path, "TSDF file has a block index outside +-2^20 (" + std::to_string(index.x()) + ", " +
+                                 std::to_string(index.y()) + ", " + std::to_string(index.z()) + ")");
+    }
     Block& block = volume.blocks_[volume.AllocateBlock(index)];
     if (volume.blocks_.size() != b + 1) throw InputError(path, "TSDF file repeats a block");
     in.Read(block.voxels, sizeof(block.voxels));

@@ -145,7 +145,16 @@ int TsdfVolume::FindBlockNumber(const BlockIndex& index) const {
 
 double TsdfVolume::BytesPerVoxel() const {
   if (blocks_.empty()) return 0;
-  return static_cast<double>(blocks_.AllocatedBytes() + lookup_.AllocatedBytes()) / static_cast<double>(VoxelCount());
+  return static_cast<double>(AllocatedBytes()) / static_cast<double>(VoxelCount());
+}
+
+size_t TsdfVolume::AllocatedBytes() const { return blocks_.AllocatedBytes() + lookup_.AllocatedBytes(); }
+
+size_t TsdfVolume::BlocksWithin(size_t bytes) {
+  // A block, 1/16 of one as slab slack, a pointer and its vector's doubling, and the hash table at a quarter full
+  // (4 slots of 16 bytes) just after it grew.
+  constexpr size_t kPerBlock = sizeof(Block) + sizeof(Block) / 16 + 2 * sizeof(Block*) + 4 * 16;
+  return bytes / kPerBlock;
 }
 
 std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepared, const CameraIntrinsics& camera,
@@ -195,6 +204,10 @@ std::vector<Block*> TsdfVolume::BandBlocks(const internal::PreparedFrame& prepar
   for (const auto& part : listed) active.insert(active.end(), part.begin(), part.end());
   for (const auto& part : fresh) {
     for (const uint64_t key : part) {
+      if (config_.max_blocks > 0 && blocks_.size() >= config_.max_blocks) {
+        dropped_blocks_ += lookup_.Find(key) < 0;
+        continue;
+      }
       const int before = static_cast<int>(blocks_.size());
       if (AllocateBlock(KeyBlock(key)) == before) active.push_back(&blocks_[before]);
     }

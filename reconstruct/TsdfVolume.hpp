@@ -35,6 +35,7 @@ struct TsdfConfig {
                                   ///< (the far side of a jump, where time-of-flight sensors mix depths) is not
                                   ///< integrated; 0: jumps are kept (Kinect-type sensors)
   int threads = 0;                ///< 0: one per core
+  size_t max_blocks = 0;          ///< 0: no limit; else blocks beyond are not allocated (dropped_blocks() counts)
 
   void Validate() const;
 };
@@ -173,6 +174,12 @@ class TsdfVolume {
   size_t VoxelCount() const { return blocks_.size() * kBlockVoxels; }
   /// Bytes of storage per allocated voxel, the hash table included.
   double BytesPerVoxel() const;
+  /// Bytes of storage, blocks and hash table.
+  size_t AllocatedBytes() const;
+  /// Blocks that max_blocks kept from being allocated: the band of those frames was partly left out.
+  size_t dropped_blocks() const { return dropped_blocks_; }
+  /// The most blocks whose storage (blocks, slab slack, hash table at its emptiest) fits in `bytes`.
+  static size_t BlocksWithin(size_t bytes);
 
   /// Versioned binary file ("KSTSDF", version, config, blocks); written atomically.
   void Save(const std::filesystem::path& path) const;
@@ -189,6 +196,7 @@ class TsdfVolume {
   BlockStore blocks_;
   BlockTable lookup_;
   IntegrationTimings timings_;
+  size_t dropped_blocks_ = 0;
 };
 
 /// Packs a block index into the hash key (21 bits per axis).

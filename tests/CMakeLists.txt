@@ -97,3 +97,23 @@ keyshape_add_test(test_report
   common/SyntheticDataset.cpp
   LIBS keyshape::report keyshape::sim keyshape::voxelize nlohmann_json::nlohmann_json)
 add_dependencies(test_report keyshape)
+
+# The fuzz targets' bodies, replayed over their seed corpus and every input a fuzzer once found (tests/fuzz/): in
+# every build, so a reader that regresses on a known input fails here, sanitized or not.
+keyshape_add_test(test_fuzz_corpus
+  fuzz/test_fuzz_corpus.cpp
+  fuzz/Harness.cpp
+  fuzz/fuzz_scan_json.cpp
+  fuzz/fuzz_poses.cpp
+  fuzz/fuzz_import_plan.cpp
+  fuzz/fuzz_image.cpp
+  fuzz/fuzz_mesh.cpp
+  fuzz/fuzz_dataset_json.cpp
+  fuzz/fuzz_sample_file.cpp
+  fuzz/fuzz_frame_labels.cpp
+  fuzz/fuzz_tsdf.cpp
+  fuzz/fuzz_model_metadata.cpp
+  fuzz/fuzz_keypoint_file.cpp
+  ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp
+  LIBS keyshape::reconstruct keyshape::label nlohmann_json::nlohmann_json)
+target_compile_definitions(test_fuzz_corpus PRIVATE KEYSHAPE_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")

@@ -237,6 +237,47 @@ TEST(Reconstruct, AScanWhoseFramesCannotBeAlignedFails) {
   EXPECT_THROW(bad.Validate(), std::invalid_argument);
 }
 
+// Issue 10: a volume budget makes reconstruction coarser, then refuse, instead of growing without bound.
+TEST(Reconstruct, AMemoryBudgetCoarsensTheVoxelsAndThenRefuses) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig simulate = MugScan(0, 0, sim::NoiseModel::kNone);
+  simulate.frames = 8;
+  Simulate(simulate, dir);
+  const ScanReader scan(dir / "mug_0000");
+  ReconstructConfig config;
+  config.refine = "none";
+  const Reconstruction full = Reconstruct(scan, config);
+  EXPECT_EQ(full.coarsenings, 0);
+  const size_t blocks = full.volume.blocks().size();
+  ASSERT_GT(blocks, 200u);
+
+  // Half the blocks' storage: one doubling of the voxel (about a quarter of the blocks) fits.
+  config.max_memory_bytes = full.volume.AllocatedBytes() / 2;
+  const Reconstruction coarse = Reconstruct(scan, config);
+  EXPECT_EQ(coarse.coarsenings, 1);
+  EXPECT_FLOAT_EQ(coarse.volume.config().voxel_size_m, 2 * config.tsdf.voxel_size_m);
+  EXPECT_FLOAT_EQ(coarse.volume.config().truncation_m, 2 * config.tsdf.truncation_m);
+  EXPECT_EQ(coarse.volume.dropped_blocks(), 0u);
+  EXPECT_LE(coarse.volume.AllocatedBytes(), config.max_memory_bytes);
+  EXPECT_LT(coarse.volume.blocks().size(), blocks / 2);
+  // Still the scene: the coarse mesh lies on the fine one, within a coarse voxel on average.
+  const PointGrid fine(full.mesh.vertices, 0.012f);
+  double sum = 0;
+  for (const auto& v : coarse.mesh.vertices) sum += std::min(fine.Distance(v), 0.012f);
+  ASSERT_GT(coarse.mesh.vertices.size(), 1000u);
+  EXPECT_LT(sum / coarse.mesh.vertices.size(), 0.5 * coarse.volume.config().voxel_size_m);
+
+  // A budget no coarsening meets: one error naming the scan and the flag.
+  config.max_memory_bytes = 20 * sizeof(Block);
+  try {
+    Reconstruct(scan, config);
+    FAIL() << "no error";
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.file(), scan.path());
+    EXPECT_NE(std::string(error.what()).find("needs more than --max-memory"), std::string::npos) << error.what();
+  }
+}
+
 TEST(Reconstruct, TrajectoryErrorIgnoresARigidOffset) {
   std::vector<Eigen::Isometry3d> truth, moved;
   Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();

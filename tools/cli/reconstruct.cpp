@@ -24,13 +24,19 @@ void RunReconstruct(ReconstructFlags& flags) {
     Progress progress("reconstruct");
     result = reconstruct::Reconstruct(scan, flags.config, std::ref(progress));
   }
+  if (result.coarsenings > 0) {
+    std::fprintf(stderr, "keyshape: note: the volume did not fit --max-memory %.0f MB at %.1f mm voxels: reconstructed at "
+                         "%.1f mm\n", flags.config.max_memory_bytes / 1e6, flags.config.tsdf.voxel_size_m * 1e3,
+                 result.volume.config().voxel_size_m * 1e3);
+  }
   reconstruct::WriteReconstruction(flags.scan, result, flags.config);
   int failed = 0;
   for (const auto& frame : result.frames) failed += frame.aligned ? 0 : 1;
   std::printf("reconstructed %d frames (%d failed to align) into %s/recon: %zu triangles, %zu voxels, %.1f B/voxel\n",
               scan.size(), failed, flags.scan.c_str(), result.mesh.triangles.size(), result.volume.VoxelCount(),
               result.volume.BytesPerVoxel());
-  std::printf("time: integrate %.2f s, track %.2f s, mesh %.2f s\n", result.integrate_s, result.track_s, result.mesh_s);
+  std::printf("time: integrate %.2f s, track %.2f s, mesh %.2f s; volume %.1f MB\n", result.integrate_s, result.track_s,
+              result.mesh_s, result.volume.AllocatedBytes() / 1e6);
 }
 
 }  // namespace
@@ -66,6 +72,13 @@ void AddReconstructCommand(CLI::App& app) {
                   "Noise of one intensity difference (0..1) in ICP's photometric term, which holds the motions geometry "
                   "leaves free on a textured table; 0: geometry only")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--max-memory", c.max_memory_bytes,
+                  "Budget of the TSDF volume (500M, 2G; 0: none): a scan that needs more is reconstructed again at "
+                  "twice the voxel size, at most --max-coarsenings times, then refused")
+      ->transform(CLI::AsSizeValue(false));
+  sub->add_option("--max-coarsenings", c.max_coarsenings, "How often --max-memory may double the voxel size")
+      ->check(CLI::Range(0, 4))
       ->capture_default_str();
   sub->add_option("--threads", c.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->callback([flags] { RunReconstruct(*flags); });

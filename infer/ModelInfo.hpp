@@ -1,0 +1,29 @@
+#pragma once
+/// What a model.pt's metadata says: the JSON text `keyshape export` stores in the archive (attribute
+/// `keyshape_metadata`, extra file `keyshape.json`), read before the network is run.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace keyshape::infer {
+
+/// What model.pt's metadata says (keyshape export writes it).
+struct ModelInfo {
+  std::string category;
+  std::vector<std::string> keypoint_names;
+  int resolution = 0;
+  double extent_m = 0, front_margin = 0;
+  std::string metadata;  ///< the whole JSON text
+  double Voxel() const { return extent_m / resolution; }
+};
+
+/// The grid sizes a model may declare: a grid of kMaxModelResolution^3 voxels is already 64 MB of input.
+inline constexpr int kMaxModelResolution = 256;
+
+/// Parses the metadata text of the model at `path`. Throws InputError naming `path` when it is not JSON, not
+/// "keyshape-model", lacks a field, or declares a grid or keypoints that no network could have (resolution outside
+/// 2..kMaxModelResolution, extent not positive, front margin outside [0, 1), no or unnamed keypoints).
+ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::path& path);
+
+}  // namespace keyshape::infer
