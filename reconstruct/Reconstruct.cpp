@@ -218,9 +218,9 @@ Reconstruction Reconstruct(const ScanReader& scan, const ReconstructConfig& conf
     }
     if (coarsenings == config.max_coarsenings) {
       throw InputError(scan.path(), "the TSDF volume needs more than --max-memory " +
-                                        std::to_string(config.max_memory_bytes / 1000000) + " MB (" +
+                                        FormatDouble(std::round(config.max_memory_bytes / 1e5) / 10) + " MB (" +
                                         std::to_string(attempt.tsdf.max_blocks) + " blocks) even at " +
-                                        FormatDouble(attempt.tsdf.voxel_size_m * 1e3) +
+                                        FormatDouble(std::round(attempt.tsdf.voxel_size_m * 1e4) / 10) +
                                         " mm voxels: raise --max-memory, or lower --max-depth");
     }
     // Twice the voxel: a surface needs about a quarter of the blocks.

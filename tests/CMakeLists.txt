@@ -80,7 +80,10 @@ keyshape_add_test(test_train
   common/SyntheticDataset.cpp
   LIBS keyshape::train keyshape::voxelize ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
 target_include_directories(test_train SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
-add_dependencies(test_train keyshape)
+# The TSan run (tools/sanitize tsan) builds test_train for its loader tests alone, which start no binary.
+if(NOT KEYSHAPE_SANITIZE STREQUAL "thread")
+  add_dependencies(test_train keyshape)
+endif()
 
 keyshape_add_test(test_infer
   infer/test_infer.cpp

@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -17,6 +19,11 @@
 extern char** environ;
 
 namespace keyshape::test {
+
+unsigned KillSeed() {
+  if (const char* seed = std::getenv("KEYSHAPE_KILL_SEED")) return static_cast<unsigned>(std::stoul(seed));
+  return std::random_device{}();
+}
 
 bool SpawnAndKill(const std::vector<std::string>& args, std::chrono::milliseconds after) {
   std::vector<std::string> copy = args;

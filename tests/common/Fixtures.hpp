@@ -19,6 +19,10 @@ namespace keyshape::test {
 /// still running then.
 bool SpawnAndKill(const std::vector<std::string>& args, std::chrono::milliseconds after);
 
+/// The seed of a kill test's moments: KEYSHAPE_KILL_SEED when set (to rerun a failure), else a fresh one per run, so
+/// that every run kills at other moments. Kill tests print it with SCOPED_TRACE.
+unsigned KillSeed();
+
 /// The running test's own folder: emptied on the first call in a test, kept for later calls in the same test.
 std::filesystem::path TempDir();
 

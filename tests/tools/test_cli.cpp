@@ -204,6 +204,8 @@ std::vector<BadInput> BadInputs() {
          std::string poses = test::ReadText(scan / "poses.txt");
          poses.replace(poses.find(' '), 1, " nan ");
          test::WriteText(scan / "poses.txt", poses); }, "reconstruct SCAN", "poses.txt", ""},
+      {"reconstruct: a memory budget no voxel size meets", [](const fs::path&, const fs::path&) {},
+       "reconstruct SCAN --refine none --max-memory 100K --max-coarsenings 1", "needs more than --max-memory", ""},
       {"simulate: mesh file missing", [](const fs::path&, const fs::path&) {},
        "simulate --category mesh:TUM/mug.obj --frames 1 --out OUT", "mug.obj: mesh file not found", ""},
       {"simulate: not a mesh", [](const fs::path&, const fs::path&) {},

@@ -151,7 +151,9 @@ TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {
                                     "--epochs", "2", "--batch-size", "4", "--width", "4", "--levels", "3",
                                     "--learning-rate", "0.003", "--threads", "2", "--checkpoint-every", "5", "--resume"};
   };
-  std::mt19937 rng(std::random_device{}());
+  const unsigned seed = test::KillSeed();
+  SCOPED_TRACE("KEYSHAPE_KILL_SEED=" + std::to_string(seed));
+  std::mt19937 rng(seed);
   for (int attempt = 0; attempt < 2; ++attempt) {
     const fs::path out = dir / ("killed" + std::to_string(attempt));
     for (int kill = 0; kill < 2; ++kill) {

@@ -50,7 +50,9 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
   EXPECT_NE(expected.at("dataset.json").find("\"scan\": \"zz_empty\""), std::string::npos);
   EXPECT_EQ(BuildDataset(dir / "scans", dir / "whole", {}).up_to_date, 3);  // a rerun redoes nothing that is done
 
-  std::mt19937 rng(2026);
+  const unsigned seed = test::KillSeed();
+  SCOPED_TRACE("KEYSHAPE_KILL_SEED=" + std::to_string(seed));
+  std::mt19937 rng(seed);
   for (int attempt = 0; attempt < 2; ++attempt) {
     const fs::path out = dir / ("killed" + std::to_string(attempt));
     for (int kill = 0; kill < 2; ++kill) {
