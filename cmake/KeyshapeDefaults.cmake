@@ -10,6 +10,11 @@ function(keyshape_target_defaults target)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
+  # Under sanitizer instrumentation GCC 12 reports -Wmaybe-uninitialized inside std::regex and std::function, in code
+  # it does not warn about otherwise (seen in the asan build; GCC's manual warns of such false positives).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND NOT KEYSHAPE_SANITIZE STREQUAL "")
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
   if(KEYSHAPE_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()
