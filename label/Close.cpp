@@ -75,7 +75,13 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
   }
   std::vector<std::array<size_t, 3>> faces;
   faces.reserve(part_world.triangles.size());
-  for (const auto& t : part_world.triangles) faces.push_back({size_t(t.x()), size_t(t.y()), size_t(t.z())});
+  for (const auto& t : part_world.triangles) {
+    // A triangle with two corners at one position has no area; CGAL's repair requires distinct points per polygon
+    // (a precondition its checked builds enforce) and would drop it anyway.
+    const auto &a = part_world.vertices[t.x()], &b = part_world.vertices[t.y()], &c = part_world.vertices[t.z()];
+    if (a == b || b == c || a == c) continue;
+    faces.push_back({size_t(t.x()), size_t(t.y()), size_t(t.z())});
+  }
   PMP::repair_polygon_soup(points, faces);
   PMP::orient_polygon_soup(points, faces);  // splits non-manifold vertices, so the soup becomes a mesh
   SurfaceMesh mesh;
