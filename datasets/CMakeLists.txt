@@ -24,6 +24,7 @@ add_library(keyshape_datasets
   ShapeMetrics.cpp
   ScanSummary.cpp
   Text.cpp
+  Yaml.cpp
   internal/ImageDecode.cpp
   internal/PlyRead.cpp
   internal/RedwoodImport.cpp

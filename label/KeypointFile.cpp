@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "datasets/Error.hpp"
+#include "datasets/Yaml.hpp"
 
 namespace keyshape::label {
 namespace {
@@ -83,12 +84,7 @@ std::vector<double> YamlNumbers(const cv::FileNode& node, const std::string& wha
 }
 
 RawKeypoints ParseYaml(const std::filesystem::path& path) {
-  // cv::FileStorage wants the "%YAML:1.0" directive that hand-written files lack: add it when missing.
-  std::ifstream in(path);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (text.rfind("%YAML", 0) != 0) text = "%YAML:1.0\n" + text;
-  cv::FileStorage storage(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  if (!storage.isOpened()) throw std::runtime_error("cannot be parsed as YAML");
+  const cv::FileStorage storage = ReadYaml(path);
   RawKeypoints raw;
   if (storage["frame"].isString()) raw.frame = static_cast<std::string>(storage["frame"]);
   if (!storage["T_world_object"].empty()) raw.T_world_object = YamlNumbers(storage["T_world_object"], "T_world_object");
@@ -159,6 +155,8 @@ std::vector<NamedPoint> ReadKeypointFile(const std::filesystem::path& path) {
     throw InputError(path, std::string("not valid JSON: ") + error.what());
   } catch (const cv::Exception& error) {
     throw InputError(path, "not valid YAML: " + error.msg);
+  } catch (const InputError&) {
+    throw;
   } catch (const std::runtime_error& error) {
     throw InputError(path, error.what());
   }

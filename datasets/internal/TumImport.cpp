@@ -9,6 +9,7 @@
 #include "datasets/Error.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/Text.hpp"
+#include "datasets/Yaml.hpp"
 #include "datasets/internal/ImportFormats.hpp"
 
 namespace keyshape::internal {
@@ -70,9 +71,8 @@ std::optional<fs::path> FindSettingsFile(const fs::path& input) {
 CameraIntrinsics ReadSettings(const fs::path& path, std::optional<double>& depth_scale) {
   CameraIntrinsics camera;
   if (!fs::is_regular_file(path)) throw InputError(path, "file not found");  // before OpenCV logs its own complaint
+  const cv::FileStorage settings = ReadYaml(path);
   try {
-    cv::FileStorage settings(path.string(), cv::FileStorage::READ);
-    if (!settings.isOpened()) throw InputError(path, fs::exists(path) ? "cannot parse settings file" : "file not found");
     auto number = [&](const char* key, std::optional<double> fallback) {
       const cv::FileNode node = settings[key];
       if (node.isNone()) {
