@@ -1,6 +1,7 @@
 #include "datasets/Image.hpp"
 
 #include <cmath>
+#include <exception>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -33,11 +34,17 @@ cv::Mat Decode(const std::filesystem::path& path, std::optional<int64_t> frame) 
     if (!image) throw InputError(path, frame, "corrupt JPEG: " + error);
     return *image;
   }
+  // Netpbm alone goes to OpenCV: cv::imdecode would try every codec it has on any other bytes, DICOM among them,
+  // whose reader allocates what a corrupt header claims (found by fuzz_image; tests/fuzz/regressions/image/).
+  const bool netpbm = bytes.size() >= 2 && bytes[0] == 'P' && bytes[1] >= '1' && bytes[1] <= '6';
+  if (!netpbm) throw InputError(path, frame, "not a PNG, JPEG or PPM/PGM image");
   cv::Mat image;
   try {
     image = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, bytes.data()), cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& error) {
     throw InputError(path, frame, "corrupt image: " + cv::String(error.err));
+  } catch (const std::exception& error) {
+    throw InputError(path, frame, std::string("corrupt image (OpenCV's decoder failed: ") + error.what() + ")");
   }
   if (image.empty()) throw InputError(path, frame, "corrupt or unsupported image file");
   return image;

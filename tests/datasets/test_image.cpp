@@ -63,7 +63,7 @@ TEST(Image, CorruptFilesAreRejectedNotDecodedGrey) {
   const std::vector<std::pair<std::string, std::string>> bad = {
       {jpeg.substr(0, jpeg.size() / 2), "corrupt JPEG"}, {scribbled, "corrupt JPEG"},
       {png.substr(0, png.size() / 2), "corrupt PNG"},    {png.substr(0, 20), "corrupt PNG"},
-      {"", "empty image file"},                          {"hello", "corrupt or unsupported"}};
+      {"", "empty image file"},                          {"hello", "not a PNG, JPEG or PPM/PGM image"}};
   for (size_t i = 0; i < bad.size(); ++i) {
     const fs::path path = dir / ("bad" + std::to_string(i));
     test::WriteText(path, bad[i].first);
