@@ -5,6 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(urdfdom REQUIRED)
 
 add_library(keyshape_datasets
   AtomicFile.cpp
@@ -20,6 +21,8 @@ add_library(keyshape_datasets
   Pose.cpp
   FrameLabels.cpp
   Rasterizer.cpp
+  Robot.cpp
+  RobotScan.cpp
   Scan.cpp
   ShapeMetrics.cpp
   ScanSummary.cpp
@@ -38,5 +41,5 @@ target_include_directories(keyshape_datasets PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:include/keyshape>)
 target_link_libraries(keyshape_datasets
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB)
+  PRIVATE assimp::assimp nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB urdfdom::urdfdom_model)
 target_include_directories(keyshape_datasets SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -119,29 +119,6 @@ namespace internal {
 
 fs::path Resolve(const fs::path& folder, const fs::path& file) { return file.is_absolute() ? file : folder / file; }
 
-Eigen::Isometry3d RigidFromRowMajor(const std::vector<double>& values) {
-  if (values.size() != 16) {
-    throw std::invalid_argument("expected 16 numbers of a 4x4 matrix, got " + std::to_string(values.size()));
-  }
-  Eigen::Matrix4d m;
-  for (int i = 0; i < 16; ++i) {
-    if (!std::isfinite(values[i])) throw std::invalid_argument("non-finite matrix entry " + FormatDouble(values[i]));
-    m(i / 4, i % 4) = values[i];
-  }
-  if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-6) {
-    throw std::invalid_argument("last row of the 4x4 matrix is not 0 0 0 1");
-  }
-  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
-  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 || r.determinant() < 0) {
-    throw std::invalid_argument("the 3x3 block of the 4x4 matrix is not a rotation");
-  }
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(r, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.linear() = svd.matrixU() * svd.matrixV().transpose();
-  pose.translation() = m.topRightCorner<3, 1>();
-  return pose;
-}
-
 std::vector<double> ReadNumbers(const fs::path& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path, fs::exists(path) ? "cannot open" : "file not found");

@@ -26,6 +26,11 @@ StampedPose ParseTumLine(std::string_view line);
 /// Formats a pose as a TUM line; numbers in their shortest exact decimal form, so reading it back is lossless.
 std::string FormatTumLine(const StampedPose& pose);
 
+/// The rigid motion in `values`, a 4x4 matrix row by row (16 numbers), with its rotation re-orthonormalised. Throws
+/// std::invalid_argument saying what is wrong: not 16 numbers, a non-finite entry, a last row other than 0 0 0 1, or a
+/// 3x3 block that is not a rotation (tolerance 1e-3).
+Eigen::Isometry3d RigidFromRowMajor(const std::vector<double>& values);
+
 /// Reads a TUM trajectory, skipping blank lines and '#' comments. Throws InputError naming the file and line.
 std::vector<StampedPose> ReadTumTrajectory(const std::filesystem::path& path);
 /// Writes a TUM trajectory atomically, one line per pose.

@@ -14,7 +14,9 @@
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
+#include "datasets/RobotScan.hpp"
 #include "datasets/Text.hpp"
+#include "datasets/internal/JsonRigid.hpp"
 
 namespace keyshape {
 namespace fs = std::filesystem;
@@ -71,6 +73,19 @@ CameraIntrinsics ParseCamera(const json& camera, const fs::path& path) {
   return intrinsics;
 }
 
+RobotInfo ParseRobot(const json& robot, const fs::path& path) {
+  if (!robot.is_object()) throw InputError(path, "field 'robot' must be an object");
+  RobotInfo info;
+  info.model = Field<std::string>(robot, "model", "robot.", path);
+  if (info.model.empty()) throw InputError(path, "field 'robot.model' is empty (a built-in robot or a .urdf file)");
+  if (robot.contains("base_link")) info.base_link = Field<std::string>(robot, "base_link", "robot.", path);
+  if (robot.contains("flange_link")) info.flange_link = Field<std::string>(robot, "flange_link", "robot.", path);
+  if (robot.contains("T_world_base")) {
+    info.T_world_base = internal::ParseRigid(robot["T_world_base"], "robot.T_world_base", path).matrix();
+  }
+  return info;
+}
+
 }  // namespace
 
 void ScanInfo::Validate() const {
@@ -78,6 +93,7 @@ void ScanInfo::Validate() const {
   KS_THROW_UNLESS(std::isfinite(depth_scale) && depth_scale > 0, depth_scale);
   KS_THROW_UNLESS(frames >= 0, frames);
   KS_THROW_UNLESS(kPoseSources.count(pose_source) == 1, pose_source);
+  KS_THROW_UNLESS(!robot || (pose_source == "kinematics" && !robot->model.empty()), pose_source);
 }
 
 std::string FormatScanJson(const ScanInfo& info) {
@@ -90,6 +106,11 @@ std::string FormatScanJson(const ScanInfo& info) {
                {"frames", info.frames}, {"pose_source", info.pose_source}};
   if (!info.category.empty()) scan["category"] = info.category;
   if (!info.source.empty()) scan["source"] = info.source;
+  if (info.robot) {
+    const auto& robot = *info.robot;
+    scan["robot"] = {{"model", robot.model}, {"base_link", robot.base_link}, {"flange_link", robot.flange_link},
+                     {"T_world_base", internal::RigidJson(Eigen::Isometry3d(robot.T_world_base))}};
+  }
   return scan.dump(2) + "\n";
 }
 
@@ -122,6 +143,10 @@ ScanInfo ParseScanJson(const std::string& text, const fs::path& path) {
   }
   if (scan.contains("category")) info.category = Field<std::string>(scan, "category", "", path);
   if (scan.contains("source")) info.source = Field<std::string>(scan, "source", "", path);
+  if (scan.contains("robot")) info.robot = ParseRobot(Field<json>(scan, "robot", "", path), path);
+  if (info.robot && info.pose_source != "kinematics") {
+    throw InputError(path, "a scan with a \"robot\" has pose_source kinematics, not " + info.pose_source);
+  }
   return info;
 }
 
@@ -133,6 +158,11 @@ ScanReader::ScanReader(const fs::path& scan) : path_(scan) {
   if (!fs::is_directory(scan, error)) throw InputError(scan, "scan folder not found");
   const fs::path json_path = scan / "scan.json";
   info_ = ParseScanJson(ReadFileBytes(json_path), json_path);
+  if (info_.robot) {
+    poses_ = ReadRobotScan(scan, info_).CameraPoses();
+    CheckFrameFiles();
+    return;
+  }
   const fs::path poses_path = scan / "poses.txt";
   const auto poses = ReadTumTrajectory(poses_path);
   if (static_cast<int>(poses.size()) != info_.frames) {
@@ -145,10 +175,24 @@ ScanReader::ScanReader(const fs::path& scan) : path_(scan) {
                                           FormatDouble(poses[i].stamp) + ", expected " + std::to_string(i));
     }
     poses_.push_back(poses[i].T_world_camera);
-    for (const fs::path& file : {ColorPath(scan, i), DepthPath(scan, i)}) {
+  }
+  CheckFrameFiles();
+}
+
+void ScanReader::CheckFrameFiles() const {
+  std::error_code error;
+  for (int i = 0; i < info_.frames; ++i) {
+    for (const fs::path& file : {ColorPath(path_, i), DepthPath(path_, i)}) {
       if (!fs::is_regular_file(file, error)) throw InputError(file, i, "frame file is missing");
     }
   }
+}
+
+ScanReader ScanReader::WithPoses(std::vector<Eigen::Isometry3d> poses) const {
+  KS_THROW_UNLESS(static_cast<int>(poses.size()) == size(), poses.size(), size());
+  ScanReader copy = *this;
+  copy.poses_ = std::move(poses);
+  return copy;
 }
 
 namespace {

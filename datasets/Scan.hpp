@@ -4,6 +4,7 @@
 /// into place when complete, resuming a staged scan an interrupted run left behind.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,16 @@ struct RgbdFrame {
   cv::Mat depth_m;
 };
 
+/// scan.json "robot": the arm whose joint log (SCAN/joints.txt) gives the camera poses, with SCAN/hand_eye.json
+/// (RobotScan.hpp). T_world_camera = T_world_base * FK(q) * T_flange_camera.
+struct RobotInfo {
+  std::string model = "iiwa14";  ///< a built-in robot, or a URDF file (name ending .urdf) inside the scan folder
+  std::string base_link;         ///< "": the built-in's base, or the URDF's root link
+  std::string flange_link;       ///< the link the camera is mounted on; "": the built-in's flange
+  Eigen::Matrix4d T_world_base = Eigen::Matrix4d::Identity();
+  bool operator==(const RobotInfo&) const = default;
+};
+
 /// The contents of scan.json.
 struct ScanInfo {
   CameraIntrinsics camera;
@@ -31,6 +42,7 @@ struct ScanInfo {
   std::string pose_source = "truth";  ///< kinematics | mocap | odometry | truth
   std::string category;               ///< object category, empty when unknown
   std::string source;                 ///< where the frames came from (importer and input), free text
+  std::optional<RobotInfo> robot;     ///< set: the poses come from joints.txt by forward kinematics
 
   /// Throws std::invalid_argument when a field is out of range.
   void Validate() const;
@@ -59,14 +71,19 @@ class ScanReader {
   const std::filesystem::path& path() const { return path_; }
   const ScanInfo& info() const { return info_; }
   int size() const { return info_.frames; }
-  /// T_world_camera of every frame, in frame order.
+  /// T_world_camera of every frame, in frame order: poses.txt, or for a robot scan (info().robot) the forward
+  /// kinematics of joints.txt with hand_eye.json.
   const std::vector<Eigen::Isometry3d>& poses() const { return poses_; }
+  /// This scan with other poses (e.g. kinematics with another hand-eye calibration); `poses` has size() entries.
+  ScanReader WithPoses(std::vector<Eigen::Isometry3d> poses) const;
   /// Decodes frame `index`; throws InputError when an image is corrupt or does not match the camera.
   RgbdFrame ReadFrame(int index) const;
   /// Decodes only the depth of frame `index` (CV_32F metres), for jobs that need no colour.
   cv::Mat ReadDepth(int index) const;
 
  private:
+  void CheckFrameFiles() const;
+
   std::filesystem::path path_;
   ScanInfo info_;
   std::vector<Eigen::Isometry3d> poses_;

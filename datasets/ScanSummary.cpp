@@ -82,6 +82,11 @@ std::string FormatSummaryText(const ScanSummary& s) {
   out << "frames        " << s.info.frames << "  (poses: " << s.info.pose_source << ")\n";
   if (!s.info.category.empty()) out << "category      " << s.info.category << "\n";
   if (!s.info.source.empty()) out << "source        " << s.info.source << "\n";
+  if (s.info.robot) {
+    const auto& robot = *s.info.robot;
+    out << "robot         " << robot.model << " (" << (robot.base_link.empty() ? "root" : robot.base_link) << " -> "
+        << (robot.flange_link.empty() ? "flange" : robot.flange_link) << "): joints.txt + hand_eye.json\n";
+  }
   out << "resolution    " << c.width << " x " << c.height << "\n";
   out << "intrinsics    fx " << c.fx_px << "  fy " << c.fy_px << "  cx " << c.cx_px << "  cy " << c.cy_px;
   out << (c.HasDistortion() ? "  (with distortion)" : "  (no distortion)") << "\n";
@@ -108,6 +113,7 @@ std::string FormatSummaryJson(const ScanSummary& s) {
       {"category", s.info.category},
       {"source", s.info.source},
       {"camera", camera},
+      {"robot", s.info.robot ? nlohmann::json::parse(FormatScanJson(s.info)).at("robot") : nlohmann::json()},
       {"depth_m", {{"min", s.depth_min_m}, {"median", s.depth_median_m}, {"max", s.depth_max_m}}},
       {"valid_fraction", s.valid_fraction},
       {"trajectory_length_m", s.trajectory_length_m},

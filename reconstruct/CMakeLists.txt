@@ -2,6 +2,7 @@ find_package(Ceres REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(keyshape_reconstruct
+  Calibrate.cpp
   Icp.cpp
   Integrate.cpp
   MarchingCubes.cpp

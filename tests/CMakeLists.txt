@@ -28,6 +28,8 @@ keyshape_add_test(test_datasets
   datasets/test_rasterizer.cpp
   datasets/test_marching_cubes.cpp
   datasets/test_shape_metrics.cpp
+  datasets/test_robot.cpp
+  datasets/test_robot_scan.cpp
   common/Fixtures.cpp
   LIBS keyshape::datasets)
 add_dependencies(test_datasets keyshape)
@@ -52,6 +54,7 @@ keyshape_add_test(test_sim
 keyshape_add_test(test_reconstruct
   reconstruct/test_tsdf.cpp
   reconstruct/test_reconstruct.cpp
+  reconstruct/test_calibrate.cpp
   common/Fixtures.cpp
   common/SurfaceDistance.cpp
   LIBS keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
@@ -112,6 +115,7 @@ keyshape_add_test(test_fuzz_corpus
   fuzz/fuzz_image.cpp
   fuzz/fuzz_mesh.cpp
   fuzz/fuzz_dataset_json.cpp
+  fuzz/fuzz_robot_files.cpp
   fuzz/fuzz_sample_file.cpp
   fuzz/fuzz_frame_labels.cpp
   fuzz/fuzz_tsdf.cpp

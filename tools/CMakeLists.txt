@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 # keyshape_sim: the scanner simulator (categories, scenes, trajectories, sensor noise, truth).
 add_library(keyshape_sim
   sim/MeshObject.cpp
+  sim/Arm.cpp
   sim/Mug.cpp
   sim/Scene.cpp
   sim/SensorNoise.cpp
@@ -72,6 +73,7 @@ add_executable(keyshape
   cli/dataset.cpp
   cli/label.cpp
   cli/mesh.cpp
+  cli/calibrate.cpp
   cli/reconstruct.cpp
   cli/scan.cpp
   cli/simulate.cpp

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddMeshCommands(app);
   keyshape::cli::AddSimulateCommand(app);
   keyshape::cli::AddReconstructCommand(app);
+  keyshape::cli::AddCalibrateCommand(app);
   keyshape::cli::AddLabelCommand(app);
   keyshape::cli::AddVoxelizeCommand(app);
   keyshape::cli::AddDatasetCommands(app);

@@ -17,9 +17,6 @@ ImportPlan PlanRedwoodImport(const ImportConfig& config);
 
 /// `file` itself when absolute, else `folder / file`.
 std::filesystem::path Resolve(const std::filesystem::path& folder, const std::filesystem::path& file);
-/// A rigid transform from 16 row-major numbers; throws std::invalid_argument unless finite, with a
-/// rotation orthonormal to 1e-3 (then re-orthonormalised) and a last row 0 0 0 1.
-Eigen::Isometry3d RigidFromRowMajor(const std::vector<double>& values);
 /// All numbers in a text file, whitespace separated; throws InputError on a token that is not a number.
 std::vector<double> ReadNumbers(const std::filesystem::path& path);
 /// A plan with the source's depth scale and pose source: the flags' when given, else the format's defaults.

@@ -9,6 +9,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Pose.hpp"
 #include "datasets/Text.hpp"
 #include "datasets/internal/ImportFormats.hpp"
 

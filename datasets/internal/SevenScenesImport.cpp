@@ -4,6 +4,7 @@
 #include <regex>
 
 #include "datasets/Error.hpp"
+#include "datasets/Pose.hpp"
 #include "datasets/internal/ImportFormats.hpp"
 
 namespace keyshape::internal {

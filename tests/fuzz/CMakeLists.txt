@@ -23,6 +23,7 @@ keyshape_add_fuzzer(mesh LIBS keyshape::datasets)
 keyshape_add_fuzzer(dataset_json LIBS keyshape::datasets)
 keyshape_add_fuzzer(sample_file LIBS keyshape::datasets)
 keyshape_add_fuzzer(frame_labels LIBS keyshape::datasets)
+keyshape_add_fuzzer(robot_files LIBS keyshape::datasets)
 keyshape_add_fuzzer(tsdf LIBS keyshape::reconstruct)
 # The metadata and keypoint-file readers are built from their own sources: their libraries pull LibTorch and PCL.
 keyshape_add_fuzzer(model_metadata ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp

@@ -12,6 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "datasets/Import.hpp"
+#include "datasets/Pose.hpp"
+#include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
 #include "tests/common/Fixtures.hpp"
 
@@ -48,7 +50,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 
 TEST(Cli, HelpForEverySubcommand) {
   for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
-                              "label", "voxelize", "dataset", "dataset build", "dataset merge", "train", "export",
+                              "calibrate", "label", "voxelize", "dataset", "dataset build", "dataset merge", "train", "export",
                               "infer", "eval", "inspect", "demo"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
@@ -64,6 +66,9 @@ TEST(Cli, BadUsageExitsTwo) {
         "scan info", "mesh info m.ply --scale 0", "scan info a --no-such-flag", "simulate --category cup --out x",
         "simulate --frames 0 --out x", "simulate --noise lidar --out x", "simulate", "simulate --category mesh:a.obj --sheet x.png",
         "simulate --out x --pose-noise-mm -1", "simulate --out x --mesh-up w --category mesh:a.obj", "reconstruct",
+        "simulate --out x --robot ur5", "simulate --out x --hand-eye-error-mm 3",
+        "simulate --out x --robot iiwa14 --pose-noise-mm 1", "simulate --out x --robot iiwa14 --joint-noise-deg -1",
+        "calibrate", "calibrate s --rounds 0",
         "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002",
         "label", "label s --workspace 1,2,3", "label s --workspace 0,0,0,1,1,x", "label s --workspace 1,0,0,0,1,1",
         "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0", "voxelize s",
@@ -148,6 +153,23 @@ std::vector<BadInput> BadInputs() {
   };
   auto edit_json = [](const fs::path& scan, const std::string& from, const std::string& to) {
     test::WriteText(scan / "scan.json", Substitute(test::ReadText(scan / "scan.json"), from, to));
+  };
+  // The imported scan as a robot scan: the iiwa14 at its zero posture in every frame, the camera on its flange.
+  auto make_robot = [](const fs::path& scan, const std::string& joint_line_2 = "") {
+    ScanInfo info = ParseScanJson(test::ReadText(scan / "scan.json"), scan / "scan.json");
+    info.pose_source = "kinematics";
+    info.robot = RobotInfo{};
+    test::WriteText(scan / "scan.json", FormatScanJson(info));
+    std::vector<JointSample> joints;
+    for (int i = 0; i < info.frames; ++i) joints.push_back({i, 0.1 * i, Eigen::VectorXd::Zero(7)});
+    WriteJointLog(JointsPath(scan), joints);
+    WriteHandEye(HandEyePath(scan), HandEye{});
+    if (!joint_line_2.empty()) {
+      std::string log = test::ReadText(JointsPath(scan));
+      const size_t begin = log.find("\n2 ") + 1;
+      log.replace(begin, log.find('\n', begin) - begin, joint_line_2);
+      test::WriteText(JointsPath(scan), log);
+    }
   };
   return {
       {"missing input folder", [](auto& tum, auto&) { fs::remove_all(tum); }, kImport, "input folder not found", ""},
@@ -242,6 +264,23 @@ std::vector<BadInput> BadInputs() {
          test::WriteText(scan / "recon/poses_refined.txt", test::ReadText(scan / "poses.txt"));
          test::WriteText(tum / "keypoints.json", "{\"frame\": \"world\", \"keypoints\": [}");
        }, "label SCAN --keypoints TUM/keypoints.json", "scene.ply: missing", ""},
+      {"robot scan: joint count not matching the chain", [=](auto&, auto& scan) { make_robot(scan, "2 0.2 0 0 0 0 0 0"); },
+       "reconstruct SCAN", "line 4: 6 joint angles, the robot has 7", "(frame 2)"},
+      {"robot scan: angle outside its limits", [=](auto&, auto& scan) { make_robot(scan, "2 0.2 0 0 0 2.5 0 0 0"); },
+       "reconstruct SCAN", "joint iiwa_joint_4 at 143.239 degrees is outside its limits [-120, 120]", "(frame 2)"},
+      {"robot scan: URDF without the named link", [=](auto&, auto& scan) {
+         make_robot(scan);
+         test::WriteText(scan / "arm.urdf", "<robot name=\"arm\"><link name=\"base\"/></robot>");
+         edit_json(scan, "\"iiwa14\"", "\"arm.urdf\"");
+         edit_json(scan, "\"flange_link\": \"\"", "\"flange_link\": \"tool0\""); },
+       "reconstruct SCAN", "arm.urdf: no link \"tool0\" (links: base)", ""},
+      {"robot scan: non-rigid hand-eye", [=](auto&, auto& scan) {
+         make_robot(scan);
+         test::WriteText(HandEyePath(scan), "{\"format\": \"keyshape-hand-eye\", \"version\": 1, \"T_flange_camera\": "
+                                            "[[2,0,0,0],[0,1,0,0],[0,0,1,0.05],[0,0,0,1]]}"); },
+       "reconstruct SCAN", "hand_eye.json: field 'T_flange_camera' is not a rigid motion", ""},
+      {"calibrate: a scan without joints", [](const fs::path&, const fs::path&) {}, "calibrate SCAN",
+       "not a robot scan", ""},
   };
 }
 
@@ -351,6 +390,46 @@ TEST(Cli, SimulateThenScanInfo) {
   EXPECT_EQ(cv::imread((dir / "sheet.png").string()).cols, 1024);
   result = RunKeyshape("simulate --category mug --list-parameters");
   EXPECT_NE(result.out.find("| `height_m` | 0.07 | 0.13 | m |"), std::string::npos) << result.out;
+}
+
+// simulate --robot, then calibrate in place: the scans' hand_eye.json and poses.txt move to the estimate, which is
+// nearer the true mount than the recorded one; the recorded calibration is kept; label and voxelize then run on it.
+TEST(Cli, SimulateARobotThenCalibrateInPlace) {
+  const auto dir = test::TempDir();
+  RunResult result = RunKeyshape("simulate --robot iiwa14 --scenes 2 --frames 16 --width 320 --height 240 --out " +
+                                 (dir / "arm").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  const fs::path a = dir / "arm" / "mug_0000", b = dir / "arm" / "mug_0001";
+  const std::string recorded = test::ReadText(HandEyePath(a)), poses = test::ReadText(a / "poses.txt");
+  result = RunKeyshape("calibrate " + a.string() + " " + b.string() + " --rounds 1");
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("updated hand_eye.json and poses.txt of 2 scans"), std::string::npos) << result.out;
+  EXPECT_NE(result.out.find("1-sigma"), std::string::npos) << result.out;
+  for (const fs::path& scan : {a, b}) {
+    EXPECT_EQ(test::ReadText(scan / "hand_eye.recorded.json"), recorded);
+    const Eigen::Isometry3d truth = ReadHandEye(HandEyePath(scan / "truth"), 7).T_flange_camera;
+    const Eigen::Isometry3d before = ReadHandEye(scan / "hand_eye.recorded.json", 7).T_flange_camera;
+    const Eigen::Isometry3d after = ReadHandEye(HandEyePath(scan), 7).T_flange_camera;
+    EXPECT_LT((after.translation() - truth.translation()).norm(), 0.5 * (before.translation() - truth.translation()).norm());
+    // poses.txt follows the new calibration, as the reader does.
+    const ScanReader reader(scan);
+    const auto written = ReadTumTrajectory(scan / "poses.txt");
+    for (int i = 0; i < reader.size(); ++i) {
+      EXPECT_LT((written[i].T_world_camera.matrix() - reader.poses()[i].matrix()).cwiseAbs().maxCoeff(), 1e-9);
+    }
+  }
+  EXPECT_NE(test::ReadText(a / "poses.txt"), poses);
+  // A joint-log scan flows through the rest of the pipeline unchanged: masks as the truth's, samples written.
+  ASSERT_EQ(RunKeyshape("reconstruct " + a.string()).code, 0);
+  ASSERT_EQ(RunKeyshape("label " + a.string()).code, 0);
+  const cv::Mat mask = cv::imread((a / "label/masks/000008.png").string(), cv::IMREAD_GRAYSCALE);
+  const cv::Mat truth = cv::imread((a / "truth/masks/000008.png").string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(mask.empty());
+  const double both = cv::countNonZero(mask & truth), either = cv::countNonZero(mask | truth);
+  EXPECT_GT(both / either, 0.85);
+  result = RunKeyshape("voxelize " + a.string() + " --dataset " + (dir / "ds").string());
+  ASSERT_EQ(result.code, 0) << result.err;
+  EXPECT_NE(result.out.find("16 samples"), std::string::npos) << result.out;
 }
 
 TEST(Cli, SimulateThenReconstruct) {

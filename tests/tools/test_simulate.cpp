@@ -14,6 +14,7 @@
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
+#include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/sim/Camera.hpp"
@@ -285,6 +286,70 @@ TEST(Simulate, ValidateRejectsBadSettings) {
   config.category = "mesh:x.obj";
   config.mesh.up_axis = "w";
   EXPECT_THROW(config.Validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace keyshape::sim
+
+namespace keyshape::sim {
+namespace {
+
+// --robot: every view of the arm's path is reached by inverse kinematics within the joint limits (over many paths and
+// the whole scan spot), the truth joints give the true poses, the recorded ones carry the encoder noise, and the
+// recorded hand-eye carries an error of exactly the requested size.
+TEST(Simulate, ARobotScanLogsJointsThatReachEveryView) {
+  const ArmConfig arm{.robot = "iiwa14"};
+  const HandEye exact{SimulatedHandEye(), {}, ""};
+  Rng rng(17);
+  for (int path = 0; path < 25; ++path) {
+    const Eigen::Vector3d target(rng.Uniform(-kArmWorkspaceHalfM, kArmWorkspaceHalfM),
+                                 rng.Uniform(-kArmWorkspaceHalfM, kArmWorkspaceHalfM), rng.Uniform(0.02, 0.08));
+    const auto views = ScanTrajectory(target, 40, ArmTrajectory(), rng);
+    EXPECT_NO_THROW(FlyArm(views, arm, exact, rng)) << "path " << path;
+  }
+
+  const fs::path dir = test::TempDir();
+  SimulateConfig config = WithArm(Small(), "iiwa14");
+  config.frames = 12;
+  config.scenes = 2;
+  Simulate(config, dir);
+  const KinematicChain chain = LoadRobot(dir / "mug_0000", ArmRobotInfo(config.arm));
+  double sum_squares = 0;
+  int samples = 0;
+  for (const char* name : {"mug_0000", "mug_0001"}) {
+    const fs::path scan = dir / name;
+    const ScanReader reader(scan);
+    ASSERT_TRUE(reader.info().robot.has_value());
+    EXPECT_EQ(reader.info().pose_source, "kinematics");
+    // The scan's poses are the forward kinematics of its own log: poses.txt holds the same.
+    const auto written = ReadTumTrajectory(scan / "poses.txt");
+    for (int i = 0; i < reader.size(); ++i) {
+      EXPECT_LT((written[i].T_world_camera.matrix() - reader.poses()[i].matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    }
+    const auto truth_poses = ReadTumTrajectory(scan / "truth/poses.txt");
+    const auto truth_joints = ReadJointLog(JointsPath(scan / "truth"), chain, reader.size());
+    const auto recorded_joints = ReadJointLog(JointsPath(scan), chain, reader.size());
+    const Eigen::Isometry3d X = ReadHandEye(HandEyePath(scan / "truth"), 7).T_flange_camera;
+    EXPECT_LT((X.matrix() - SimulatedHandEye().matrix()).cwiseAbs().maxCoeff(), 1e-12);
+    const Eigen::Isometry3d T_world_base(reader.info().robot->T_world_base);
+    for (int i = 0; i < reader.size(); ++i) {
+      const Eigen::Isometry3d reached = T_world_base * chain.Forward(truth_joints[i].q) * X;
+      EXPECT_LT((reached.matrix() - truth_poses[i].T_world_camera.matrix()).cwiseAbs().maxCoeff(), 1e-9) << i;
+      EXPECT_EQ(chain.FirstOutOfLimits(truth_joints[i].q), -1);
+      const Eigen::VectorXd noise = recorded_joints[i].q - truth_joints[i].q;
+      sum_squares += noise.squaredNorm();
+      samples += static_cast<int>(noise.size());
+    }
+    // One rig: both scans record the same calibration, 5 mm and 1 degree off the true mount.
+    const HandEye recorded = ReadHandEye(HandEyePath(scan), 7);
+    const Eigen::Isometry3d error = X.inverse() * recorded.T_flange_camera;
+    EXPECT_NEAR(error.translation().norm(), 0.005, 1e-12);
+    EXPECT_NEAR(Eigen::AngleAxisd(error.linear()).angle() * 180 / std::numbers::pi, 1.0, 1e-9);
+  }
+  EXPECT_EQ(test::ReadText(HandEyePath(dir / "mug_0000")), test::ReadText(HandEyePath(dir / "mug_0001")));
+  const double noise_deg = std::sqrt(sum_squares / samples) * 180 / std::numbers::pi;
+  EXPECT_GT(noise_deg, 0.015);
+  EXPECT_LT(noise_deg, 0.025);
 }
 
 }  // namespace

@@ -57,6 +57,7 @@ void AddInspectCommand(CLI::App& app);
 void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);
+void AddCalibrateCommand(CLI::App& app);
 void AddLabelCommand(CLI::App& app);
 void AddVoxelizeCommand(CLI::App& app);
 void AddDatasetCommands(CLI::App& app);

@@ -5,6 +5,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/Robot.hpp"
 #include "tools/cli/Cli.hpp"
 #include "tools/sim/Mug.hpp"
 #include "tools/sim/Sheet.hpp"
@@ -21,7 +22,31 @@ struct SimulateFlags {
   std::string sheet;
   bool list_parameters = false;
   bool overwrite = false;
+  const CLI::App* sub = nullptr;  ///< to tell flags given from defaults
 };
+
+/// --robot: the arm's reachable path, scan spot and sensor (sim::WithArm), with the elevations and noise given, and no
+/// free-camera pose noise (the error comes from the joints and the hand-eye calibration).
+void ApplyRobotFlags(SimulateFlags& flags) {
+  auto& c = flags.config;
+  const auto given = [&](const char* name) { return flags.sub->count(name) > 0; };
+  if (!c.arm.enabled()) {
+    for (const char* name : {"--hand-eye-error-mm", "--hand-eye-error-deg", "--joint-noise-deg"}) {
+      if (given(name)) throw UsageError(std::string(name) + " needs --robot");
+    }
+    return;
+  }
+  if (given("--pose-noise-mm") || given("--pose-noise-deg")) {
+    throw UsageError("--pose-noise-mm/--pose-noise-deg are for a free camera; with --robot use --hand-eye-error-mm, "
+                     "--hand-eye-error-deg and --joint-noise-deg");
+  }
+  const sim::TrajectoryConfig given_trajectory = c.trajectory;
+  const sim::NoiseModel given_noise = c.noise;
+  c = sim::WithArm(c, c.arm.robot);
+  if (given("--noise")) c.noise = given_noise;
+  if (given("--min-elevation")) c.trajectory.min_elevation_deg = given_trajectory.min_elevation_deg;
+  if (given("--max-elevation")) c.trajectory.max_elevation_deg = given_trajectory.max_elevation_deg;
+}
 
 void PrintParameters(const std::string& category) {
   const auto ranges = category == "mug" ? sim::MugParameterRanges() : sim::ShoeParameterRanges();
@@ -58,6 +83,7 @@ void RunSimulate(SimulateFlags& flags) {
   } catch (const std::invalid_argument& error) {
     throw UsageError(error.what());
   }
+  ApplyRobotFlags(flags);
   ValidateFlags(c);
   sim::SimulateResult result;
   {
@@ -86,7 +112,7 @@ void AddSimulateCommand(CLI::App& app) {
   sub->add_option("--seed", c.seed, "Random seed: the same seed gives the same bytes")->capture_default_str();
   sub->add_option("--width", c.width, "Image width in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
   sub->add_option("--height", c.height, "Image height in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
-  sub->add_option("--noise", flags->noise, "Depth sensor model")
+  sub->add_option("--noise", flags->noise, "Depth sensor model (--robot: realsense unless given)")
       ->check(CLI::IsMember({"none", "kinect", "realsense"}))
       ->capture_default_str();
   sub->add_option("--pose-noise-mm", c.pose_noise.translation_mm, "RMS translation error of the reported poses")
@@ -101,6 +127,19 @@ void AddSimulateCommand(CLI::App& app) {
   sub->add_option("--max-elevation", c.trajectory.max_elevation_deg,
                   "Highest view above the table plane, degrees (high views see into a mug's cavity)")
       ->check(CLI::Range(1.0, 88.0))
+      ->capture_default_str();
+  sub->add_option("--robot", c.arm.robot,
+                  "Carry the camera on this arm's wrist (iiwa14): scans log joints.txt + hand_eye.json, poses by "
+                  "forward kinematics; each view reached by inverse kinematics")
+      ->check(CLI::IsMember(KinematicChain::BuiltinNames()));
+  sub->add_option("--hand-eye-error-mm", c.arm.hand_eye_error_mm, "--robot: translation error of the recorded hand-eye")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  sub->add_option("--hand-eye-error-deg", c.arm.hand_eye_error_deg, "--robot: rotation error of the recorded hand-eye")
+      ->check(CLI::Range(0.0, 30.0))
+      ->capture_default_str();
+  sub->add_option("--joint-noise-deg", c.arm.joint_noise_deg, "--robot: encoder noise (std. dev.) of each joint angle")
+      ->check(CLI::Range(0.0, 5.0))
       ->capture_default_str();
   sub->add_flag("--background-scan", c.background_scan, "Also scan each scene without its object (<scan>_background)");
   sub->add_option("--distractors", c.scene.distractors, "Boxes and cylinders around the object")
@@ -117,6 +156,7 @@ void AddSimulateCommand(CLI::App& app) {
   sub->add_flag("--overwrite", flags->overwrite, "Replace scans simulated with other settings");
   sub->add_option("--sheet", flags->sheet, "Instead of scanning: write a PNG of 16 random instances with keypoints");
   sub->add_flag("--list-parameters", flags->list_parameters, "Instead of scanning: print the category's parameter ranges");
+  flags->sub = sub;
   sub->callback([flags] { RunSimulate(*flags); });
 }
 

@@ -1,6 +1,8 @@
 #include "tools/sim/Simulate.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <optional>
 #include <atomic>
 #include <cstdio>
 #include <exception>
@@ -14,6 +16,7 @@
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/Rasterizer.hpp"
+#include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/Text.hpp"
 #include "tools/sim/Mug.hpp"
@@ -25,6 +28,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kMeshPrefix = "mesh:";
+constexpr uint64_t kHandEyeStream = 1ull << 40;  ///< an Rng stream no scene index reaches
 
 bool IsMesh(const std::string& category) { return category.rfind(kMeshPrefix, 0) == 0; }
 
@@ -38,7 +42,7 @@ MeshObjectConfig MeshConfig(const SimulateConfig& config) {
 /// Everything that changes a scene's bytes, as text: its hash goes into scan.json's source, so a rerun with other
 /// settings is never mistaken for an up-to-date scan, nor resumed into one.
 std::string SettingsText(const SimulateConfig& c, int index, bool background) {
-  const nlohmann::json settings = {
+  nlohmann::json settings = {
       {"category", c.category},     {"mesh_scale", c.mesh.scale},      {"mesh_up", c.mesh.up_axis},
       {"mesh_category", c.mesh.category}, {"frames", c.frames},        {"seed", c.seed},
       {"scene", index},             {"background", background},        {"width", c.width},
@@ -48,6 +52,12 @@ std::string SettingsText(const SimulateConfig& c, int index, bool background) {
       {"trajectory", {c.trajectory.min_elevation_deg, c.trajectory.max_elevation_deg, c.trajectory.min_distance_m,
                       c.trajectory.max_distance_m, c.trajectory.azimuth_span_deg, c.trajectory.look_jitter_m,
                       c.trajectory.roll_jitter_deg}}};
+  // Settings added later enter only when used, so that scans simulated before them stay up to date.
+  if (std::isfinite(c.trajectory.azimuth_center_deg)) settings["azimuth_center_deg"] = c.trajectory.azimuth_center_deg;
+  if (c.arm.enabled()) {
+    settings["arm"] = {c.arm.robot, c.arm.hand_eye_error_mm, c.arm.hand_eye_error_deg, c.arm.joint_noise_deg,
+                       c.arm.base_world.x(), c.arm.base_world.y(), c.arm.base_world.z()};
+  }
   return settings.dump();
 }
 
@@ -57,6 +67,7 @@ ScanInfo MakeScanInfo(const SimulateConfig& config, const std::string& category,
   info.depth_scale = 1000;
   info.frames = config.frames;
   info.pose_source = "kinematics";
+  if (config.arm.enabled()) info.robot = ArmRobotInfo(config.arm);
   info.category = background ? "background" : category;
   Fingerprint fingerprint;
   fingerprint.Add(SettingsText(config, index, background));
@@ -76,13 +87,25 @@ struct ScanJob {
   bool with_object;
   std::vector<Eigen::Isometry3d> truth_poses, reported_poses;
   Rng frame_rng;
+  const ArmScan* arm = nullptr;  ///< a robot scan: its joint logs
+  const HandEye* recorded_hand_eye = nullptr;
 };
+
+/// A robot scan's own files (joints.txt, hand_eye.json) and their truth.
+void WriteArmFiles(const ArmScan& arm, const HandEye& recorded, const fs::path& scan, const fs::path& truth) {
+  WriteJointLog(JointsPath(scan), arm.recorded_joints);
+  WriteHandEye(HandEyePath(scan), recorded);
+  fs::create_directories(truth);
+  WriteJointLog(JointsPath(truth), arm.true_joints);
+  WriteHandEye(HandEyePath(truth), {SimulatedHandEye(), {}, "keyshape simulate: the true mount"});
+}
 
 int WriteScan(const ScanJob& job, const fs::path& path, const ScanInfo& info, bool overwrite,
               const std::function<void()>& frame_done) {
   ScanWriter writer(path, info, job.reported_poses, overwrite);
   const fs::path truth = writer.staging_path() / "truth";
   WriteSceneTruth(truth, job.scene, job.with_object, job.truth_poses, job.config);
+  if (job.arm) WriteArmFiles(*job.arm, *job.recorded_hand_eye, writer.staging_path(), truth);
   const std::vector<RenderItem> items = job.scene.Items(job.with_object);
   const int frames = static_cast<int>(job.truth_poses.size());
   std::vector<FrameLabel> records(frames);
@@ -134,8 +157,17 @@ void SimulateConfig::Validate() const {
   KS_THROW_UNLESS(width >= 16 && height >= 16 && width <= 4096 && height <= 4096, width, height);
   KS_THROW_UNLESS(threads >= 0, threads);
   pose_noise.Validate();
+  arm.Validate();
   scene.Validate();
   trajectory.Validate();
+}
+
+SimulateConfig WithArm(SimulateConfig config, const std::string& robot) {
+  config.arm.robot = robot;
+  config.noise = NoiseModel::kRealsense;  // the wrist camera works at 0.3 m, inside the Kinect model's 0.4 m minimum
+  config.trajectory = ArmTrajectory();
+  config.scene.workspace_half_m = kArmWorkspaceHalfM;
+  return config;
 }
 
 CameraIntrinsics SimulatedCamera(int width, int height) {
@@ -175,6 +207,9 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     if (progress) progress(done, total);
   };
   const Rng root(config.seed);
+  // One rig per run: every scan shares the recorded hand-eye calibration and its error.
+  Rng hand_eye_rng = root.Fork(kHandEyeStream);
+  const HandEye recorded_hand_eye = config.arm.enabled() ? RecordedHandEye(config.arm, hand_eye_rng) : HandEye{};
   for (int index = 0; index < config.scenes; ++index) {
     const fs::path path = out / SceneName(config, index), background = path.string() + "_background";
     const std::string category = IsMesh(config.category) ? config.mesh.category : config.category;
@@ -209,8 +244,17 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
         continue;
       }
       Rng pose_rng = rng.Fork(with_object ? 4 : 5);
-      const ScanJob job{config, scene, with_object, truth,
-                        KinematicPoses(truth, config.pose_noise, pose_rng), rng.Fork(with_object ? 10 : 11)};
+      std::optional<ArmScan> arm;
+      if (config.arm.enabled()) {
+        try {
+          arm = FlyArm(truth, config.arm, recorded_hand_eye, pose_rng);
+        } catch (const std::invalid_argument& error) {
+          throw InputError(path, std::string(error.what()) + ": bring the views closer (--min/--max-elevation)");
+        }
+      }
+      const ScanJob job{config, scene, with_object, arm ? arm->truth_poses : truth,
+                        arm ? arm->reported_poses : KinematicPoses(truth, config.pose_noise, pose_rng),
+                        rng.Fork(with_object ? 10 : 11), arm ? &*arm : nullptr, &recorded_hand_eye};
       result.frames_resumed +=
           WriteScan(job, with_object ? path : background, with_object ? info : background_info, overwrite, frame_done);
     }

@@ -9,6 +9,7 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Progress.hpp"
+#include "tools/sim/Arm.hpp"
 #include "tools/sim/MeshObject.hpp"
 #include "tools/sim/ObjectModel.hpp"
 #include "tools/sim/Scene.hpp"
@@ -30,11 +31,16 @@ struct SimulateConfig {
   bool background_scan = false;  ///< also scan each scene without its object, into "<scan>_background"
   SceneConfig scene;
   TrajectoryConfig trajectory;
+  ArmConfig arm;                 ///< a robot: the camera rides on its wrist, the scans log joints (pose_noise unused)
   int threads = 0;               ///< frames rendered at once; 0: one per core
 
   /// Throws std::invalid_argument naming the bad value.
   void Validate() const;
 };
+
+/// `config` with the camera on `robot`'s wrist: its reachable path (ArmTrajectory), the objects at the scan spot, and a
+/// RealSense D4xx (0.2 m minimum range: the Kinect model's 0.4 m would not see an object 0.3 m away).
+SimulateConfig WithArm(SimulateConfig config, const std::string& robot);
 
 /// The simulated sensor: 525 px focal length at 640 px width (Kinect-like, 62 degrees across), scaled to the size.
 CameraIntrinsics SimulatedCamera(int width, int height);

@@ -50,6 +50,7 @@ void TrajectoryConfig::Validate() const {
                   min_elevation_deg, max_elevation_deg);
   KS_THROW_UNLESS(min_distance_m > 0.05 && min_distance_m <= max_distance_m, min_distance_m, max_distance_m);
   KS_THROW_UNLESS(azimuth_span_deg > 0 && azimuth_span_deg <= 360, azimuth_span_deg);
+  KS_THROW_UNLESS(!std::isinf(azimuth_center_deg), azimuth_center_deg);
   KS_THROW_UNLESS(look_jitter_m >= 0 && roll_jitter_deg >= 0, look_jitter_m, roll_jitter_deg);
 }
 
@@ -62,7 +63,9 @@ std::vector<Eigen::Isometry3d> ScanTrajectory(const Eigen::Vector3d& target_worl
                                               const TrajectoryConfig& config, Rng& rng) {
   config.Validate();
   KS_THROW_UNLESS(frames > 0, frames);
-  const double azimuth0 = rng.Uniform(0, 2 * kPi), span = config.azimuth_span_deg * kDeg;
+  const double span = config.azimuth_span_deg * kDeg;
+  double azimuth0 = rng.Uniform(0, 2 * kPi);  // drawn either way: the rest of the path stays the same
+  if (std::isfinite(config.azimuth_center_deg)) azimuth0 = config.azimuth_center_deg * kDeg - 0.5 * span;
   const Wave elevation_wave(rng), distance_wave(rng);
   const double e_mid = 0.5 * (config.min_elevation_deg + config.max_elevation_deg) * kDeg,
                e_amp = 0.5 * (config.max_elevation_deg - config.min_elevation_deg) * kDeg;

@@ -1,6 +1,7 @@
 #pragma once
 /// The wrist camera's path over the object, and the pose error of the arm's kinematics.
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -16,6 +17,7 @@ struct TrajectoryConfig {
   double min_distance_m = 0.45;    ///< camera to the object's centre
   double max_distance_m = 0.70;
   double azimuth_span_deg = 300;   ///< how far around the object the sweep goes
+  double azimuth_center_deg = std::numeric_limits<double>::quiet_NaN();  ///< the sweep's middle (0: from +x); NaN: random
   double look_jitter_m = 0.008;    ///< per-frame jitter of the point looked at
   double roll_jitter_deg = 1.5;    ///< per-frame rotation about the optical axis
 
