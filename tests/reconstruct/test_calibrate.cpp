@@ -1,6 +1,6 @@
 // keyshape calibrate against the simulator's truth: three arm scans (RealSense noise) whose recorded hand-eye
 // calibration is 5 mm and 1 degree off and whose joints carry 0.02 degree of encoder noise (issue 11's setting, at
-// 320 x 240 and 30 frames; tools/bench/calibrate_iiwa.py measures 640 x 480).
+// 320 x 240 and 24 frames; tools/bench/calibrate_iiwa.py measures 640 x 480 and 40).
 #include <gtest/gtest.h>
 
 #include <numbers>
@@ -33,7 +33,7 @@ std::vector<fs::path> ArmScans(const fs::path& dir, int scenes, int frames, uint
 }
 
 TEST(Calibrate, ThreeArmScansRecoverTheHandEyeAndReconstructAsWithTheTrueOne) {
-  const std::vector<fs::path> scans = ArmScans(test::TempDir(), 3, 30, 21);
+  const std::vector<fs::path> scans = ArmScans(test::TempDir(), 3, 24, 21);
   const HandEye truth = ReadHandEye(HandEyePath(scans[0] / "truth"), 7);
 
   const CalibrationResult result = Calibrate(scans, CalibrateConfig{});
@@ -49,7 +49,7 @@ TEST(Calibrate, ThreeArmScansRecoverTheHandEyeAndReconstructAsWithTheTrueOne) {
   EXPECT_LT(result.sigma_translation_mm.norm(), 1.5);
   EXPECT_LT(result.sigma_rotation_deg.norm(), 0.1);
   for (const ScanFit& fit : result.scans) {
-    EXPECT_GE(fit.frames, 28);
+    EXPECT_GE(fit.frames, 22);
     EXPECT_LT(fit.rms_after_mm, 0.5 * fit.rms_before_mm) << fit.scan;
     EXPECT_LT(fit.rms_after_deg, 0.5 * fit.rms_before_deg) << fit.scan;
   }
