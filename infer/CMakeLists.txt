@@ -21,6 +21,13 @@ target_link_libraries(keyshape_infer
   PRIVATE keyshape::datasets keyshape::label keyshape::voxelize
           nlohmann_json::nlohmann_json CGAL::CGAL ${TORCH_LIBRARIES})
 target_include_directories(keyshape_infer SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+# A sanitized library needs its sanitizer's runtime first in every program that links it: the installed target
+# carries the flag to its users (the example planner of Package.TheExamplePlannerBuilds... under tools/sanitize asan).
+if(KEYSHAPE_SANITIZE STREQUAL "address")
+  target_link_options(keyshape_infer INTERFACE -fsanitize=address,undefined)
+elseif(KEYSHAPE_SANITIZE STREQUAL "thread")
+  target_link_options(keyshape_infer INTERFACE -fsanitize=thread)
+endif()
 
 # find_package(keyshape) after `cmake --install build --prefix P`: the target keyshape::infer.
 include(GNUInstallDirs)
