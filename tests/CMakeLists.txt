@@ -6,8 +6,13 @@ include(GoogleTest)
 set(KEYSHAPE_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Real test material (optional)")
 
 # keyshape_add_test(name sources... LIBS libs...)
+# COST: ctest starts costly tests first (with no timing history, as on a fresh CI clone), so that the long end-to-end
+# tests run beside the many short ones instead of after them (under ASan the demo test alone takes some 20 minutes).
 function(keyshape_add_test name)
-  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "" "COST" "LIBS" ${ARGN})
+  if(NOT ARG_COST)
+    set(ARG_COST 0)
+  endif()
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   keyshape_target_defaults(${name})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
@@ -15,7 +20,7 @@ function(keyshape_add_test name)
   target_compile_definitions(${name} PRIVATE
     KEYSHAPE_SHARED_DATA="${KEYSHAPE_SHARED_DATA}"
     KEYSHAPE_BINARY="$<TARGET_FILE:keyshape>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES COST ${ARG_COST})
 endfunction()
 
 keyshape_add_test(test_datasets
@@ -81,6 +86,7 @@ keyshape_add_test(test_train
   train/test_train.cpp
   common/Fixtures.cpp
   common/SyntheticDataset.cpp
+  COST 60
   LIBS keyshape::train keyshape::voxelize ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
 target_include_directories(test_train SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 # The TSan run (tools/sanitize tsan) builds test_train for its loader tests alone, which start no binary.
@@ -92,6 +98,7 @@ keyshape_add_test(test_infer
   infer/test_infer.cpp
   common/Fixtures.cpp
   common/SyntheticDataset.cpp
+  COST 50
   LIBS keyshape::infer keyshape::train keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json)
 target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
@@ -101,6 +108,7 @@ keyshape_add_test(test_report
   tools/test_report.cpp
   common/Fixtures.cpp
   common/SyntheticDataset.cpp
+  COST 100
   LIBS keyshape::report keyshape::sim keyshape::voxelize nlohmann_json::nlohmann_json)
 add_dependencies(test_report keyshape)
 
