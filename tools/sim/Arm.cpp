@@ -81,8 +81,7 @@ ArmScan FlyArm(const std::vector<Eigen::Isometry3d>& views, const ArmConfig& con
   ArmScan scan;
   scan.robot = ArmRobotInfo(config);
   const Eigen::Isometry3d T_world_base(scan.robot.T_world_base);
-  const KinematicChain chain = KinematicChain::FromUrdfText(KinematicChain::BuiltinUrdf(config.robot), config.robot,
-                                                            scan.robot.base_link, scan.robot.flange_link);
+  const KinematicChain chain = LoadRobot({}, scan.robot);  // a built-in robot: no scan folder to read
   const Eigen::Isometry3d X = SimulatedHandEye();
   // A posture above the table, elbow up: the first view's solution is sought from here.
   Eigen::VectorXd q = Eigen::VectorXd::Zero(chain.dof());
