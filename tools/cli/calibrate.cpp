@@ -5,6 +5,7 @@
 #include <memory>
 #include <numbers>
 
+#include "datasets/AtomicFile.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
 #include "reconstruct/Calibrate.hpp"
@@ -25,8 +26,8 @@ struct CalibrateFlags {
 void UpdateScan(const fs::path& scan, const HandEye& calibration) {
   const fs::path recorded = scan / "hand_eye.recorded.json";
   if (!fs::exists(recorded)) fs::copy_file(HandEyePath(scan), recorded);
-  const ScanReader before(scan);
-  const auto poses = ReadRobotScan(scan, before.info()).CameraPoses(calibration);
+  const ScanInfo info = ParseScanJson(ReadFileBytes(scan / "scan.json"), scan / "scan.json");
+  const auto poses = ReadRobotScan(scan, info).CameraPoses(calibration);
   std::vector<StampedPose> stamped;
   for (size_t i = 0; i < poses.size(); ++i) stamped.push_back({static_cast<double>(i), poses[i]});
   WriteHandEye(HandEyePath(scan), calibration);
