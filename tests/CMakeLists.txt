@@ -84,6 +84,7 @@ add_dependencies(test_voxelize keyshape)
 find_package(Torch REQUIRED)
 keyshape_add_test(test_train
   train/test_train.cpp
+  train/test_distributed.cpp
   common/Fixtures.cpp
   common/SyntheticDataset.cpp
   COST 60

@@ -3,6 +3,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 # LibTorch is seen by train/ (and infer/) only: Train.hpp includes none of it.
 add_library(keyshape_train
+  Distributed.cpp
   Loader.cpp
   Network.cpp
   Train.cpp

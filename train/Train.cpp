@@ -10,6 +10,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include <ATen/autocast_mode.h>
 #include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
@@ -19,6 +20,7 @@
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "datasets/Text.hpp"
+#include "train/internal/Distributed.hpp"
 #include "train/internal/Loader.hpp"
 #include "train/internal/Network.hpp"
 
@@ -61,25 +63,93 @@ struct Losses {
   torch::Tensor total, occupancy, keypoint_m;
 };
 
-Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c) {
+/// What the losses are normalised by: the global batch's, so that the ranks' losses add up to the loss of the
+/// whole batch (and their gradients to its gradient).
+struct Normalisers {
+  torch::Tensor occupied;  ///< occupied voxels of the global batch
+  torch::Tensor valid;     ///< valid keypoints of the global batch
+  double voxels = 0;       ///< voxels of the global batch
+  double share = 1;        ///< this rank's samples / the global batch's
+};
+
+/// The normalisers of `batch` alone (one rank, or validation).
+Normalisers LocalNormalisers(const Batch& batch) {
+  return {batch.occupancy.sum(), batch.valid.sum(), static_cast<double>(batch.occupancy.numel()), 1.0};
+}
+
+/// The normalisers of the global batch that `batch` is this rank's share of: one small collective.
+Normalisers GlobalNormalisers(const Batch& batch, Communicator& comm, const std::string& where) {
+  Normalisers n = LocalNormalisers(batch);
+  if (comm.size() == 1) return n;
+  const torch::Tensor counts = torch::stack({n.occupied, n.valid}).to(torch::kFloat64);
+  comm.AllReduceSum({counts}, "the batch's counts at " + where);
+  n.occupied = counts[0].to(batch.occupancy.options());
+  n.valid = counts[1].to(batch.occupancy.options());
+  n.voxels *= comm.size();
+  n.share = 1.0 / comm.size();
+  return n;
+}
+
+Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c, const Normalisers& n) {
   const torch::Tensor& target = batch.occupancy;
   torch::Tensor pos_weight;
   if (c.pos_weight > 0) {
-    pos_weight = torch::full({1}, c.pos_weight);
+    pos_weight = torch::full({1}, c.pos_weight, target.options());
   } else {
-    const torch::Tensor occupied = target.sum().clamp_min(1);
-    pos_weight = ((target.numel() - occupied) / occupied).sqrt().reshape({1}).detach();
+    const torch::Tensor occupied = n.occupied.clamp_min(1);
+    pos_weight = ((n.voxels - occupied) / occupied).sqrt().reshape({1}).detach();
   }
-  torch::Tensor occupancy = torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
+  // Means over this rank's share, weighted by the share: the ranks' terms add up to the global batch's means.
+  torch::Tensor occupancy =
+      n.share * torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
   if (c.soft_iou_weight > 0) {
     const torch::Tensor p = torch::sigmoid(out.occupancy_logits);
     const torch::Tensor both = (p * target).sum({1, 2, 3}), either = (p + target - p * target).sum({1, 2, 3});
-    occupancy = occupancy + c.soft_iou_weight * (1 - both / either.clamp_min(1e-6)).mean();
+    occupancy = occupancy + n.share * c.soft_iou_weight * (1 - both / either.clamp_min(1e-6)).mean();
   }
   const torch::Tensor per_point = (out.keypoints - batch.keypoints).abs().sum(-1);  // L1, metres
-  const torch::Tensor keypoint_m = (per_point * batch.valid).sum() / batch.valid.sum().clamp_min(1);
-  const torch::Tensor validity = torch::binary_cross_entropy_with_logits(out.valid_logits, batch.valid);
+  const torch::Tensor keypoint_m = (per_point * batch.valid).sum() / n.valid.clamp_min(1);
+  const torch::Tensor validity = n.share * torch::binary_cross_entropy_with_logits(out.valid_logits, batch.valid);
   return {occupancy + c.keypoint_weight * keypoint_m + c.validity_weight * validity, occupancy, keypoint_m};
+}
+
+Batch ToDevice(Batch batch, const torch::Device& device) {
+  if (device.is_cpu()) return batch;
+  return {batch.partial.to(device), batch.occupancy.to(device), batch.keypoints.to(device), batch.valid.to(device)};
+}
+
+/// --mixed-precision: CUDA autocast to bfloat16 for the network's forward pass (no loss scaling needed).
+class Autocast {
+ public:
+  explicit Autocast(bool enabled) : enabled_(enabled) {
+    if (!enabled_) return;
+    at::autocast::set_autocast_gpu_dtype(at::kBFloat16);
+    at::autocast::set_enabled(true);
+  }
+  ~Autocast() {
+    if (!enabled_) return;
+    at::autocast::set_enabled(false);
+    at::autocast::clear_cache();
+  }
+  Autocast(const Autocast&) = delete;
+  Autocast& operator=(const Autocast&) = delete;
+
+ private:
+  bool enabled_;
+};
+
+/// The network's outputs for `partial`, in float32.
+NetworkOutput Forward(torch::jit::Module& module, const torch::Tensor& partial, bool mixed_precision) {
+  NetworkOutput out;
+  {
+    const Autocast autocast(mixed_precision);
+    out = RunNetwork(module, partial);
+  }
+  if (mixed_precision) {
+    out = {out.occupancy_logits.to(torch::kFloat32), out.keypoints.to(torch::kFloat32),
+           out.valid_logits.to(torch::kFloat32)};
+  }
+  return out;
 }
 
 double LearningRate(const TrainConfig& c, int epoch, int batch, int batches) {
@@ -91,9 +161,10 @@ void SetLearningRate(torch::optim::Adam& optimizer, double lr) {
   for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
 }
 
-/// Validation metrics of `module` over `reader`'s samples (in file order, no augmentation).
+/// Validation metrics of `module` over `reader`'s samples (in file order, no augmentation, batches of the global
+/// batch size). Batch j is rank (j mod ranks)'s; the sums are added over the ranks.
 void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInfo& info, const TrainConfig& c,
-              int threads, EpochMetrics& m) {
+              int threads, const torch::Device& device, Communicator& comm, EpochMetrics& m) {
   const auto order = EpochOrder(reader.files(), 0, 0, 1, false);
   const int R = info.resolution;
   const int64_t count = info.GridCount();
@@ -102,12 +173,17 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
   int samples = 0, surfaces = 0, keypoints = 0;
   module.eval();
   torch::NoGradGuard no_grad;
-  for (size_t start = 0; start < order.size(); start += c.batch_size) {
+  size_t batch_index = 0;
+  for (size_t start = 0; start < order.size(); start += c.batch_size, ++batch_index) {
+    if (static_cast<int>(batch_index % comm.size()) != comm.rank()) continue;
     const std::vector<SampleRef> refs(order.begin() + start, order.begin() + std::min(order.size(), start + c.batch_size));
     const Batch batch = reader.Read(refs, {}, 0, 0, 0);
-    const NetworkOutput out = RunNetwork(module, batch.partial);
+    const NetworkOutput out = [&] {
+      const NetworkOutput o = Forward(module, ToDevice(batch, device).partial, c.mixed_precision);
+      return NetworkOutput{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu()};
+    }();
     const int B = static_cast<int>(refs.size());
-    loss += ComputeLosses(out, batch, c).total.item<double>() * B;
+    loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
     const torch::Tensor probability = torch::sigmoid(out.occupancy_logits).contiguous();
     const torch::Tensor predicted = (probability > 0.5).to(torch::kUInt8).contiguous();
     const torch::Tensor truth = batch.occupancy.to(torch::kUInt8).contiguous();
@@ -130,6 +206,15 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
     samples += B;
   }
   module.train();
+  if (comm.size() > 1) {
+    const torch::Tensor sums = torch::tensor(std::vector<double>{loss, iou, visible, fscore, chamfer, keypoint,
+                                                                 double(samples), double(surfaces), double(keypoints)},
+                                             torch::kFloat64);
+    comm.AllReduceSum({sums}, "the validation of epoch " + std::to_string(m.epoch));
+    const auto v = [&](int i) { return sums[i].item<double>(); };
+    loss = v(0), iou = v(1), visible = v(2), fscore = v(3), chamfer = v(4), keypoint = v(5);
+    samples = static_cast<int>(v(6)), surfaces = static_cast<int>(v(7)), keypoints = static_cast<int>(v(8));
+  }
   const auto mean = [](double sum, int n) { return n ? sum / n : std::nan(""); };
   m.val_loss = mean(loss, samples);
   m.val_iou = mean(iou, samples);
@@ -239,8 +324,21 @@ void TrainConfig::Validate() const {
                   "loss weights must not be negative");
   KS_THROW_UNLESS(shift >= 0 && shuffle_files >= 1 && checkpoint_every >= 0 && max_batches >= 0 && threads >= 0,
                   shift, shuffle_files, checkpoint_every, max_batches, threads);
-  if (device != "cpu") {
-    throw std::invalid_argument("--device " + device + ": this build's LibTorch runs on the CPU only (device cpu)");
+  if (device != "cpu" && device != "cuda") throw std::invalid_argument("--device is cpu or cuda, not " + device);
+  if (device == "cuda" && !torch::cuda::is_available()) {
+    throw std::invalid_argument(
+        "--device cuda: " + std::string(!at::hasCUDA()
+                                            ? "this build's LibTorch has no CUDA (configure with -DTorch_DIR= a "
+                                              "CUDA-enabled LibTorch's share/cmake/Torch)"
+                                            : "no CUDA device is visible") + "; or train with --device cpu");
+  }
+  if (mixed_precision && device != "cuda") {
+    throw std::invalid_argument("--mixed-precision is bfloat16 autocast on CUDA: it needs --device cuda");
+  }
+  distributed.Validate();
+  if (batch_size % distributed.world_size != 0) {
+    throw std::invalid_argument("--batch-size " + std::to_string(batch_size) + " is the global batch: it must divide " +
+                                "among the WORLD_SIZE=" + std::to_string(distributed.world_size) + " ranks");
   }
   KS_THROW_UNLESS(upsample == "transposed" || upsample == "nearest", "upsample: transposed or nearest", upsample);
   NetworkConfig{.width = width, .levels = levels}.Validate();
@@ -275,9 +373,11 @@ EpochMetrics EpochMetrics::ParseCsvRow(const std::string& row) {
   return m;
 }
 
-TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
-                  const std::function<void(const EpochMetrics&)>& on_epoch) {
-  config.Validate();
+namespace {
+
+/// The run on this rank: all ranks check the inputs and build the same network; rank 0 alone writes the run folder.
+TrainResult TrainOn(Communicator& comm, const TrainConfig& config, const ProgressCallback& progress,
+                    const std::function<void(const EpochMetrics&)>& on_epoch) {
   const DatasetInfo info = ReadDatasetInfo(config.dataset);
   const auto train_files = info.Split("train"), val_files = info.Split("val");
   if (info.SplitSamples("train") < config.batch_size) {
@@ -285,8 +385,17 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
                      "the train split holds " + std::to_string(info.SplitSamples("train")) +
                          " samples, fewer than one batch of " + std::to_string(config.batch_size));
   }
-  const int threads = ThreadCount(config.threads);
+  // The cores of this machine are shared among its ranks.
+  const int threads =
+      config.threads > 0 ? config.threads : std::max(1, ThreadCount(0) / config.distributed.local_world_size);
   torch::set_num_threads(threads);
+  const torch::Device device =
+      config.device == "cuda"
+          ? torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(config.distributed.local_rank %
+                                                                      std::max<int64_t>(1, torch::cuda::device_count())))
+          : torch::Device(torch::kCPU);
+  const bool writer = comm.rank() == 0;
+  const int local_batch = config.batch_size / comm.size();
 
   const fs::path run = config.out, run_json = run / "run.json";
   const nlohmann::json settings = RunSettings(config, info);
@@ -294,7 +403,8 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
   Checkpoint state;
   torch::jit::Module module;
   const bool has_checkpoint = fs::exists(run / "checkpoint" / "state.json");
-  if (config.resume && has_checkpoint) {
+  const bool resuming = config.resume && has_checkpoint;
+  if (resuming) {
     const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
     if (!saved.is_object() || saved.value("settings", nlohmann::json()) != settings) {
       throw InputError(run_json, std::nullopt,
@@ -303,7 +413,7 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
     }
     state = LoadState(run);
     const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
-    module = torch::jit::load((run / "checkpoint" / ("model-" + step + ".pt")).string());
+    module = torch::jit::load((run / "checkpoint" / ("model-" + step + ".pt")).string(), device);
     for (auto p : module.parameters()) p.set_requires_grad(true);
     result.resumed_at_epoch = state.epoch;
     result.resumed_at_batch = state.batch;
@@ -318,6 +428,11 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
                           .levels = config.levels,
                           .seed = config.seed,
                           .transposed = config.upsample == "transposed"});
+    module.to(device);
+  }
+  // Every rank has checked the run folder before rank 0 writes to it.
+  comm.Barrier("the start of training");
+  if (!resuming && writer) {
     fs::create_directories(run);
     WriteFileAtomic(run_json, nlohmann::json{{"format", "keyshape-run"},
                                              {"version", 1},
@@ -335,11 +450,12 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
   module.train();
   result.parameters = ParameterCount(module);
   std::vector<torch::Tensor> parameters = Parameters(module);
+  comm.Broadcast(parameters, "the broadcast of rank 0's weights");
   torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(config.learning_rate));
   if (result.resumed_at_epoch >= 0) {
     const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
     std::istringstream bytes(ReadFileBytes(run / "checkpoint" / ("optimizer-" + step + ".pt")));
-    torch::load(optimizer, bytes);
+    torch::load(optimizer, bytes, device);
   }
 
   SampleReader train_reader(info, train_files, config.shuffle_files + 1), val_reader(info, val_files, 2);
@@ -352,29 +468,42 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
     const auto order = EpochOrder(train_files, config.seed, epoch, config.shuffle_files, true);
     Clock::time_point started = Clock::now();
     for (int b = epoch == state.epoch ? state.batch : 0; b < batches; ++b) {
-      const int64_t first = int64_t(b) * config.batch_size;
-      const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + config.batch_size);
-      const Batch batch = train_reader.Read(refs, augment, config.seed, epoch, first);
+      const std::string where = "epoch " + std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1);
+      // This rank's share of the global batch; augmentation draws from the samples' global positions.
+      const int64_t first = int64_t(b) * config.batch_size + int64_t(comm.rank()) * local_batch;
+      const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + local_batch);
+      const Batch batch = ToDevice(train_reader.Read(refs, augment, config.seed, epoch, first), device);
       SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
-      const Losses losses = ComputeLosses(RunNetwork(module, batch.partial), batch, config);
-      const double value = losses.total.item<double>();
-      if (!std::isfinite(value)) {
-        throw std::runtime_error("training diverged at epoch " + std::to_string(epoch + 1) + ", batch " +
-                                 std::to_string(b + 1) + " (loss " + std::to_string(value) +
-                                 "): lower --learning-rate");
-      }
+      const Normalisers normalisers = GlobalNormalisers(batch, comm, where);
+      const Losses losses =
+          ComputeLosses(Forward(module, batch.partial, config.mixed_precision), batch, config, normalisers);
       optimizer.zero_grad();
       losses.total.backward();
+      // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
+      std::vector<torch::Tensor> sums;
+      for (auto& p : parameters) {
+        if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+        sums.push_back(p.grad());
+      }
+      const torch::Tensor terms =
+          torch::stack({losses.total.detach(), losses.occupancy.detach(), losses.keypoint_m.detach()}).to(torch::kFloat64);
+      sums.push_back(terms);
+      comm.AllReduceSum(sums, "the gradient sum at " + where);
+      const double value = terms[0].item<double>();
+      if (!std::isfinite(value)) {
+        throw std::runtime_error("training diverged at " + where + " (loss " + std::to_string(value) +
+                                 "): lower --learning-rate");
+      }
       optimizer.step();
       state.loss_sum += value * config.batch_size;
-      state.occupancy_sum += losses.occupancy.item<double>() * config.batch_size;
-      state.keypoint_sum += losses.keypoint_m.item<double>() * config.batch_size;
+      state.occupancy_sum += terms[1].item<double>() * config.batch_size;
+      state.keypoint_sum += terms[2].item<double>() * config.batch_size;
       state.samples += config.batch_size;
       if (progress) progress(epoch * batches + b + 1, total);
       if (config.checkpoint_every > 0 && (b + 1) % config.checkpoint_every == 0 && b + 1 < batches) {
         state.epoch = epoch, state.batch = b + 1;
         state.seconds += Since(started), started = Clock::now();
-        SaveCheckpoint(run, module, optimizer, state);
+        if (writer) SaveCheckpoint(run, module, optimizer, state);
       }
     }
     EpochMetrics m;
@@ -383,21 +512,44 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
     m.train_loss = state.loss_sum / std::max(1, state.samples);
     m.train_occupancy_loss = state.occupancy_sum / std::max(1, state.samples);
     m.train_keypoint_m = state.keypoint_sum / std::max(1, state.samples);
-    Validate(module, val_reader, info, config, threads, m);
+    Validate(module, val_reader, info, config, threads, device, comm, m);
     m.seconds = state.seconds + Since(started);
     result.epochs.push_back(m);
     state = Checkpoint{.epoch = epoch + 1, .best_iou = state.best_iou, .rows = result.epochs};
     if (!(m.val_iou <= state.best_iou)) {  // better, or the first (NaN without a val split: always the latest)
-      fs::create_directories(run / "best");
-      SaveModule(module, run / "best" / "model.pt");
-      WriteFileAtomic(run / "best" / "epoch.json", nlohmann::json{{"epoch", m.epoch}, {"metrics", RowJson(m)}}.dump() + "\n");
+      if (writer) {
+        fs::create_directories(run / "best");
+        SaveModule(module, run / "best" / "model.pt");
+        WriteFileAtomic(run / "best" / "epoch.json",
+                        nlohmann::json{{"epoch", m.epoch}, {"metrics", RowJson(m)}}.dump() + "\n");
+      }
       if (std::isfinite(m.val_iou)) state.best_iou = m.val_iou;
     }
-    SaveCheckpoint(run, module, optimizer, state);
-    WriteFileAtomic(run / "metrics.csv", Csv(result.epochs));
+    if (writer) {
+      SaveCheckpoint(run, module, optimizer, state);
+      WriteFileAtomic(run / "metrics.csv", Csv(result.epochs));
+    }
     if (on_epoch) on_epoch(m);
   }
+  // No rank leaves (rank 0's store with it) while another still needs the group.
+  comm.Barrier("the end of training");
   return result;
+}
+
+}  // namespace
+
+TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
+                  const std::function<void(const EpochMetrics&)>& on_epoch) {
+  config.Validate();
+  Communicator comm(config.distributed);
+  try {
+    return TrainOn(comm, config, progress, on_epoch);
+  } catch (const CollectiveError&) {
+    throw;  // another rank stopped: the error names it
+  } catch (const std::exception& error) {
+    comm.ReportFailure(error.what());  // the other ranks name this one and its reason
+    throw;
+  }
 }
 
 std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
@@ -417,7 +569,7 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
     if (!state.rows.empty()) epoch = {{"epoch", state.rows.back().epoch}, {"metrics", RowJson(state.rows.back())}};
   }
   if (!fs::exists(model_path)) throw InputError(run, std::nullopt, "holds no trained model yet");
-  torch::jit::Module module = torch::jit::load(model_path.string());
+  torch::jit::Module module = torch::jit::load(model_path.string(), torch::Device(torch::kCPU));
   module.eval();
   nlohmann::json metrics = nlohmann::json::object();
   if (epoch.contains("metrics")) {

@@ -1,10 +1,16 @@
 #pragma once
 /// `keyshape train` and `keyshape export`: fit the shape completer with keypoint heads on a keyshape dataset, with
-/// LibTorch on the CPU, and export it as a TorchScript archive with its metadata inside.
+/// LibTorch, and export it as a TorchScript archive with its metadata inside.
 ///
 /// RUN/ holds run.json (settings and the dataset's checksum), checkpoint/ (model.pt, optimizer.pt, state.json;
 /// replaced as a whole, atomically), best/model.pt (the epoch with the best validation IoU) and metrics.csv (one
 /// row per epoch). This header does not include LibTorch.
+///
+/// Data-parallel training: several processes ("ranks", PyTorch's launch conventions: RANK, WORLD_SIZE, MASTER_ADDR,
+/// MASTER_PORT as torchrun sets them) each take a disjoint share of every global batch, and their gradients are
+/// summed over PyTorch's c10d runtime (Gloo). The losses are normalised over the global batch, so W ranks compute the
+/// gradients of one rank with the same --batch-size. Rank 0 alone writes the run folder (a shared file system when
+/// the ranks are on several machines); resume works with any number of ranks.
 
 #include <cstdint>
 #include <filesystem>
@@ -16,11 +22,33 @@
 
 namespace keyshape::train {
 
+/// Where this process stands in a data-parallel run. The default is a run of one process.
+struct DistributedConfig {
+  int rank = 0;
+  int world_size = 1;
+  int local_rank = 0;               ///< among the ranks on this machine: the CUDA device it uses
+  int local_world_size = 1;         ///< ranks on this machine: the default threads are the cores shared among them
+  std::string master_addr;          ///< rank 0's host: it serves the rendezvous store (TCPStore) on master_port
+  int master_port = 29500;
+  bool agent_store = false;         ///< torchrun's agent serves the store (TORCHELASTIC_USE_AGENT_STORE): all connect
+  int restart_count = 0;            ///< torchrun's TORCHELASTIC_RESTART_COUNT: keys of a restarted group stay apart
+  std::string socket_interface;     ///< GLOO_SOCKET_IFNAME: the network interface Gloo binds (empty: by address)
+  double timeout_s = 300;           ///< rendezvous and every collective: a rank silent this long is an error
+
+  bool Distributed() const { return world_size > 1; }
+  void Validate() const;
+};
+
+/// The run's place from the environment, as torchrun and the README's Slurm script set it: RANK, WORLD_SIZE,
+/// LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (and torchrun's TORCHELASTIC_*, GLOO_SOCKET_IFNAME). None of them
+/// set: one process. Throws std::invalid_argument naming the variable that is missing or malformed.
+DistributedConfig DistributedFromEnvironment();
+
 struct TrainConfig {
   std::filesystem::path dataset;
   std::filesystem::path out;      ///< the run folder
   int epochs = 20;
-  int batch_size = 8;
+  int batch_size = 8;             ///< the global batch: divided among the ranks of a data-parallel run
   double learning_rate = 1e-3;    ///< Adam's, decayed along a cosine to final_lr_share of it by the last epoch
   double final_lr_share = 0.05;
   int width = 8;                  ///< network channels at full resolution
@@ -36,10 +64,12 @@ struct TrainConfig {
   int shuffle_files = 16;         ///< sample files shuffled together (memory: this many decoded files)
   int checkpoint_every = 100;     ///< batches between checkpoints within an epoch (and one at every epoch's end)
   int max_batches = 0;            ///< > 0: stop each epoch after this many batches (quick runs)
-  int threads = 0;                ///< 0: one per core
+  int threads = 0;                ///< 0: one per core (shared among the ranks on this machine)
   uint64_t seed = 0;
   bool resume = false;            ///< continue RUN from its checkpoint (settings must match)
-  std::string device = "cpu";
+  std::string device = "cpu";     ///< "cpu", or "cuda" with a CUDA-enabled LibTorch (rank r: GPU LOCAL_RANK)
+  bool mixed_precision = false;   ///< CUDA: autocast to bfloat16 (the weights and Adam stay float32)
+  DistributedConfig distributed;
 
   void Validate() const;
 };

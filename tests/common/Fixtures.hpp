@@ -3,8 +3,11 @@
 
 #include <chrono>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <sys/types.h>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -14,6 +17,28 @@
 #include "datasets/Mesh.hpp"
 
 namespace keyshape::test {
+
+/// A child process: the program args[0] with `args`, the variables `env` ("NAME=value") added to this process's
+/// environment, stdout and stderr into the file `log`. Killed (SIGKILL) when destroyed still running.
+class Child {
+ public:
+  Child(const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& log);
+  ~Child();
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  /// Its exit status (-N: killed by signal N) once it has ended, waiting up to `timeout`; nullopt while it runs.
+  std::optional<int> Wait(std::chrono::milliseconds timeout);
+  /// SIGKILL; whether it was still running.
+  bool Kill();
+
+ private:
+  pid_t pid_ = 0;
+  bool done_ = false;
+  int status_ = 0;
+};
+
+/// A TCP port of the loopback interface that was free a moment ago.
+int FreePort();
 
 /// Runs the program args[0] with `args` (output discarded) and SIGKILLs it after `after`; returns whether it was
 /// still running then.

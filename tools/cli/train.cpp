@@ -9,10 +9,24 @@
 namespace keyshape::cli {
 namespace {
 
-void RunTrain(const train::TrainConfig& config) {
+void RunTrain(train::TrainConfig config) {
+  const double timeout_s = config.distributed.timeout_s;
+  try {
+    config.distributed = train::DistributedFromEnvironment();
+  } catch (const std::invalid_argument& error) {
+    throw UsageError(error.what());
+  }
+  config.distributed.timeout_s = timeout_s;
   ValidateFlags(config);
-  std::printf("training on %s into %s (%d epochs, batch %d)\n", config.dataset.c_str(), config.out.c_str(),
-              config.epochs, config.batch_size);
+  const train::DistributedConfig& d = config.distributed;
+  if (d.rank != 0) {  // rank 0 reports for the run; the others speak only of their own errors
+    train::Train(config);
+    return;
+  }
+  std::printf("training on %s into %s (%d epochs, batch %d", config.dataset.c_str(), config.out.c_str(), config.epochs,
+              config.batch_size);
+  if (d.Distributed()) std::printf(" over %d ranks, %d each", d.world_size, config.batch_size / d.world_size);
+  std::printf(", %s)\n", config.device.c_str());
   std::fflush(stdout);
   train::TrainResult result;
   {
@@ -38,11 +52,15 @@ void RunTrain(const train::TrainConfig& config) {
 void AddTrainCommands(CLI::App& app) {
   auto config = std::make_shared<train::TrainConfig>();
   auto& c = *config;
-  CLI::App* sub = app.add_subcommand("train", "Train the shape completer with keypoint heads on a dataset (LibTorch)");
+  CLI::App* sub = app.add_subcommand(
+      "train",
+      "Train the shape completer with keypoint heads on a dataset (LibTorch). Data-parallel under torchrun or srun: "
+      "RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (README \"Training on several "
+      "processes\")");
   sub->add_option("--dataset", c.dataset, "Dataset folder (keyshape voxelize / dataset build)")->required();
   sub->add_option("--out", c.out, "Run folder: checkpoints, metrics.csv, best/model.pt")->required();
   sub->add_option("--epochs", c.epochs, "Passes over the train split")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--batch-size", c.batch_size, "Samples per step")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--batch-size", c.batch_size, "Samples per step (the global batch, divided among the ranks)")->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_option("--learning-rate", c.learning_rate, "Adam's step size, decayed along a cosine")
       ->check(kPositive)
       ->capture_default_str();
@@ -75,7 +93,14 @@ void AddTrainCommands(CLI::App& app) {
   sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
   sub->add_option("--seed", c.seed, "Seed of the initial weights, the order and the augmentation")->capture_default_str();
   sub->add_flag("--resume", c.resume, "Continue the run in --out from its last checkpoint");
-  sub->add_option("--device", c.device, "cpu (this build's LibTorch has no CUDA)")->capture_default_str();
+  sub->add_option("--device", c.device, "cpu, or cuda with a CUDA-enabled LibTorch (each rank: GPU LOCAL_RANK)")
+      ->check(CLI::IsMember({"cpu", "cuda"}))
+      ->capture_default_str();
+  sub->add_flag("--mixed-precision", c.mixed_precision, "CUDA: bfloat16 autocast for the network (weights stay float32)");
+  sub->add_option("--dist-timeout", c.distributed.timeout_s,
+                  "Data-parallel runs: seconds a rank may wait for the others (rendezvous, each collective)")
+      ->check(kPositive)
+      ->capture_default_str();
   sub->callback([config] { RunTrain(*config); });
 
   struct ExportFlags {
