@@ -15,6 +15,7 @@
 #include <torch/csrc/distributed/c10d/TCPStore.hpp>
 
 #include "datasets/Error.hpp"
+#include "datasets/Text.hpp"
 
 namespace keyshape::train {
 namespace {
@@ -61,6 +62,14 @@ std::vector<uint8_t> Bytes(const std::string& text) { return {text.begin(), text
 std::string Key(const char* kind, int rank) { return std::string(kind) + "/" + std::to_string(rank); }
 
 std::string Where(const DistributedConfig& c) { return c.master_addr + ":" + std::to_string(c.master_port); }
+
+/// An exception's message on one line: c10's without its C++ backtrace.
+std::string Message(const std::exception& error) {
+  const auto* c10_error = dynamic_cast<const c10::Error*>(&error);
+  std::string text = c10_error ? c10_error->what_without_backtrace() : error.what();
+  if (const size_t end = text.find('\n'); end != std::string::npos) text.resize(end);
+  return text;
+}
 
 }  // namespace
 
@@ -119,7 +128,7 @@ Communicator::Communicator(const DistributedConfig& config) : config_(config) {
   } catch (const std::exception& error) {
     throw std::runtime_error(me + ": the rendezvous at " + Where(config_) + " (MASTER_ADDR:MASTER_PORT) failed" +
                              (config_.rank == 0 ? " (did every rank start?)" : " (is rank 0 running?)") + ": " +
-                             error.what());
+                             Message(error));
   }
   auto options = c10d::ProcessGroupGloo::Options::create(Timeout(config_));
   if (!config_.socket_interface.empty()) {
@@ -134,7 +143,10 @@ Communicator::Communicator(const DistributedConfig& config) : config_(config) {
   try {
     group_ = c10::make_intrusive<c10d::ProcessGroupGloo>(store_, config_.rank, config_.world_size, options);
   } catch (const std::exception& error) {
-    throw std::runtime_error(me + ": joining the Gloo group through " + Where(config_) + " failed: " + error.what());
+    throw std::runtime_error(me + ": the ranks did not all join the group at " + Where(config_) + " within " +
+                             "--dist-timeout " + FormatDouble(config_.timeout_s) + " s (did all " +
+                             std::to_string(config_.world_size) + " start, with the same MASTER_ADDR and " +
+                             "MASTER_PORT?): " + Message(error));
   }
   heartbeat_ = std::thread([this] { Beat(); });
 }
@@ -196,7 +208,7 @@ void Communicator::Fail(const std::string& what, const std::exception& error) {
   if (cause.empty()) cause = "no rank is seen to have stopped";
   throw CollectiveError(me + ": " + what + " failed: " + cause +
                            ". Rerun every rank with --resume to continue from the last checkpoint. (c10d: " +
-                           error.what() + ")");
+                           Message(error) + ")");
 }
 
 void Communicator::InPlace(const std::vector<torch::Tensor>& tensors, const std::string& what,
