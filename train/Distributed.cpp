@@ -174,6 +174,10 @@ void Communicator::ReportFailure(const std::string& message) noexcept {
   if (!store_) return;
   try {
     store_->set(Key("failed", config_.rank), Bytes(message));
+    // Leave the group: the others' collectives fail at once. The rank that serves the store keeps it up while they
+    // read why.
+    group_.reset();
+    if (config_.rank == 0 && !config_.agent_store) std::this_thread::sleep_for(kSilence + kBeatInterval * 2);
   } catch (...) {
   }
 }

@@ -1,6 +1,6 @@
 // Data-parallel keyshape train on loopback, as torchrun starts it (RANK, WORLD_SIZE, MASTER_ADDR, MASTER_PORT): two
 // ranks train the model of one rank with the same global batch; a killed rank makes the other fail naming it, and
-// the run resumes on another number of ranks.
+// the run resumes on another number of ranks; a rank's own error is quoted by the other.
 
 #include <gtest/gtest.h>
 
@@ -78,7 +78,7 @@ void ExpectSameCurve(const std::vector<EpochMetrics>& one, const std::vector<Epo
   }
 }
 
-TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAKilledRankIsNamed) {
+TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAStoppedRankIsNamed) {
   const fs::path dir = test::TempDir();
   testing::WriteSyntheticDataset(dir / "ds", {.files = 6, .samples_per_file = 8});
   // One rank, in this process: the reference.
@@ -126,6 +126,19 @@ TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAKilledRankIsNamed)
       << test::ReadText(dir / "resumed.log");
   ExpectSameCurve(Metrics(dir / "one"), Metrics(dir / "killed"));
   ExpectSameModel(dir / "ds", dir / "one", dir / "killed", "2 ranks killed, resumed on 1");
+
+  // A rank that fails on its own (rank 0 cannot create the run folder: a file is in the way): the other quotes it.
+  test::WriteText(dir / "a-file", "");
+  {
+    const int port = test::FreePort();
+    test::Child rank0(TrainFlags(dir / "ds", dir / "a-file" / "run", 1), RankEnv(0, 2, port), (dir / "own0.log").string());
+    test::Child rank1(TrainFlags(dir / "ds", dir / "a-file" / "run", 1), RankEnv(1, 2, port), (dir / "own1.log").string());
+    EXPECT_EQ(rank0.Wait(seconds(50)), 1);
+    EXPECT_EQ(rank1.Wait(seconds(50)), 1);
+    const std::string log = test::ReadText(dir / "own1.log");
+    EXPECT_NE(log.find("rank 0 failed: "), std::string::npos) << log;
+    EXPECT_NE(log.find("Not a directory"), std::string::npos) << log;
+  }
 }
 
 TEST(Distributed, TheEnvironmentIsReadAsTorchrunSetsIt) {
