@@ -2,6 +2,10 @@
 // Open3D and an XML parser load), automatic segmentation, calls from two threads, bad models; keyshape eval with
 // every baseline and the safety experiment; the installed CMake package linked by the example planner program.
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -27,11 +31,21 @@ namespace fs = std::filesystem;
 
 /// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported. CTest runs each test in its own
 /// process: the model is trained once per build of this binary (keyed by its modification time) and published by an
-/// atomic rename, so later tests load it.
+/// atomic rename, so later tests load it. A lock file makes tests that start together (ctest -j) wait for the one
+/// that trains instead of training too (under ASan a training takes minutes).
 const fs::path& SmallModel() {
   static const fs::path model = [] {
     const auto built = fs::last_write_time("/proc/self/exe").time_since_epoch().count();
     const fs::path cached = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(built) + ".pt");
+    const std::string lock_path = cached.string() + ".lock";
+    const int lock = ::open(lock_path.c_str(), O_CREAT | O_RDWR, 0644);
+    if (lock >= 0) ::flock(lock, LOCK_EX);
+    const struct Unlock {
+      int fd;
+      ~Unlock() {
+        if (fd >= 0) ::close(fd);  // releases the lock
+      }
+    } unlock{lock};
     if (fs::exists(cached)) return cached;
     const fs::path dir = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(::getpid()));
     fs::remove_all(dir);
