@@ -63,6 +63,11 @@ std::string Key(const char* kind, int rank) { return std::string(kind) + "/" + s
 
 std::string Where(const DistributedConfig& c) { return c.master_addr + ":" + std::to_string(c.master_port); }
 
+/// "rank R of W": how this rank's errors begin.
+std::string Me(const DistributedConfig& c) {
+  return "rank " + std::to_string(c.rank) + " of " + std::to_string(c.world_size);
+}
+
 /// An exception's message on one line: c10's without its C++ backtrace.
 std::string Message(const std::exception& error) {
   const auto* c10_error = dynamic_cast<const c10::Error*>(&error);
@@ -122,7 +127,7 @@ DistributedConfig DistributedFromEnvironment() {
 Communicator::Communicator(const DistributedConfig& config) : config_(config) {
   config_.Validate();
   if (!config_.Distributed()) return;
-  const std::string me = "rank " + std::to_string(config_.rank) + " of " + std::to_string(config_.world_size);
+  const std::string me = Me(config_);
   try {
     store_ = Connect(config_, config_.rank == 0 && !config_.agent_store, !config_.agent_store);
   } catch (const std::exception& error) {
@@ -183,7 +188,7 @@ void Communicator::ReportFailure(const std::string& message) noexcept {
 }
 
 void Communicator::Fail(const std::string& what, const std::exception& error) {
-  const std::string me = "rank " + std::to_string(config_.rank) + " of " + std::to_string(config_.world_size);
+  const std::string me = Me(config_);
   std::string cause;
   try {
     std::vector<int64_t> before(config_.world_size, 0);

@@ -131,8 +131,9 @@ TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAStoppedRankIsNamed
   test::WriteText(dir / "a-file", "");
   {
     const int port = test::FreePort();
-    test::Child rank0(TrainFlags(dir / "ds", dir / "a-file" / "run", 1), RankEnv(0, 2, port), (dir / "own0.log").string());
-    test::Child rank1(TrainFlags(dir / "ds", dir / "a-file" / "run", 1), RankEnv(1, 2, port), (dir / "own1.log").string());
+    const auto flags = TrainFlags(dir / "ds", dir / "a-file" / "run", 1);
+    test::Child rank0(flags, RankEnv(0, 2, port), (dir / "own0.log").string());
+    test::Child rank1(flags, RankEnv(1, 2, port), (dir / "own1.log").string());
     EXPECT_EQ(rank0.Wait(seconds(50)), 1);
     EXPECT_EQ(rank1.Wait(seconds(50)), 1);
     const std::string log = test::ReadText(dir / "own1.log");

@@ -60,7 +60,9 @@ void AddTrainCommands(CLI::App& app) {
   sub->add_option("--dataset", c.dataset, "Dataset folder (keyshape voxelize / dataset build)")->required();
   sub->add_option("--out", c.out, "Run folder: checkpoints, metrics.csv, best/model.pt")->required();
   sub->add_option("--epochs", c.epochs, "Passes over the train split")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--batch-size", c.batch_size, "Samples per step (the global batch, divided among the ranks)")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--batch-size", c.batch_size, "Samples per step (the global batch, divided among the ranks)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   sub->add_option("--learning-rate", c.learning_rate, "Adam's step size, decayed along a cosine")
       ->check(kPositive)
       ->capture_default_str();
@@ -96,7 +98,8 @@ void AddTrainCommands(CLI::App& app) {
   sub->add_option("--device", c.device, "cpu, or cuda with a CUDA-enabled LibTorch (each rank: GPU LOCAL_RANK)")
       ->check(CLI::IsMember({"cpu", "cuda"}))
       ->capture_default_str();
-  sub->add_flag("--mixed-precision", c.mixed_precision, "CUDA: bfloat16 autocast for the network (weights stay float32)");
+  sub->add_flag("--mixed-precision", c.mixed_precision,
+                "CUDA: bfloat16 autocast for the network (weights stay float32)");
   sub->add_option("--dist-timeout", c.distributed.timeout_s,
                   "Data-parallel runs: seconds a rank may wait for the others (rendezvous, each collective)")
       ->check(kPositive)
