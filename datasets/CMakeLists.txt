@@ -12,6 +12,7 @@ add_library(keyshape_datasets
   Associate.cpp
   Camera.cpp
   Dataset.cpp
+  DatasetIndex.cpp
   Error.cpp
   Image.cpp
   Import.cpp

@@ -1,6 +1,15 @@
 #pragma once
-/// Reading a keyshape dataset (DESIGN.md): dataset.json and the per-scan sample files, checked as they are read,
-/// for the stages that consume datasets (train, infer's eval, inspect). voxelize writes them.
+/// A keyshape dataset (docs/datasets.md): dataset.json, its index, is read (ReadDatasetInfo), written and merged
+/// here alone; the per-scan sample files are checked as they are read, for the stages that consume datasets (train,
+/// eval, inspect). voxelize encodes the sample files and adds them through AddSampleFile.
+///
+/// DS/dataset.json   {"format": "keyshape-dataset", "version": 1, "grid": {"resolution", "extent_m", "front_margin",
+///                    "encoding", "axes"}, "category", "keypoint_names", "splits": {"train": [instances], "val",
+///                    "test"}, "samples", "files": [{"path", "scan", "instance", "split", "samples", "crc32"}],
+///                    "failed": [{"scan", "reason"}]}
+/// DS/samples/NAME.npz  one file per scan, leading frame axis N: partial uint8 [N,R,R,R], occupancy uint8 [N,R,R,R],
+///                    T_camera_grid float32 [N,4,4], keypoints_grid float32 [N,K,3], keypoints_valid uint8 [N,K],
+///                    frame int32 [N]
 
 #include <cstdint>
 #include <filesystem>
@@ -42,6 +51,38 @@ struct DatasetInfo {
 /// dataset.json of `dataset`. Throws InputError naming the file on a missing or malformed index, an unknown format
 /// or version, or a file entry without its fields.
 DatasetInfo ReadDatasetInfo(const std::filesystem::path& dataset);
+
+/// The grid as dataset.json records it: R voxels a side, the cube's edge, the share of it in front of the object.
+struct DatasetGrid {
+  int resolution = 0;
+  double extent_m = 0, front_margin = 0;
+};
+
+/// A scan's sample file, as its entry in dataset.json names it.
+struct SampleFileEntry {
+  std::string scan;  ///< the scan folder's name: the file is samples/SCAN.npz, the instance is the scan
+  std::string category;
+  std::vector<std::string> keypoint_names;
+  int samples = 0;
+};
+
+/// The split of an object instance: a hash of its name, so an instance never changes split as scans are added
+/// (80 % train, 10 % val, 10 % test).
+std::string SplitOf(const std::string& instance);
+
+/// Adds a scan's sample file (`bytes`, the .npz) to the dataset at `dataset` (created when absent; a scan already
+/// there is replaced): the samples file first, then dataset.json, both atomically. A dataset made with another grid,
+/// category or keypoints is an InputError. Not safe to call for one dataset from several threads at once.
+void AddSampleFile(const std::filesystem::path& dataset, const DatasetGrid& grid, const SampleFileEntry& entry,
+                   const std::string& bytes);
+
+/// Records a scan that could not be made into samples (replacing its earlier files or failure).
+void RecordFailure(const std::filesystem::path& dataset, const std::string& scan, const std::string& reason,
+                   const DatasetGrid& grid);
+
+/// Joins datasets of the same grid, category and keypoints (shards of one build) into `out`: sample files copied,
+/// files and failures united (a scan in several: the last one given wins), splits and counts recomputed.
+void MergeDatasets(const std::vector<std::filesystem::path>& datasets, const std::filesystem::path& out);
 
 /// The arrays of one sample file, shapes checked against the dataset: n samples of the grid's R^3 voxels and K
 /// keypoints, C order.

@@ -283,6 +283,16 @@ void TriangleMesh::Transform(const Eigen::Isometry3f& T) {
   for (auto& n : vertex_normals) n = T.linear() * n;
 }
 
+std::vector<Eigen::Vector3f> ReadPlyPoints(const std::filesystem::path& path) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(path, error)) throw InputError(path, "point cloud file not found");
+  try {
+    return internal::ParsePly(path, ReadFileBytes(path), 1.0).vertices;
+  } catch (const InputError& bad) {
+    throw InputError(path, "not a readable PLY: " + bad.reason());
+  }
+}
+
 TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& options) {
   KS_THROW_UNLESS(std::isfinite(options.scale) && options.scale > 0, options.scale);
   std::error_code error;

@@ -70,6 +70,10 @@ struct MeshReadOptions {
 /// parsed or holds no triangles.
 TriangleMesh ReadMesh(const std::filesystem::path& path, const MeshReadOptions& options = {});
 
+/// The vertices of a PLY file (a point cloud: faces, if any, are ignored). Throws InputError naming the file when it
+/// is missing or not a readable PLY.
+std::vector<Eigen::Vector3f> ReadPlyPoints(const std::filesystem::path& path);
+
 /// Writes a mesh atomically; the format follows the extension: .ply (binary), .obj, .stl (binary).
 void WriteMesh(const std::filesystem::path& path, const TriangleMesh& mesh);
 

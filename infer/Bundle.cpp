@@ -1,12 +1,15 @@
 // The planner bundle: the completed object in the formats a planner loads (OBJ, PCD, PLY, YAML, SDFormat, OctoMap).
+#include "infer/Bundle.hpp"
+
+#include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
-#include "datasets/Mesh.hpp"
-#include "infer/Perceive.hpp"
+#include "datasets/Error.hpp"
 #include "voxelize/Partial.hpp"
 
 namespace keyshape::infer {
@@ -69,6 +72,101 @@ nlohmann::json PoseJson(const Eigen::Isometry3d& T) {
   return rows;
 }
 
+/// result.json, read and checked field by field: every problem is an InputError naming the file.
+class ResultReader {
+ public:
+  explicit ResultReader(const fs::path& path) : path_(path) {
+    std::error_code error;
+    if (!fs::is_regular_file(path, error)) Fail("missing: not a keyshape bundle (keyshape infer writes one)");
+    json_ = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
+    if (json_.is_discarded()) Fail("not valid JSON (truncated or damaged)");
+    if (!json_.is_object() || json_.value("format", "") != "keyshape-bundle") Fail("not a keyshape-bundle result");
+    const nlohmann::json& version = At(json_, "version");
+    if (!version.is_number_integer() || version.get<int64_t>() != 1) {
+      Fail("bundle version " + version.dump() + ", this keyshape reads version 1: rerun keyshape infer");
+    }
+  }
+
+  const nlohmann::json& json() const { return json_; }
+
+  [[noreturn]] void Fail(const std::string& what) const { throw InputError(path_, std::nullopt, what); }
+
+  const nlohmann::json& At(const nlohmann::json& object, const std::string& key) const {
+    if (!object.is_object() || !object.contains(key)) Fail("no \"" + key + "\"");
+    return object[key];
+  }
+
+  double Number(const nlohmann::json& object, const std::string& key) const {
+    const nlohmann::json& value = At(object, key);
+    if (!value.is_number() || !std::isfinite(value.get<double>())) Fail("\"" + key + "\" is not a finite number");
+    return value.get<double>();
+  }
+
+  int64_t Count(const nlohmann::json& object, const std::string& key) const {
+    const nlohmann::json& value = At(object, key);
+    if (!value.is_number_unsigned()) Fail("\"" + key + "\" is not a count");
+    return value.get<int64_t>();
+  }
+
+  std::string Text(const nlohmann::json& object, const std::string& key) const {
+    const nlohmann::json& value = At(object, key);
+    if (!value.is_string()) Fail("\"" + key + "\" is not a string");
+    return value.get<std::string>();
+  }
+
+  Eigen::Vector3d Vector(const nlohmann::json& value, const std::string& what) const {
+    if (!value.is_array() || value.size() != 3) Fail(what + " is not three numbers");
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) {
+      if (!value[i].is_number() || !std::isfinite(value[i].get<double>())) Fail(what + " is not three finite numbers");
+      v[i] = value[i].get<double>();
+    }
+    return v;
+  }
+
+  /// A 4 x 4 rigid transform, rows first.
+  Eigen::Isometry3d Pose(const std::string& key) const {
+    const nlohmann::json& rows = At(json_, key);
+    if (!rows.is_array() || rows.size() != 4) Fail("\"" + key + "\" is not a 4 x 4 matrix");
+    Eigen::Matrix4d m;
+    for (int r = 0; r < 4; ++r) {
+      if (!rows[r].is_array() || rows[r].size() != 4) Fail("\"" + key + "\" is not a 4 x 4 matrix");
+      for (int c = 0; c < 4; ++c) {
+        if (!rows[r][c].is_number() || !std::isfinite(rows[r][c].get<double>())) Fail("\"" + key + "\" is not finite");
+        m(r, c) = rows[r][c].get<double>();
+      }
+    }
+    const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+    if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-4) || R.determinant() < 0 ||
+        !m.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
+      Fail("\"" + key + "\" is not a rigid transform");
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.matrix() = m;
+    return T;
+  }
+
+ private:
+  fs::path path_;
+  nlohmann::json json_;
+};
+
+std::vector<Keypoint> ReadKeypoints(const ResultReader& result) {
+  const nlohmann::json& list = result.At(result.json(), "keypoints");
+  if (!list.is_array()) result.Fail("\"keypoints\" is not a list");
+  std::vector<Keypoint> keypoints;
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string what = "keypoint " + std::to_string(i);
+    Keypoint k;
+    k.name = result.Text(list[i], "name");
+    k.world = result.Vector(result.At(list[i], "world"), what + "'s \"world\"");
+    k.grid = result.Vector(result.At(list[i], "grid"), what + "'s \"grid\"");
+    k.valid_probability = result.Number(list[i], "valid_probability");
+    keypoints.push_back(std::move(k));
+  }
+  return keypoints;
+}
+
 }  // namespace
 
 void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& model, const std::string& source) {
@@ -129,6 +227,48 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
         {"mesh", p.timings.mesh_ms}, {"total", p.timings.total_ms}}},
       {"model", nlohmann::json::parse(model.metadata, nullptr, false)}};
   WriteFileAtomic(out / "result.json", result.dump(2) + "\n");
+}
+
+const Keypoint& Bundle::keypoint(const std::string& name) const {
+  for (const Keypoint& k : keypoints) {
+    if (k.name == name) return k;
+  }
+  throw std::out_of_range("the bundle in " + folder.string() + " has no keypoint \"" + name + "\"");
+}
+
+Bundle ReadBundle(const fs::path& folder) {
+  const ResultReader result(folder / "result.json");
+  const nlohmann::json& json = result.json();
+  Bundle b;
+  b.folder = folder;
+  b.category = result.Text(json, "category");
+  b.source = result.Text(json, "source");
+  b.T_world_camera = result.Pose("T_world_camera");
+  b.T_camera_grid = result.Pose("T_camera_grid");
+  b.T_world_grid = result.Pose("T_world_grid");
+  const nlohmann::json& grid = result.At(json, "grid");
+  b.resolution = static_cast<int>(result.Count(grid, "resolution"));
+  b.voxel_m = result.Number(grid, "voxel_m");
+  b.extent_m = result.Number(grid, "extent_m");
+  if (b.resolution < 1 || !(b.voxel_m > 0) || !(b.extent_m > 0)) result.Fail("\"grid\" is not a grid");
+  b.keypoints = ReadKeypoints(result);
+  b.model_metadata = result.At(json, "model").dump();
+  const int64_t triangles = result.Count(result.At(json, "mesh"), "triangles");
+  if (triangles > 0) b.mesh_world = ReadMesh(folder / "object.obj");
+  if (static_cast<int64_t>(b.mesh_world.triangles.size()) != triangles) {
+    throw InputError(folder / "object.obj", std::nullopt, "holds " + std::to_string(b.mesh_world.triangles.size()) +
+                     " triangles, result.json says " + std::to_string(triangles) + ": the bundle is damaged");
+  }
+  const int64_t voxels = result.Count(json, "occupied_voxels");
+  if (voxels > 0) b.points_world = ReadPlyPoints(folder / "object_points.ply");
+  if (static_cast<int64_t>(b.points_world.size()) != voxels) {
+    throw InputError(folder / "object_points.ply", std::nullopt, "holds " + std::to_string(b.points_world.size()) +
+                     " points, result.json says " + std::to_string(voxels) + ": the bundle is damaged");
+  }
+  for (const Eigen::Vector3f& p : b.points_world) {
+    if (!p.allFinite()) throw InputError(folder / "object_points.ply", std::nullopt, "a point is not finite");
+  }
+  return b;
 }
 
 }  // namespace keyshape::infer

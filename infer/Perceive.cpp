@@ -13,7 +13,7 @@
 #include "datasets/Image.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/MarchingCubes.hpp"
-#include "label/Label.hpp"
+#include "label/Segment.hpp"
 #include "voxelize/Grid.hpp"
 #include "voxelize/Partial.hpp"
 

@@ -98,12 +98,4 @@ Perception PerceiveScanFrame(const Perceiver& perceiver, const std::filesystem::
 /// stands on a table in view.
 cv::Mat SegmentObject(const cv::Mat& depth_m, const CameraIntrinsics& camera, double max_depth_m = 2.0);
 
-/// The planner bundle (DESIGN.md) in `out` (created; files replaced atomically): object.obj (completed mesh, world),
-/// object_points.pcd and .ply (occupied voxel centres, world), observed_points.ply (the voxels the frame saw
-/// occupied, world), keypoints.yaml (name: [x, y, z], world), object.sdf
-/// (SDFormat 1.7, the mesh as visual and collision geometry), occupancy.bt (OctoMap, grid frame: T_world_grid in
-/// result.json), result.json (poses, keypoints with validity, counts, timings, the model's metadata).
-void WriteBundle(const std::filesystem::path& out, const Perception& perception, const ModelInfo& model,
-                 const std::string& source = "");
-
 }  // namespace keyshape::infer

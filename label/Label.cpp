@@ -110,13 +110,6 @@ TriangleMesh SubMesh(const TriangleMesh& mesh, const std::vector<uint8_t>& selec
   return part;
 }
 
-Instance Describe(const Cluster& cluster) {
-  Instance instance;
-  instance.points = static_cast<int>(cluster.indices.size());
-  instance.centroid = cluster.centroid;
-  instance.bounds = cluster.bounds;
-  return instance;
-}
 
 std::string InstanceMeshName(int k) {
   char name[32];
@@ -154,15 +147,17 @@ void LabelConfig::Validate() const {
   KS_THROW_UNLESS(threads >= 0, threads);
 }
 
-Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const ProgressCallback& progress) {
-  config.Validate();
-  const ScanReader scan(scan_path);
-  const std::vector<Eigen::Isometry3d> poses = RefinedPoses(scan_path, scan.size());
-  const TriangleMesh scene = SceneMesh(scan_path);
-  Labels labels;
+namespace {
 
-  // The object among the scene's surface.
-  auto start = Clock::now();
+/// What segmentation found in the scene: the table and its clusters, and the scene's vertices above the cut.
+struct Found {
+  Tabletop tabletop;
+  std::vector<uint8_t> above;
+};
+
+/// The objects among the scene's surface: the table, every instance, the one the scan is about.
+Found FindObjects(const fs::path& scan_path, const LabelConfig& config, const std::vector<Eigen::Isometry3d>& poses,
+                  const TriangleMesh& scene, Labels& labels) {
   labels.workspace = config.segment.workspace ? *config.segment.workspace : ScanWorkspace(poses);
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
   for (const auto& T : poses) viewpoint += T.translation() / static_cast<double>(poses.size());
@@ -171,35 +166,38 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
     changed = AwayFromBackground(scene.vertices, BackgroundSurface(scan_path, config.background).vertices,
                                  config.segment.background_threshold_m);
   }
-  Tabletop tabletop;
+  Found found;
   try {
-    tabletop = SegmentTabletop(scene.vertices, labels.workspace, viewpoint, config.segment,
-                               changed.empty() ? nullptr : &changed);
+    found.tabletop = SegmentTabletop(scene.vertices, labels.workspace, viewpoint, config.segment,
+                                     changed.empty() ? nullptr : &changed);
   } catch (const std::runtime_error& error) {
     throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
   }
-  if (tabletop.clusters.empty()) {
+  if (found.tabletop.clusters.empty()) {
     throw InputError(scan_path / "recon" / "scene.ply", std::nullopt,
                      changed.empty() ? "no object stands on the table inside the workspace"
                                      : "no surface differs from the background scan " + config.background.string());
   }
-  labels.table = tabletop.table;
-  labels.table_inliers = tabletop.table_inliers;
-  for (const auto& cluster : tabletop.clusters) labels.instances.push_back(Describe(cluster));
+  labels.table = found.tabletop.table;
+  labels.table_inliers = found.tabletop.table_inliers;
+  for (const auto& cluster : found.tabletop.clusters) labels.instances.push_back(Instance{Describe(cluster)});
   // With a background scan what changed is the object: its largest piece. Otherwise the piece the cameras looked at.
-  labels.object = changed.empty() ? FocusCluster(tabletop, labels.workspace.center()) : 0;
-  std::vector<uint8_t> above(scene.vertices.size());
+  labels.object = changed.empty() ? FocusCluster(found.tabletop, labels.workspace.center()) : 0;
+  found.above.resize(scene.vertices.size());
   for (size_t i = 0; i < scene.vertices.size(); ++i) {
     const Eigen::Vector3d p = scene.vertices[i].cast<double>();
-    above[i] = labels.workspace.contains(p) && labels.table.SignedDistance(p) > config.cut_height_m;
+    found.above[i] = labels.workspace.contains(p) && labels.table.SignedDistance(p) > config.cut_height_m;
   }
-  labels.segment_s = Since(start);
+  return found;
+}
 
-  // Every instance's surface followed from its cluster down to the cut, and closed.
-  start = Clock::now();
+/// Every instance's surface followed from its cluster down to the cut, and closed. An instance that cannot be closed
+/// keeps its problem; the scan's object must close.
+void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const TriangleMesh& scene,
+                    const Found& found, Labels& labels) {
   const auto neighbours = Neighbours(scene);
-  for (size_t k = 0; k < tabletop.clusters.size(); ++k) {
-    const TriangleMesh part = SubMesh(scene, GrowOverMesh(neighbours, tabletop.clusters[k].indices, above));
+  for (size_t k = 0; k < found.tabletop.clusters.size(); ++k) {
+    const TriangleMesh part = SubMesh(scene, GrowOverMesh(neighbours, found.tabletop.clusters[k].indices, found.above));
     try {
       labels.instances[k].closed = CloseObject(part, labels.table, config.close);
     } catch (const std::runtime_error& error) {
@@ -209,14 +207,11 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
       labels.instances[k].problem = error.what();
     }
   }
-  const TriangleMesh& object = labels.closed().mesh;
-  std::vector<const TriangleMesh*> instance_meshes;
-  for (const auto& instance : labels.instances) instance_meshes.push_back(&instance.closed.mesh);
-  labels.close_s = Since(start);
+}
 
-  // Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
-  // guess: a shoe's toe rises off the table where the cap meets it); an unsure heuristic fails the scan.
-  const std::string category = config.category.empty() ? scan.info().category : config.category;
+/// Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
+/// guess: a shoe's toe rises off the table where the cap meets it); an unsure heuristic fails the scan.
+void FindKeypoints(const fs::path& scan_path, const LabelConfig& config, const std::string& category, Labels& labels) {
   if (!config.keypoints_file.empty()) {
     labels.keypoints = ReadKeypointFile(config.keypoints_file);
     labels.keypoint_source = "file " + config.keypoints_file.string();
@@ -231,15 +226,19 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   } else {
     labels.keypoint_source = "none (no heuristic for category \"" + category + "\"; pass --keypoints FILE)";
   }
+}
 
-  // Masks and keypoints of every frame, written to the staging folder as they come.
-  start = Clock::now();
-  const fs::path staging = scan_path / "label.partial", out = scan_path / "label";
+/// Masks and keypoints of every frame, written to `staging` (made anew) as they come; on failure nothing is left.
+void LabelFrames(const ScanReader& scan, const LabelConfig& config, const std::vector<Eigen::Isometry3d>& poses,
+                 const fs::path& staging, Labels& labels, const ProgressCallback& progress) {
   std::error_code error;
   fs::remove_all(staging, error);
   fs::create_directories(staging / "masks");
   fs::create_directories(staging / "masks_full");
   fs::create_directories(staging / "instances" / "masks");
+  const TriangleMesh& object = labels.closed().mesh;
+  std::vector<const TriangleMesh*> instance_meshes;
+  for (const auto& instance : labels.instances) instance_meshes.push_back(&instance.closed.mesh);
   labels.frames.resize(scan.size());
   try {
     ParallelForEach(
@@ -259,23 +258,18 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
     fs::remove_all(staging, error);
     throw;
   }
-  labels.masks_s = Since(start);
+}
 
-  WriteMesh(staging / "object.ply", object);
-  for (size_t k = 0; k < labels.instances.size(); ++k) {
-    if (!labels.instances[k].closed.mesh.triangles.empty()) {
-      WriteMesh(staging / "instances" / InstanceMeshName(static_cast<int>(k)), labels.instances[k].closed.mesh);
-    }
-  }
-  WriteKeypoints(staging / "keypoints.json", labels.keypoints);
-  WriteFrameLabels(staging / "frames.json", labels.frames);
+/// report.json: the mode, the table, every instance, the object's mesh, the keypoints, the visible fraction, timings.
+nlohmann::json LabelReport(const Labels& labels, const LabelConfig& config, const std::string& category) {
+  const TriangleMesh& object = labels.closed().mesh;
   nlohmann::json instances = nlohmann::json::array();
   for (size_t k = 0; k < labels.instances.size(); ++k) instances.push_back(InstanceJson(labels.instances[k], int(k)));
   std::vector<double> fractions;
   for (const auto& frame : labels.frames) fractions.push_back(frame.VisibleFraction());
   std::sort(fractions.begin(), fractions.end());
   const MeshStats stats = ComputeMeshStats(object);
-  const nlohmann::json summary = {
+  return {
       {"format", "keyshape-label-report"},
       {"version", 1},
       {"category", category},
@@ -292,65 +286,56 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
       {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
       {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
       {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"masks", labels.masks_s}}}};
-  WriteFileAtomic(staging / "report.json", summary.dump(2) + "\n");
+}
+
+/// The rest of SCAN/label/ into `staging`: the object's and every instance's mesh, keypoints.json, frames.json,
+/// report.json.
+void WriteLabels(const fs::path& staging, const Labels& labels, const LabelConfig& config, const std::string& category) {
+  WriteMesh(staging / "object.ply", labels.closed().mesh);
+  for (size_t k = 0; k < labels.instances.size(); ++k) {
+    if (!labels.instances[k].closed.mesh.triangles.empty()) {
+      WriteMesh(staging / "instances" / InstanceMeshName(static_cast<int>(k)), labels.instances[k].closed.mesh);
+    }
+  }
+  WriteKeypoints(staging / "keypoints.json", labels.keypoints);
+  WriteFrameLabels(staging / "frames.json", labels.frames);
+  WriteFileAtomic(staging / "report.json", LabelReport(labels, config, category).dump(2) + "\n");
+}
+
+}  // namespace
+
+Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const ProgressCallback& progress) {
+  config.Validate();
+  const ScanReader scan(scan_path);
+  const std::vector<Eigen::Isometry3d> poses = RefinedPoses(scan_path, scan.size());
+  const TriangleMesh scene = SceneMesh(scan_path);
+  Labels labels;
+  auto start = Clock::now();
+  const Found found = FindObjects(scan_path, config, poses, scene, labels);
+  labels.segment_s = Since(start);
+  start = Clock::now();
+  CloseInstances(scan_path, config, scene, found, labels);
+  labels.close_s = Since(start);
+  const std::string category = config.category.empty() ? scan.info().category : config.category;
+  FindKeypoints(scan_path, config, category, labels);
+  start = Clock::now();
+  const fs::path staging = scan_path / "label.partial", out = scan_path / "label";
+  LabelFrames(scan, config, poses, staging, labels, progress);
+  labels.masks_s = Since(start);
+  WriteLabels(staging, labels, config, category);
   ReplaceFolder(staging, out);
   return labels;
 }
 
-FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
-                               double max_depth_m) {
-  KS_THROW_UNLESS(depth_m.type() == CV_32FC1 && depth_m.cols == camera.width && depth_m.rows == camera.height,
-                  depth_m.cols, depth_m.rows);
-  std::vector<Eigen::Vector3f> points;
-  std::vector<int> pixel_of;  // point -> v * width + u
-  cv::Mat point_of(depth_m.size(), CV_32SC1, cv::Scalar(-1));
-  Eigen::AlignedBox3d extent;
-  for (int v = 0; v < depth_m.rows; ++v) {
-    for (int u = 0; u < depth_m.cols; ++u) {
-      const float d = depth_m.at<float>(v, u);
-      if (!(d > 0) || d > max_depth_m) continue;
-      const Eigen::Vector3d p = camera.Unproject(Eigen::Vector2d(u, v), d);
-      point_of.at<int>(v, u) = static_cast<int>(points.size());
-      points.push_back(p.cast<float>());
-      pixel_of.push_back(v * depth_m.cols + u);
-      extent.extend(p);
-    }
+FrameLabelling LabelSingleFrame(const ScanReader& scan, int frame, const SegmentConfig& config) {
+  FrameLabelling result;
+  try {
+    result.segmentation = SegmentFrame(scan.ReadDepth(frame), scan.info().camera, config);
+  } catch (const std::runtime_error& error) {
+    throw InputError(DepthPath(scan.path(), frame), frame, error.what());
   }
-  if (points.size() < 100) throw std::runtime_error("fewer than 100 depth readings within " + std::to_string(max_depth_m) + " m");
-  const Eigen::AlignedBox3d workspace = config.workspace ? *config.workspace : extent;
-  const Tabletop tabletop = SegmentTabletop(points, workspace, Eigen::Vector3d::Zero(), config);
-  FrameSegmentation result;
-  result.table_camera = tabletop.table;
-  result.instances = cv::Mat(depth_m.size(), CV_16UC1, cv::Scalar(0));
-  // Each cluster grown back down to the table over neighbouring pixels whose points are close in space: clustering
-  // left out the margin above the table.
-  const double cut = std::min(config.table_margin_m, 0.004);
-  std::deque<int> queue;
-  for (size_t c = 0; c < tabletop.clusters.size() && c < 65535; ++c) {
-    const uint16_t id = static_cast<uint16_t>(c + 1);
-    for (const int i : tabletop.clusters[c].indices) {
-      result.instances.at<uint16_t>(pixel_of[i] / depth_m.cols, pixel_of[i] % depth_m.cols) = id;
-      queue.push_back(pixel_of[i]);
-    }
-    result.found.push_back(Describe(tabletop.clusters[c]));
-  }
-  while (!queue.empty()) {
-    const int at = queue.front();
-    queue.pop_front();
-    const int v = at / depth_m.cols, u = at % depth_m.cols;
-    const uint16_t id = result.instances.at<uint16_t>(v, u);
-    const Eigen::Vector3f& p = points[point_of.at<int>(v, u)];
-    for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
-      const int x = u + du, y = v + dv;
-      if (x < 0 || y < 0 || x >= depth_m.cols || y >= depth_m.rows || result.instances.at<uint16_t>(y, x) != 0) continue;
-      const int k = point_of.at<int>(y, x);
-      if (k < 0 || (points[k] - p).norm() > config.cluster_tolerance_m) continue;
-      const Eigen::Vector3d q = points[k].cast<double>();
-      if (!workspace.contains(q) || tabletop.table.SignedDistance(q) <= cut) continue;
-      result.instances.at<uint16_t>(y, x) = id;
-      queue.push_back(y * depth_m.cols + x);
-    }
-  }
+  result.out = scan.path() / "label" / ("frame_" + MaskFileName(frame).substr(0, 6));
+  WriteFrameSegmentation(result.out, frame, result.segmentation);
   return result;
 }
 

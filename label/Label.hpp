@@ -11,6 +11,7 @@
 
 #include "datasets/FrameLabels.hpp"
 #include "datasets/Progress.hpp"
+#include "datasets/Scan.hpp"
 #include "label/Close.hpp"
 #include "label/Keypoints.hpp"
 #include "label/Masks.hpp"
@@ -32,10 +33,7 @@ struct LabelConfig {
 };
 
 /// One object standing on the table.
-struct Instance {
-  int points = 0;                  ///< surface points of its cluster
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  Eigen::AlignedBox3d bounds;
+struct Instance : ObjectExtent {
   ClosedObject closed;             ///< its closed mesh (LabelScan only), world frame
   std::string problem;             ///< why it has no mesh, when it has none
 };
@@ -59,15 +57,13 @@ struct Labels {
 /// naming the scan when there is no object, or the keypoint heuristic is unsure (then nothing is written).
 Labels LabelScan(const std::filesystem::path& scan, const LabelConfig& config, const ProgressCallback& progress = {});
 
-/// Single-view labelling of frame `index` (no reconstruction needed): the frame's depth back-projected, the table
-/// plane and the clusters above it. Returns a CV_16UC1 image of instance numbers (1 = largest, 0 = none) and the
-/// instances; with `out` given writes out/instances.png and out/instances.json.
-struct FrameSegmentation {
-  cv::Mat instances;
-  Plane table_camera;               ///< in the camera frame
-  std::vector<Instance> found;      ///< camera frame
+/// `keyshape label --frame`: frame `frame` of `scan` segmented alone (SegmentFrame) and written into
+/// SCAN/label/frame_NNNNNN/ (WriteFrameSegmentation). Throws InputError naming the frame's depth file when the frame
+/// shows no object on a table.
+struct FrameLabelling {
+  FrameSegmentation segmentation;
+  std::filesystem::path out;  ///< the folder written
 };
-FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
-                               double max_depth_m = 2.0);
+FrameLabelling LabelSingleFrame(const ScanReader& scan, int frame, const SegmentConfig& config);
 
 }  // namespace keyshape::label

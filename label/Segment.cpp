@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 #include <pcl/ModelCoefficients.h>
@@ -14,11 +16,18 @@
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/sac_segmentation.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
+#include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/FrameLabels.hpp"
 
 namespace keyshape::label {
+namespace fs = std::filesystem;
 namespace {
+
+nlohmann::json Json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 pcl::PointCloud<pcl::PointXYZ>::Ptr Cloud(const std::vector<Eigen::Vector3f>& points, const std::vector<int>& indices) {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
@@ -181,6 +190,89 @@ int FocusCluster(const Tabletop& tabletop, const Eigen::Vector3d& focus) {
     if (best < 0 || distance < nearest) best = c, nearest = distance;
   }
   return best;
+}
+
+ObjectExtent Describe(const Cluster& cluster) {
+  ObjectExtent object;
+  object.points = static_cast<int>(cluster.indices.size());
+  object.centroid = cluster.centroid;
+  object.bounds = cluster.bounds;
+  return object;
+}
+
+FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
+                               double max_depth_m) {
+  KS_THROW_UNLESS(depth_m.type() == CV_32FC1 && depth_m.cols == camera.width && depth_m.rows == camera.height,
+                  depth_m.cols, depth_m.rows);
+  std::vector<Eigen::Vector3f> points;
+  std::vector<int> pixel_of;  // point -> v * width + u
+  cv::Mat point_of(depth_m.size(), CV_32SC1, cv::Scalar(-1));
+  Eigen::AlignedBox3d extent;
+  for (int v = 0; v < depth_m.rows; ++v) {
+    for (int u = 0; u < depth_m.cols; ++u) {
+      const float d = depth_m.at<float>(v, u);
+      if (!(d > 0) || d > max_depth_m) continue;
+      const Eigen::Vector3d p = camera.Unproject(Eigen::Vector2d(u, v), d);
+      point_of.at<int>(v, u) = static_cast<int>(points.size());
+      points.push_back(p.cast<float>());
+      pixel_of.push_back(v * depth_m.cols + u);
+      extent.extend(p);
+    }
+  }
+  if (points.size() < 100) throw std::runtime_error("fewer than 100 depth readings within " + std::to_string(max_depth_m) + " m");
+  const Eigen::AlignedBox3d workspace = config.workspace ? *config.workspace : extent;
+  const Tabletop tabletop = SegmentTabletop(points, workspace, Eigen::Vector3d::Zero(), config);
+  FrameSegmentation result;
+  result.table_camera = tabletop.table;
+  result.instances = cv::Mat(depth_m.size(), CV_16UC1, cv::Scalar(0));
+  // Each cluster grown back down to the table over neighbouring pixels whose points are close in space: clustering
+  // left out the margin above the table.
+  const double cut = std::min(config.table_margin_m, 0.004);
+  std::deque<int> queue;
+  for (size_t c = 0; c < tabletop.clusters.size() && c < 65535; ++c) {
+    const uint16_t id = static_cast<uint16_t>(c + 1);
+    for (const int i : tabletop.clusters[c].indices) {
+      result.instances.at<uint16_t>(pixel_of[i] / depth_m.cols, pixel_of[i] % depth_m.cols) = id;
+      queue.push_back(pixel_of[i]);
+    }
+    result.found.push_back(Describe(tabletop.clusters[c]));
+  }
+  while (!queue.empty()) {
+    const int at = queue.front();
+    queue.pop_front();
+    const int v = at / depth_m.cols, u = at % depth_m.cols;
+    const uint16_t id = result.instances.at<uint16_t>(v, u);
+    const Eigen::Vector3f& p = points[point_of.at<int>(v, u)];
+    for (const auto& [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) {
+      const int x = u + du, y = v + dv;
+      if (x < 0 || y < 0 || x >= depth_m.cols || y >= depth_m.rows || result.instances.at<uint16_t>(y, x) != 0) continue;
+      const int k = point_of.at<int>(y, x);
+      if (k < 0 || (points[k] - p).norm() > config.cluster_tolerance_m) continue;
+      const Eigen::Vector3d q = points[k].cast<double>();
+      if (!workspace.contains(q) || tabletop.table.SignedDistance(q) <= cut) continue;
+      result.instances.at<uint16_t>(y, x) = id;
+      queue.push_back(y * depth_m.cols + x);
+    }
+  }
+  return result;
+}
+
+void WriteFrameSegmentation(const fs::path& out, int frame, const FrameSegmentation& segmentation) {
+  fs::create_directories(out);
+  std::vector<uint8_t> png;
+  cv::imencode(".png", segmentation.instances, png);
+  WriteFileAtomic(out / "instances.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  nlohmann::json instances = nlohmann::json::array();
+  for (size_t i = 0; i < segmentation.found.size(); ++i) {
+    const auto [box, pixels] = MaskExtent(segmentation.instances == static_cast<int>(i + 1));
+    instances.push_back({{"id", i + 1}, {"pixels", pixels}, {"bbox", {box.x, box.y, box.width, box.height}},
+                         {"centroid_camera", Json(segmentation.found[i].centroid)}});
+  }
+  WriteFileAtomic(out / "instances.json",
+                  nlohmann::json{{"frame", frame},
+                                 {"table_camera", {{"normal", Json(segmentation.table_camera.normal)},
+                                                   {"offset", segmentation.table_camera.offset}}},
+                                 {"instances", instances}}.dump(2) + "\n");
 }
 
 }  // namespace keyshape::label

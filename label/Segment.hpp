@@ -1,13 +1,18 @@
 #pragma once
 /// Background subtraction on a tabletop: the table as the dominant plane (PCL RANSAC), everything on or below it
 /// dropped, the rest split into objects (PCL Euclidean clustering); or, with a scan of the empty scene, everything
-/// near its surface dropped (change detection, as LabelFusion does).
+/// near its surface dropped (change detection, as LabelFusion does); and the single-view segmentation of one frame,
+/// which the inference library uses to find the object in a planner's view. A library of its own
+/// (keyshape_label_segment): the planner carries PCL's segmentation, not the rest of label (docs/architecture.md).
 
+#include <filesystem>
 #include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <opencv2/core/mat.hpp>
 
+#include "datasets/Camera.hpp"
 #include "label/Plane.hpp"
 
 namespace keyshape::label {
@@ -53,5 +58,29 @@ std::vector<uint8_t> AwayFromBackground(const std::vector<Eigen::Vector3f>& poin
 
 /// The cluster an object scan is about: nearest (along the table) to `focus`, the workspace centre.
 int FocusCluster(const Tabletop& tabletop, const Eigen::Vector3d& focus);
+
+/// Where one object found on the table lies (the frame of the points it was found among).
+struct ObjectExtent {
+  int points = 0;                  ///< surface points of its cluster
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  Eigen::AlignedBox3d bounds;
+};
+ObjectExtent Describe(const Cluster& cluster);
+
+/// Single-view labelling of one frame (no reconstruction needed): the frame's depth back-projected, the table
+/// plane and the clusters above it.
+struct FrameSegmentation {
+  cv::Mat instances;                ///< CV_16UC1, instance numbers (1 = largest, 0 = none)
+  Plane table_camera;               ///< in the camera frame
+  std::vector<ObjectExtent> found;  ///< camera frame, largest first
+};
+/// `depth_m` CV_32FC1 (0 = no reading) in `camera`'s image; readings beyond `max_depth_m` are ignored. Throws
+/// std::runtime_error when there are too few readings, no table or nothing on it.
+FrameSegmentation SegmentFrame(const cv::Mat& depth_m, const CameraIntrinsics& camera, const SegmentConfig& config,
+                               double max_depth_m = 2.0);
+
+/// Writes frame `frame`'s segmentation into `out` (created): instances.png (16-bit ids, 0 = none) and
+/// instances.json (the table in the camera frame; each instance's id, pixels, bbox and camera-frame centroid).
+void WriteFrameSegmentation(const std::filesystem::path& out, int frame, const FrameSegmentation& segmentation);
 
 }  // namespace keyshape::label

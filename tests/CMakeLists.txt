@@ -100,7 +100,7 @@ keyshape_add_test(test_infer
   common/Fixtures.cpp
   common/SyntheticDataset.cpp
   COST 50
-  LIBS keyshape::infer keyshape::train keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json)
+  LIBS keyshape::infer keyshape::eval keyshape::train keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json)
 target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_infer keyshape)
@@ -133,3 +133,26 @@ keyshape_add_test(test_fuzz_corpus
   ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp
   LIBS keyshape::reconstruct keyshape::label nlohmann_json::nlohmann_json)
 target_compile_definitions(test_fuzz_corpus PRIVATE KEYSHAPE_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
+
+# The map's test (docs/architecture.md): every library and the binary, with their sources and direct links, as
+# CMake sees them, into one file the test compares with the map's table and with the sources' #include lines.
+set(keyshape_map_lines "")
+foreach(dir datasets reconstruct label voxelize train infer tools)
+  get_property(dir_targets DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(target ${dir_targets})
+    get_target_property(type ${target} TYPE)
+    if(type MATCHES "_LIBRARY$" OR target STREQUAL "keyshape")
+      get_target_property(source_dir ${target} SOURCE_DIR)
+      get_target_property(sources ${target} SOURCES)
+      get_target_property(links ${target} LINK_LIBRARIES)
+      if(NOT links)
+        set(links "")
+      endif()
+      string(APPEND keyshape_map_lines "${target}\t${type}\t${source_dir}\t${sources}\t${links}\n")
+    endif()
+  endforeach()
+endforeach()
+file(GENERATE OUTPUT ${PROJECT_BINARY_DIR}/architecture_targets.txt CONTENT "${keyshape_map_lines}")
+keyshape_add_test(test_architecture tools/test_architecture.cpp)
+target_compile_definitions(test_architecture PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  KEYSHAPE_TARGETS_FILE="${PROJECT_BINARY_DIR}/architecture_targets.txt")

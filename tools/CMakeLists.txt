@@ -22,8 +22,16 @@ target_link_libraries(keyshape_sim PUBLIC keyshape::datasets nlohmann_json::nloh
 add_library(keyshape_pipeline pipeline/Build.cpp)
 add_library(keyshape::pipeline ALIAS keyshape_pipeline)
 keyshape_target_defaults(keyshape_pipeline)
-target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::label keyshape::voxelize
-  PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::label keyshape::voxelize)
+
+# keyshape_eval: the completer against the baselines on a dataset, and the safety experiment. Not part of the
+# planner's library (keyshape_infer): the CLI, the demo and the tests link it.
+find_package(CGAL REQUIRED)
+add_library(keyshape_eval eval/Eval.cpp)
+add_library(keyshape::eval ALIAS keyshape_eval)
+keyshape_target_defaults(keyshape_eval)
+target_link_libraries(keyshape_eval PUBLIC keyshape::datasets keyshape::infer
+  PRIVATE keyshape::voxelize nlohmann_json::nlohmann_json CGAL::CGAL)
 
 # keyshape_report: pictures (figures, contact sheets, training curves) and the end-to-end demo.
 add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp report/Serve.cpp)
@@ -63,7 +71,7 @@ install(FILES ${three}/examples/jsm/loaders/PLYLoader.js DESTINATION share/keysh
 install(FILES ${three}/examples/jsm/controls/OrbitControls.js
   DESTINATION share/keyshape/web/node_modules/three/examples/jsm/controls OPTIONAL)
 target_link_libraries(keyshape_report PUBLIC keyshape::datasets keyshape::train
-  PRIVATE keyshape::sim keyshape::pipeline keyshape::infer nlohmann_json::nlohmann_json)
+  PRIVATE keyshape::sim keyshape::pipeline keyshape::infer keyshape::eval nlohmann_json::nlohmann_json)
 
 add_executable(keyshape
   main.cpp
@@ -83,7 +91,7 @@ add_executable(keyshape
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer keyshape::report CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer keyshape::eval keyshape::report CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.

@@ -38,25 +38,10 @@ namespace {
 
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-/// The settings a resumed run must share with the run it continues.
-nlohmann::json RunSettings(const TrainConfig& c, const DatasetInfo& info) {
-  return {{"dataset_checksum", info.Checksum()},
-          {"epochs", c.epochs},
-          {"batch_size", c.batch_size},
-          {"learning_rate", c.learning_rate},
-          {"final_lr_share", c.final_lr_share},
-          {"width", c.width},
-          {"levels", c.levels},
-          {"upsample", c.upsample},
-          {"soft_iou_weight", c.soft_iou_weight},
-          {"keypoint_weight", c.keypoint_weight},
-          {"validity_weight", c.validity_weight},
-          {"pos_weight", c.pos_weight},
-          {"flip", c.flip},
-          {"shift", c.shift},
-          {"shuffle_files", c.shuffle_files},
-          {"max_batches", c.max_batches},
-          {"seed", c.seed}};
+nlohmann::json RunSettings(const TrainConfig& config, const std::string& dataset_checksum) {
+  nlohmann::json settings = FingerprintJson(config);
+  settings["dataset_checksum"] = dataset_checksum;
+  return settings;
 }
 
 struct Losses {
@@ -316,6 +301,10 @@ std::string Csv(const std::vector<EpochMetrics>& rows) {
 
 }  // namespace
 
+std::string RunSettingsJson(const TrainConfig& config, const std::string& dataset_checksum) {
+  return RunSettings(config, dataset_checksum).dump();
+}
+
 void TrainConfig::Validate() const {
   KS_THROW_UNLESS(epochs >= 1 && batch_size >= 1, epochs, batch_size);
   KS_THROW_UNLESS(std::isfinite(learning_rate) && learning_rate > 0, learning_rate);
@@ -375,165 +364,216 @@ EpochMetrics EpochMetrics::ParseCsvRow(const std::string& row) {
 
 namespace {
 
-/// The run on this rank: all ranks check the inputs and build the same network; rank 0 alone writes the run folder.
-TrainResult TrainOn(Communicator& comm, const TrainConfig& config, const ProgressCallback& progress,
-                    const std::function<void(const EpochMetrics&)>& on_epoch) {
-  const DatasetInfo info = ReadDatasetInfo(config.dataset);
-  const auto train_files = info.Split("train"), val_files = info.Split("val");
-  if (info.SplitSamples("train") < config.batch_size) {
-    throw InputError(config.dataset / "dataset.json", std::nullopt,
-                     "the train split holds " + std::to_string(info.SplitSamples("train")) +
-                         " samples, fewer than one batch of " + std::to_string(config.batch_size));
-  }
-  // The cores of this machine are shared among its ranks.
-  const int threads =
-      config.threads > 0 ? config.threads : std::max(1, ThreadCount(0) / config.distributed.local_world_size);
-  torch::set_num_threads(threads);
-  const torch::Device device =
-      config.device == "cuda"
-          ? torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(config.distributed.local_rank %
-                                                                      std::max<int64_t>(1, torch::cuda::device_count())))
-          : torch::Device(torch::kCPU);
-  const bool writer = comm.rank() == 0;
-  const int local_batch = config.batch_size / comm.size();
-
-  const fs::path run = config.out, run_json = run / "run.json";
-  const nlohmann::json settings = RunSettings(config, info);
+/// One rank's run, from its start to its end: all ranks check the inputs and build the same network; rank 0 alone
+/// (the writer) writes the run folder.
+struct RankRun {
+  Communicator& comm;
+  const TrainConfig& config;
+  DatasetInfo info;
+  std::vector<DatasetFile> train_files, val_files;
+  int threads = 1;
+  torch::Device device = torch::Device(torch::kCPU);
+  bool writer = false;
+  int local_batch = 0;  ///< this rank's share of the global batch
+  fs::path run, run_json;
   TrainResult result;
   Checkpoint state;
   torch::jit::Module module;
-  const bool has_checkpoint = fs::exists(run / "checkpoint" / "state.json");
-  const bool resuming = config.resume && has_checkpoint;
-  if (resuming) {
-    const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
+  std::vector<torch::Tensor> parameters;
+};
+
+/// The dataset checked, the threads and the device chosen.
+RankRun OpenRun(Communicator& comm, const TrainConfig& config) {
+  RankRun r{.comm = comm, .config = config, .info = ReadDatasetInfo(config.dataset)};
+  r.train_files = r.info.Split("train"), r.val_files = r.info.Split("val");
+  if (r.info.SplitSamples("train") < config.batch_size) {
+    throw InputError(config.dataset / "dataset.json", std::nullopt,
+                     "the train split holds " + std::to_string(r.info.SplitSamples("train")) +
+                         " samples, fewer than one batch of " + std::to_string(config.batch_size));
+  }
+  // The cores of this machine are shared among its ranks.
+  r.threads = config.threads > 0 ? config.threads : std::max(1, ThreadCount(0) / config.distributed.local_world_size);
+  torch::set_num_threads(r.threads);
+  r.device = config.device == "cuda"
+                 ? torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(
+                                                   config.distributed.local_rank %
+                                                   std::max<int64_t>(1, torch::cuda::device_count())))
+                 : torch::Device(torch::kCPU);
+  r.writer = comm.rank() == 0;
+  r.local_batch = config.batch_size / comm.size();
+  r.run = config.out, r.run_json = r.run / "run.json";
+  return r;
+}
+
+/// The checkpoint's network and state when resuming (the run's settings must be the same), else a new network.
+/// Returns whether it resumed.
+bool StartOrResume(RankRun& r, const nlohmann::json& settings) {
+  const bool has_checkpoint = fs::exists(r.run / "checkpoint" / "state.json");
+  if (r.config.resume && has_checkpoint) {
+    const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(r.run_json), nullptr, false);
     if (!saved.is_object() || saved.value("settings", nlohmann::json()) != settings) {
-      throw InputError(run_json, std::nullopt,
+      throw InputError(r.run_json, std::nullopt,
                        "the run was started with other settings or data: resume it with the same flags and dataset, "
                        "or train into a new folder");
     }
-    state = LoadState(run);
-    const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
-    module = torch::jit::load((run / "checkpoint" / ("model-" + step + ".pt")).string(), device);
-    for (auto p : module.parameters()) p.set_requires_grad(true);
-    result.resumed_at_epoch = state.epoch;
-    result.resumed_at_batch = state.batch;
-  } else {
-    if (fs::exists(run_json) && !config.resume) {
-      throw InputError(run, std::nullopt, "holds a run already: pass --resume to continue it, or train into a new folder");
-    }
-    module = MakeNetwork({.resolution = info.resolution,
-                          .extent_m = info.extent_m,
-                          .keypoints = static_cast<int>(info.keypoint_names.size()),
-                          .width = config.width,
-                          .levels = config.levels,
-                          .seed = config.seed,
-                          .transposed = config.upsample == "transposed"});
-    module.to(device);
+    r.state = LoadState(r.run);
+    const std::string step = std::to_string(r.state.epoch) + "-" + std::to_string(r.state.batch);
+    r.module = torch::jit::load((r.run / "checkpoint" / ("model-" + step + ".pt")).string(), r.device);
+    for (auto p : r.module.parameters()) p.set_requires_grad(true);
+    r.result.resumed_at_epoch = r.state.epoch;
+    r.result.resumed_at_batch = r.state.batch;
+    return true;
   }
-  // Every rank has checked the run folder before rank 0 writes to it.
-  comm.Barrier("the start of training");
-  if (!resuming && writer) {
-    fs::create_directories(run);
-    WriteFileAtomic(run_json, nlohmann::json{{"format", "keyshape-run"},
+  if (fs::exists(r.run_json) && !r.config.resume) {
+    throw InputError(r.run, std::nullopt, "holds a run already: pass --resume to continue it, or train into a new folder");
+  }
+  r.module = MakeNetwork({.resolution = r.info.resolution,
+                          .extent_m = r.info.extent_m,
+                          .keypoints = static_cast<int>(r.info.keypoint_names.size()),
+                          .width = r.config.width,
+                          .levels = r.config.levels,
+                          .seed = r.config.seed,
+                          .transposed = r.config.upsample == "transposed"});
+  r.module.to(r.device);
+  return false;
+}
+
+/// run.json: the format, the dataset, its grid and keypoints, and the settings a resumed run must share.
+void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
+  fs::create_directories(r.run);
+  WriteFileAtomic(r.run_json, nlohmann::json{{"format", "keyshape-run"},
                                              {"version", 1},
                                              {"keyshape_version", KEYSHAPE_VERSION},
-                                             {"dataset", fs::absolute(config.dataset).string()},
-                                             {"category", info.category},
-                                             {"keypoint_names", info.keypoint_names},
+                                             {"dataset", fs::absolute(r.config.dataset).string()},
+                                             {"category", r.info.category},
+                                             {"keypoint_names", r.info.keypoint_names},
                                              {"grid",
-                                              {{"resolution", info.resolution},
-                                               {"extent_m", info.extent_m},
-                                               {"front_margin", info.front_margin}}},
+                                              {{"resolution", r.info.resolution},
+                                               {"extent_m", r.info.extent_m},
+                                               {"front_margin", r.info.front_margin}}},
                                              {"settings", settings}}
                                       .dump(2) + "\n");
-  }
-  module.train();
-  result.parameters = ParameterCount(module);
-  std::vector<torch::Tensor> parameters = Parameters(module);
-  comm.Broadcast(parameters, "the broadcast of rank 0's weights");
-  torch::optim::Adam optimizer(parameters, torch::optim::AdamOptions(config.learning_rate));
-  if (result.resumed_at_epoch >= 0) {
-    const std::string step = std::to_string(state.epoch) + "-" + std::to_string(state.batch);
-    std::istringstream bytes(ReadFileBytes(run / "checkpoint" / ("optimizer-" + step + ".pt")));
-    torch::load(optimizer, bytes, device);
-  }
+}
 
-  SampleReader train_reader(info, train_files, config.shuffle_files + 1), val_reader(info, val_files, 2);
-  int batches = info.SplitSamples("train") / config.batch_size;  // the incomplete last batch is dropped
+/// Batch `b` of `batches` in `epoch`: this rank's share of the global batch forward and backward, the gradients and
+/// loss terms summed over the ranks, one Adam step, and the epoch's sums.
+void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& reader, const std::vector<SampleRef>& order,
+                int epoch, int b, int batches) {
+  const TrainConfig& config = r.config;
+  const std::string where = "epoch " + std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1);
+  // This rank's share of the global batch; augmentation draws from the samples' global positions.
+  const int64_t first = int64_t(b) * config.batch_size + int64_t(r.comm.rank()) * r.local_batch;
+  const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + r.local_batch);
+  const Batch batch = ToDevice(reader.Read(refs, Augment{config.flip, config.shift}, config.seed, epoch, first), r.device);
+  SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
+  const Normalisers normalisers = GlobalNormalisers(batch, r.comm, where);
+  const Losses losses =
+      ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision), batch, config, normalisers);
+  optimizer.zero_grad();
+  losses.total.backward();
+  // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
+  std::vector<torch::Tensor> sums;
+  for (auto& p : r.parameters) {
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    sums.push_back(p.grad());
+  }
+  const torch::Tensor terms =
+      torch::stack({losses.total.detach(), losses.occupancy.detach(), losses.keypoint_m.detach()}).to(torch::kFloat64);
+  sums.push_back(terms);
+  r.comm.AllReduceSum(sums, "the gradient sum at " + where);
+  const double value = terms[0].item<double>();
+  if (!std::isfinite(value)) {
+    throw std::runtime_error("training diverged at " + where + " (loss " + std::to_string(value) +
+                             "): lower --learning-rate");
+  }
+  optimizer.step();
+  Checkpoint& state = r.state;
+  state.loss_sum += value * config.batch_size;
+  state.occupancy_sum += terms[1].item<double>() * config.batch_size;
+  state.keypoint_sum += terms[2].item<double>() * config.batch_size;
+  state.samples += config.batch_size;
+}
+
+/// A checkpoint after batch `b` every checkpoint_every batches within an epoch; it restarts `started`, the clock of
+/// the epoch's seconds not yet in the state.
+void CheckpointWithinEpoch(RankRun& r, const torch::optim::Adam& optimizer, int epoch, int b, int batches,
+                           Clock::time_point& started) {
+  const int every = r.config.checkpoint_every;
+  if (every <= 0 || (b + 1) % every != 0 || b + 1 >= batches) return;
+  r.state.epoch = epoch, r.state.batch = b + 1;
+  r.state.seconds += Since(started), started = Clock::now();
+  if (r.writer) SaveCheckpoint(r.run, r.module, optimizer, r.state);
+}
+
+/// The end of `epoch`: its metrics (validation included), best/ when it is the best so far, the checkpoint and
+/// metrics.csv.
+EpochMetrics EndEpoch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& val_reader, int epoch, int batches,
+                      Clock::time_point started) {
+  Checkpoint& state = r.state;
+  EpochMetrics m;
+  m.epoch = epoch + 1;
+  m.learning_rate = LearningRate(r.config, epoch, batches, batches);
+  m.train_loss = state.loss_sum / std::max(1, state.samples);
+  m.train_occupancy_loss = state.occupancy_sum / std::max(1, state.samples);
+  m.train_keypoint_m = state.keypoint_sum / std::max(1, state.samples);
+  Validate(r.module, val_reader, r.info, r.config, r.threads, r.device, r.comm, m);
+  m.seconds = state.seconds + Since(started);
+  r.result.epochs.push_back(m);
+  state = Checkpoint{.epoch = epoch + 1, .best_iou = state.best_iou, .rows = r.result.epochs};
+  if (!(m.val_iou <= state.best_iou)) {  // better, or the first (NaN without a val split: always the latest)
+    if (r.writer) {
+      fs::create_directories(r.run / "best");
+      SaveModule(r.module, r.run / "best" / "model.pt");
+      WriteFileAtomic(r.run / "best" / "epoch.json",
+                      nlohmann::json{{"epoch", m.epoch}, {"metrics", RowJson(m)}}.dump() + "\n");
+    }
+    if (std::isfinite(m.val_iou)) state.best_iou = m.val_iou;
+  }
+  if (r.writer) {
+    SaveCheckpoint(r.run, r.module, optimizer, state);
+    WriteFileAtomic(r.run / "metrics.csv", Csv(r.result.epochs));
+  }
+  return m;
+}
+
+/// The run on this rank: its start (new or resumed), rank 0's weights to every rank, then the epochs.
+TrainResult TrainOn(Communicator& comm, const TrainConfig& config, const ProgressCallback& progress,
+                    const std::function<void(const EpochMetrics&)>& on_epoch) {
+  RankRun r = OpenRun(comm, config);
+  const nlohmann::json settings = RunSettings(config, r.info.Checksum());
+  const bool resumed = StartOrResume(r, settings);
+  // Every rank has checked the run folder before rank 0 writes to it.
+  comm.Barrier("the start of training");
+  if (!resumed && r.writer) WriteRunJson(r, settings);
+  r.module.train();
+  r.result.parameters = ParameterCount(r.module);
+  r.parameters = Parameters(r.module);
+  comm.Broadcast(r.parameters, "the broadcast of rank 0's weights");
+  torch::optim::Adam optimizer(r.parameters, torch::optim::AdamOptions(config.learning_rate));
+  if (r.result.resumed_at_epoch >= 0) {
+    const std::string step = std::to_string(r.state.epoch) + "-" + std::to_string(r.state.batch);
+    std::istringstream bytes(ReadFileBytes(r.run / "checkpoint" / ("optimizer-" + step + ".pt")));
+    torch::load(optimizer, bytes, r.device);
+  }
+  SampleReader train_reader(r.info, r.train_files, config.shuffle_files + 1), val_reader(r.info, r.val_files, 2);
+  int batches = r.info.SplitSamples("train") / config.batch_size;  // the incomplete last batch is dropped
   if (config.max_batches > 0) batches = std::min(batches, config.max_batches);
   const int total = batches * config.epochs;
-  const Augment augment{config.flip, config.shift};
-  result.epochs = state.rows;
-  for (int epoch = state.epoch; epoch < config.epochs; ++epoch) {
-    const auto order = EpochOrder(train_files, config.seed, epoch, config.shuffle_files, true);
+  r.result.epochs = r.state.rows;
+  for (int epoch = r.state.epoch; epoch < config.epochs; ++epoch) {
+    const auto order = EpochOrder(r.train_files, config.seed, epoch, config.shuffle_files, true);
     Clock::time_point started = Clock::now();
-    for (int b = epoch == state.epoch ? state.batch : 0; b < batches; ++b) {
-      const std::string where = "epoch " + std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1);
-      // This rank's share of the global batch; augmentation draws from the samples' global positions.
-      const int64_t first = int64_t(b) * config.batch_size + int64_t(comm.rank()) * local_batch;
-      const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + local_batch);
-      const Batch batch = ToDevice(train_reader.Read(refs, augment, config.seed, epoch, first), device);
-      SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
-      const Normalisers normalisers = GlobalNormalisers(batch, comm, where);
-      const Losses losses =
-          ComputeLosses(Forward(module, batch.partial, config.mixed_precision), batch, config, normalisers);
-      optimizer.zero_grad();
-      losses.total.backward();
-      // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
-      std::vector<torch::Tensor> sums;
-      for (auto& p : parameters) {
-        if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
-        sums.push_back(p.grad());
-      }
-      const torch::Tensor terms =
-          torch::stack({losses.total.detach(), losses.occupancy.detach(), losses.keypoint_m.detach()}).to(torch::kFloat64);
-      sums.push_back(terms);
-      comm.AllReduceSum(sums, "the gradient sum at " + where);
-      const double value = terms[0].item<double>();
-      if (!std::isfinite(value)) {
-        throw std::runtime_error("training diverged at " + where + " (loss " + std::to_string(value) +
-                                 "): lower --learning-rate");
-      }
-      optimizer.step();
-      state.loss_sum += value * config.batch_size;
-      state.occupancy_sum += terms[1].item<double>() * config.batch_size;
-      state.keypoint_sum += terms[2].item<double>() * config.batch_size;
-      state.samples += config.batch_size;
+    for (int b = epoch == r.state.epoch ? r.state.batch : 0; b < batches; ++b) {
+      TrainBatch(r, optimizer, train_reader, order, epoch, b, batches);
       if (progress) progress(epoch * batches + b + 1, total);
-      if (config.checkpoint_every > 0 && (b + 1) % config.checkpoint_every == 0 && b + 1 < batches) {
-        state.epoch = epoch, state.batch = b + 1;
-        state.seconds += Since(started), started = Clock::now();
-        if (writer) SaveCheckpoint(run, module, optimizer, state);
-      }
+      CheckpointWithinEpoch(r, optimizer, epoch, b, batches, started);
     }
-    EpochMetrics m;
-    m.epoch = epoch + 1;
-    m.learning_rate = LearningRate(config, epoch, batches, batches);
-    m.train_loss = state.loss_sum / std::max(1, state.samples);
-    m.train_occupancy_loss = state.occupancy_sum / std::max(1, state.samples);
-    m.train_keypoint_m = state.keypoint_sum / std::max(1, state.samples);
-    Validate(module, val_reader, info, config, threads, device, comm, m);
-    m.seconds = state.seconds + Since(started);
-    result.epochs.push_back(m);
-    state = Checkpoint{.epoch = epoch + 1, .best_iou = state.best_iou, .rows = result.epochs};
-    if (!(m.val_iou <= state.best_iou)) {  // better, or the first (NaN without a val split: always the latest)
-      if (writer) {
-        fs::create_directories(run / "best");
-        SaveModule(module, run / "best" / "model.pt");
-        WriteFileAtomic(run / "best" / "epoch.json",
-                        nlohmann::json{{"epoch", m.epoch}, {"metrics", RowJson(m)}}.dump() + "\n");
-      }
-      if (std::isfinite(m.val_iou)) state.best_iou = m.val_iou;
-    }
-    if (writer) {
-      SaveCheckpoint(run, module, optimizer, state);
-      WriteFileAtomic(run / "metrics.csv", Csv(result.epochs));
-    }
+    const EpochMetrics m = EndEpoch(r, optimizer, val_reader, epoch, batches, started);
     if (on_epoch) on_epoch(m);
   }
   // No rank leaves (rank 0's store with it) while another still needs the group.
   comm.Barrier("the end of training");
-  return result;
+  return r.result;
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "datasets/Progress.hpp"
+#include "datasets/Settings.hpp"
 
 namespace keyshape::train {
 
@@ -71,8 +72,94 @@ struct TrainConfig {
   bool mixed_precision = false;   ///< CUDA: autocast to bfloat16 (the weights and Adam stay float32)
   DistributedConfig distributed;
 
+  /// Every setting once (datasets/Settings.hpp): the run's settings in run.json (what --resume checks, and what the
+  /// exported model's metadata records) are the fingerprinted ones; `keyshape train`'s flags are the ones with a flag.
+  /// A new setting is added here and nowhere else.
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    constexpr SettingCheck kPositive = SettingCheck::kPositive, kNonNegative = SettingCheck::kNonNegative;
+    v(Setting{.key = "dataset", .flag = "--dataset", .help = "Dataset folder (keyshape voxelize / dataset build)",
+              .fingerprint = false, .required = true, .show_default = false},
+      c.dataset);
+    v(Setting{.key = "out", .flag = "--out", .help = "Run folder: checkpoints, metrics.csv, best/model.pt",
+              .fingerprint = false, .required = true, .show_default = false},
+      c.out);
+    v(Setting{.key = "epochs", .flag = "--epochs", .help = "Passes over the train split", .check = kPositive}, c.epochs);
+    v(Setting{.key = "batch_size", .flag = "--batch-size",
+              .help = "Samples per step (the global batch, divided among the ranks)", .check = kPositive},
+      c.batch_size);
+    v(Setting{.key = "learning_rate", .flag = "--learning-rate", .help = "Adam's step size, decayed along a cosine",
+              .check = kPositive},
+      c.learning_rate);
+    v(Setting{.key = "final_lr_share", .help = "The learning rate at the last epoch, as a share of the first"},
+      c.final_lr_share);
+    v(Setting{.key = "width", .flag = "--width", .help = "Network channels at full resolution (a multiple of 4)"},
+      c.width);
+    v(Setting{.key = "levels", .flag = "--levels", .help = "Network resolutions (R must divide by 2^(levels-1))"},
+      c.levels);
+    v(Setting{.key = "upsample", .flag = "--upsample",
+              .help = "Up a level: transposed (2x2x2 stride-2 convolution) or nearest (+ 3x3x3)",
+              .choices = {"transposed", "nearest"}},
+      c.upsample);
+    v(Setting{.key = "soft_iou_weight", .flag = "--soft-iou",
+              .help = "Weight of the soft-IoU loss term (0: weighted BCE alone)", .check = kNonNegative},
+      c.soft_iou_weight);
+    v(Setting{.key = "keypoint_weight", .flag = "--keypoint-weight",
+              .help = "Weight of the keypoints' L1 loss, per metre", .check = kNonNegative},
+      c.keypoint_weight);
+    v(Setting{.key = "validity_weight", .help = "Weight of the keypoint validity loss"}, c.validity_weight);
+    v(Setting{.key = "pos_weight", .flag = "--pos-weight",
+              .help = "BCE weight of occupied voxels (0: sqrt(empty/occupied) per batch)", .check = kNonNegative},
+      c.pos_weight);
+    v(Setting{.key = "flip", .flag = "!--no-flip",
+              .help = "Do not mirror samples left-right (categories whose keypoints have a side)"},
+      c.flip);
+    v(Setting{.key = "shift", .flag = "--shift",
+              .help = "Shift samples by up to this many voxels per axis (0: no shifts)", .check = kNonNegative},
+      c.shift);
+    v(Setting{.key = "shuffle_files", .flag = "--shuffle-files",
+              .help = "Sample files shuffled together (held decoded in memory)", .check = kPositive},
+      c.shuffle_files);
+    v(Setting{.key = "checkpoint_every", .flag = "--checkpoint-every",
+              .help = "Batches between checkpoints (and one per epoch)", .check = kNonNegative, .fingerprint = false},
+      c.checkpoint_every);
+    v(Setting{.key = "max_batches", .flag = "--max-batches",
+              .help = "Stop each epoch after this many batches (0: the whole split)", .check = kNonNegative,
+              .show_default = false},
+      c.max_batches);
+    v(Setting{.key = "threads", .flag = "--threads", .help = "Threads (0: one per core)", .check = kNonNegative,
+              .fingerprint = false, .show_default = false},
+      c.threads);
+    v(Setting{.key = "seed", .flag = "--seed", .help = "Seed of the initial weights, the order and the augmentation"},
+      c.seed);
+    v(Setting{.key = "resume", .flag = "--resume", .help = "Continue the run in --out from its last checkpoint",
+              .fingerprint = false},
+      c.resume);
+    v(Setting{.key = "device", .flag = "--device",
+              .help = "cpu, or cuda with a CUDA-enabled LibTorch (each rank: GPU LOCAL_RANK)",
+              .choices = {"cpu", "cuda"}, .fingerprint = false},
+      c.device);
+    v(Setting{.key = "mixed_precision", .flag = "--mixed-precision",
+              .help = "CUDA: bfloat16 autocast for the network (weights stay float32)", .fingerprint = false},
+      c.mixed_precision);
+    v(Setting{.key = "dist_timeout_s", .flag = "--dist-timeout",
+              .help = "Data-parallel runs: seconds a rank may wait for the others (rendezvous, each collective)",
+              .check = kPositive, .fingerprint = false},
+      c.distributed.timeout_s);
+  }
 };
+
+/// run.json's "settings", what a resumed run must share with the run it continues and what the exported model's
+/// metadata records: the dataset's checksum and the fingerprinted settings of TrainConfig::Visit, as JSON text.
+std::string RunSettingsJson(const TrainConfig& config, const std::string& dataset_checksum);
 
 /// One row of metrics.csv.
 struct EpochMetrics {

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 
-#include <nlohmann/json.hpp>
-
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"
@@ -74,12 +72,6 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   return out;
 }
 
-nlohmann::json GridJson(const GridSpec& grid) {
-  return {{"resolution", grid.resolution}, {"extent_m", grid.extent_m}, {"front_margin", grid.front_margin},
-          {"encoding", "partial: 0 unknown, 1 free, 2 occupied; occupancy: 0 empty, 1 occupied"},
-          {"axes", "camera axes (x right, y down, z forward); arrays [i, j, k] along x, y, z from the grid's corner"}};
-}
-
 }  // namespace
 
 void VoxelizeConfig::Validate() const {
@@ -144,101 +136,9 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
                     {"frame", NpyArray::Int32({n}, frames.data())}});
 }
 
-std::string SplitOf(const std::string& instance) {
-  Fingerprint hash;
-  hash.Add(instance);
-  const double u = static_cast<double>(std::stoull(hash.Hex(), nullptr, 16) % 1000) / 1000.0;
-  return u < 0.8 ? "train" : u < 0.9 ? "val" : "test";
-}
-
-namespace {
-
-/// dataset.json as it is, or a new one for `grid` (and the scan's category and keypoints, when given).
-nlohmann::json OpenIndex(const fs::path& dataset, const GridSpec& grid) {
-  const fs::path index = dataset / "dataset.json";
-  if (!fs::exists(index)) {
-    return {{"format", kDatasetFormat}, {"version", kDatasetVersion}, {"grid", GridJson(grid)},
-            {"files", nlohmann::json::array()}, {"failed", nlohmann::json::array()}};
-  }
-  nlohmann::json json = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
-  if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
-    throw InputError(index, std::nullopt, "not a keyshape dataset.json");
-  }
-  if (json.value("version", 0) != kDatasetVersion) {
-    throw InputError(index, std::nullopt, "unsupported dataset version " + std::to_string(json.value("version", 0)));
-  }
-  const auto& g = json["grid"];
-  if (!g.is_object() || g.value("resolution", 0) != grid.resolution || g.value("extent_m", 0.0) != grid.extent_m ||
-      g.value("front_margin", 0.0) != grid.front_margin) {
-    throw InputError(index, std::nullopt, "the dataset's grid is " + g.dump() + ": use the same grid");
-  }
-  if (!json.contains("files") || !json["files"].is_array() || !json.contains("failed") || !json["failed"].is_array()) {
-    throw InputError(index, std::nullopt, "no files or failed list");
-  }
-  return json;
-}
-
-/// Drops `scan`'s entries from files and failed.
-void Forget(nlohmann::json& json, const std::string& scan) {
-  for (const char* list : {"files", "failed"}) {
-    nlohmann::json kept = nlohmann::json::array();
-    for (const auto& entry : json[list]) {
-      if (entry.value("scan", "") != scan) kept.push_back(entry);
-    }
-    json[list] = kept;
-  }
-}
-
-/// Sorts the lists by scan, recomputes splits and the sample count, and writes dataset.json atomically.
-void WriteIndex(const fs::path& dataset, nlohmann::json json) {
-  for (const char* list : {"files", "failed"}) {
-    std::sort(json[list].begin(), json[list].end(), [](const auto& a, const auto& b) { return a["scan"] < b["scan"]; });
-  }
-  nlohmann::json splits = {{"train", nlohmann::json::array()}, {"val", nlohmann::json::array()}, {"test", nlohmann::json::array()}};
-  int total = 0;
-  for (const auto& entry : json["files"]) {
-    auto& split = splits[entry["split"].get<std::string>()];
-    if (std::find(split.begin(), split.end(), entry["instance"]) == split.end()) split.push_back(entry["instance"]);
-    total += entry["samples"].get<int>();
-  }
-  json["splits"] = splits;
-  json["samples"] = total;
-  fs::create_directories(dataset);
-  WriteFileAtomic(dataset / "dataset.json", json.dump(2) + "\n");
-}
-
-}  // namespace
-
 void AddToDataset(const fs::path& dataset, const ScanSamples& samples, const GridSpec& grid) {
-  nlohmann::json json = OpenIndex(dataset, grid);
-  const fs::path index = dataset / "dataset.json";
-  if (!json.contains("category")) {
-    json["category"] = samples.category;
-    json["keypoint_names"] = samples.keypoint_names;
-  }
-  if (json.value("category", "") != samples.category) {
-    throw InputError(index, std::nullopt, "the dataset holds category " + json.value("category", std::string()) +
-                                              ", scan " + samples.scan + " " + samples.category);
-  }
-  if (json["keypoint_names"].get<std::vector<std::string>>() != samples.keypoint_names) {
-    throw InputError(index, std::nullopt, "scan " + samples.scan + "'s keypoints differ from the dataset's");
-  }
-  fs::create_directories(dataset / "samples");
-  const std::string file = "samples/" + samples.scan + ".npz", bytes = EncodeSamples(samples, grid);
-  WriteFileAtomic(dataset / file, bytes);
-  Forget(json, samples.scan);
-  json["files"].push_back({{"path", file}, {"scan", samples.scan}, {"instance", samples.scan},
-                           {"split", SplitOf(samples.scan)}, {"samples", samples.Count()}, {"crc32", Crc32Hex(bytes)}});
-  WriteIndex(dataset, json);
-}
-
-void RecordFailure(const fs::path& dataset, const std::string& scan, const std::string& reason, const GridSpec& grid) {
-  nlohmann::json json = OpenIndex(dataset, grid);
-  Forget(json, scan);
-  std::error_code error;
-  fs::remove(dataset / "samples" / (scan + ".npz"), error);
-  json["failed"].push_back({{"scan", scan}, {"reason", reason}});
-  WriteIndex(dataset, json);
+  AddSampleFile(dataset, {grid.resolution, grid.extent_m, grid.front_margin},
+                {samples.scan, samples.category, samples.keypoint_names, samples.Count()}, EncodeSamples(samples, grid));
 }
 
 int AppendToDataset(const fs::path& dataset, const fs::path& scan, const VoxelizeConfig& config,
@@ -246,41 +146,6 @@ int AppendToDataset(const fs::path& dataset, const fs::path& scan, const Voxeliz
   const ScanSamples samples = VoxelizeScan(scan, config, progress);
   AddToDataset(dataset, samples, config.grid);
   return samples.Count();
-}
-
-void MergeDatasets(const std::vector<fs::path>& datasets, const fs::path& out) {
-  KS_THROW_UNLESS(!datasets.empty(), "no datasets to merge");
-  nlohmann::json merged;
-  for (const fs::path& dataset : datasets) {
-    const fs::path index = dataset / "dataset.json";
-    if (!fs::exists(index)) throw InputError(index, std::nullopt, "missing: not a dataset folder");
-    const nlohmann::json raw = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
-    if (!raw.is_object() || !raw.contains("grid")) throw InputError(index, std::nullopt, "not a keyshape dataset.json");
-    const GridSpec grid{raw["grid"].value("resolution", 0), raw["grid"].value("extent_m", 0.0),
-                        raw["grid"].value("front_margin", 0.0)};
-    const nlohmann::json json = OpenIndex(dataset, grid);
-    if (merged.is_null()) {
-      merged = json;
-      merged["files"] = nlohmann::json::array();
-      merged["failed"] = nlohmann::json::array();
-    } else if (merged["grid"] != json["grid"] || merged.value("category", "") != json.value("category", "") ||
-               merged.value("keypoint_names", nlohmann::json()) != json.value("keypoint_names", nlohmann::json())) {
-      throw InputError(index, std::nullopt, "grid, category or keypoints differ from " + datasets.front().string() + "'s");
-    }
-    for (const auto& entry : json["failed"]) Forget(merged, entry["scan"]), merged["failed"].push_back(entry);
-    for (const auto& entry : json["files"]) {
-      const std::string file = entry["path"];
-      const std::string bytes = ReadFileBytes(dataset / file);
-      if (Crc32Hex(bytes) != entry.value("crc32", "")) {
-        throw InputError(dataset / file, std::nullopt, "checksum differs from dataset.json: damaged file");
-      }
-      fs::create_directories(out / "samples");
-      WriteFileAtomic(out / file, bytes);
-      Forget(merged, entry["scan"]);
-      merged["files"].push_back(entry);
-    }
-  }
-  WriteIndex(out, merged);
 }
 
 }  // namespace keyshape::voxelize

@@ -4,6 +4,7 @@
 #include <exception>
 #include <string>
 
+#include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
 
 int main(int argc, char** argv) {
@@ -23,6 +24,11 @@ int main(int argc, char** argv) {
     std::printf("mesh %zu triangles, %zu occupied voxels, %.1f ms\n", p.mesh_world.triangles.size(),
                 p.occupied_world.size(), p.timings.total_ms);
     keyshape::infer::WriteBundle(argv[4], p, perceiver.info(), std::string(argv[2]) + " frame " + argv[3]);
+    // The planner's side of the bundle: read back, checked, in the world frame.
+    const keyshape::infer::Bundle bundle = keyshape::infer::ReadBundle(argv[4]);
+    std::printf("bundle %s: %s, %zu triangles, %zu points, %zu keypoints, SDFormat model %s\n", argv[4],
+                bundle.category.c_str(), bundle.mesh_world.triangles.size(), bundle.points_world.size(),
+                bundle.keypoints.size(), bundle.Sdf().c_str());
   } catch (const std::exception& error) {
     std::fprintf(stderr, "perceive_object: %s\n", error.what());
     return 1;

@@ -17,7 +17,7 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
   bool has_val = false;
   for (int f = 0, made = 0; made < c.files || !has_val; ++f) {
     const std::string name = "cylinder_" + std::to_string(f);
-    const std::string split = voxelize::SplitOf(name);
+    const std::string split = SplitOf(name);
     if (made >= c.files && split != "val") continue;  // keep drawing names until one falls in val
     has_val |= split == "val";
     ++made;

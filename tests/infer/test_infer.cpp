@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <functional>
+#include <regex>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -18,16 +20,18 @@
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Scan.hpp"
-#include "infer/Eval.hpp"
+#include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
+#include "tools/eval/Eval.hpp"
 #include "tools/sim/Simulate.hpp"
 #include "train/Train.hpp"
 
 namespace keyshape::infer {
 namespace {
 namespace fs = std::filesystem;
+using namespace keyshape::eval;  // Eval.* below: the evaluation library (tools/eval), which the planner does not link
 
 /// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported. CTest runs each test in its own
 /// process: the model is trained once per build of this binary (keyed by its modification time) and published by an
@@ -131,6 +135,103 @@ TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
                               std::to_string(p.mesh_world.triangles.size()) + " " +
                               std::to_string(p.occupied_world.size());
   EXPECT_EQ(std::system(command.c_str()), 0);
+}
+
+/// A perception made by hand (no model): a unit-voxel box of occupied voxels and a quad mesh, three keypoints.
+Perception HandMadePerception() {
+  Perception p;
+  p.resolution = 4;
+  p.voxel_m = 0.06;
+  p.T_world_camera = Eigen::Translation3d(0.1, -0.2, 0.5) * Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ());
+  p.T_camera_grid = Eigen::Isometry3d(Eigen::Translation3d(-0.12, -0.12, 0.3));
+  p.T_world_grid = p.T_world_camera * p.T_camera_grid;
+  p.partial.assign(64, 0);
+  p.probabilities.assign(64, 0.f);
+  for (int i : {21, 22, 25, 26}) p.partial[i] = 2, p.probabilities[i] = 0.9f;
+  for (int i : {21, 22, 25, 26, 42}) {
+    p.probabilities[i] = 0.9f;
+    const Eigen::Vector3f centre((i / 16 + 0.5f) * 0.06f, (i / 4 % 4 + 0.5f) * 0.06f, (i % 4 + 0.5f) * 0.06f);
+    p.occupied_world.push_back(p.T_world_grid.cast<float>() * centre);
+  }
+  p.mesh_world.vertices = {{0, 0, 0}, {0.1f, 0, 0}, {0.1f, 0.1f, 0}, {0, 0.1f, 0}};
+  p.mesh_world.triangles = {{0, 1, 2}, {0, 2, 3}};
+  for (const char* name : {"bottom_center", "top_center", "handle_center"}) {
+    Keypoint k;
+    k.name = name;
+    k.grid = Eigen::Vector3d(0.05, 0.1, 0.15 + 0.01 * p.keypoints.size());
+    k.world = p.T_world_grid * k.grid;
+    k.valid_probability = 0.75;
+    p.keypoints.push_back(k);
+  }
+  return p;
+}
+
+TEST(Bundle, ReadsBackWhatWriteBundleWroteAndRefusesDamagedOnes) {
+  const fs::path dir = test::TempDir();
+  const Perception p = HandMadePerception();
+  ModelInfo model;
+  model.category = "mug";
+  model.resolution = 4;
+  model.extent_m = 0.24;
+  model.front_margin = 0.15;
+  model.metadata = R"({"category": "mug", "resolution": 4})";
+  WriteBundle(dir / "bundle", p, model, "by hand");
+  const Bundle b = ReadBundle(dir / "bundle");
+  EXPECT_EQ(b.category, "mug");
+  EXPECT_EQ(b.source, "by hand");
+  EXPECT_TRUE(b.T_world_camera.isApprox(p.T_world_camera, 1e-12));
+  EXPECT_TRUE(b.T_world_grid.isApprox(p.T_world_grid, 1e-12));
+  EXPECT_EQ(b.resolution, 4);
+  EXPECT_DOUBLE_EQ(b.voxel_m, 0.06);
+  EXPECT_DOUBLE_EQ(b.extent_m, 0.24);
+  ASSERT_EQ(b.mesh_world.triangles.size(), 2u);
+  ASSERT_EQ(b.points_world.size(), p.occupied_world.size());
+  // object_points.ply holds float32 coordinates: the same points to the bit.
+  for (size_t i = 0; i < b.points_world.size(); ++i) EXPECT_EQ(b.points_world[i], p.occupied_world[i]) << i;
+  ASSERT_EQ(b.keypoints.size(), 3u);
+  EXPECT_TRUE(b.keypoint("handle_center").world.isApprox(p.keypoints[2].world, 1e-12));
+  EXPECT_DOUBLE_EQ(b.keypoint("top_center").valid_probability, 0.75);
+  EXPECT_THROW(b.keypoint("spout"), std::out_of_range);
+  EXPECT_EQ(nlohmann::json::parse(b.model_metadata)["resolution"], 4);
+  EXPECT_TRUE(fs::exists(b.Sdf()));
+  EXPECT_TRUE(fs::exists(b.Octomap()));
+
+  // Each damage: a copy of the bundle with one file changed, and the file the error must name.
+  const std::string result = ReadFileBytes(dir / "bundle" / "result.json");
+  const auto damaged = [&](const std::string& name, const std::string& file, const std::string& bytes,
+                           const std::string& named = "") {
+    const fs::path copy = dir / name;
+    fs::copy(dir / "bundle", copy, fs::copy_options::recursive);
+    if (bytes.empty()) {
+      fs::remove(copy / file);
+    } else {
+      test::WriteText(copy / file, bytes);
+    }
+    try {
+      ReadBundle(copy);
+      ADD_FAILURE() << name << ": no error";
+    } catch (const InputError& error) {
+      EXPECT_EQ(error.file(), copy / (named.empty() ? file : named)) << name << ": " << error.what();
+    }
+  };
+  const auto edited = [&](const std::function<void(nlohmann::json&)>& edit) {
+    nlohmann::json json = nlohmann::json::parse(result);
+    edit(json);
+    return json.dump(2);
+  };
+  damaged("no_result", "result.json", "");
+  damaged("truncated_result", "result.json", result.substr(0, result.size() / 2));
+  damaged("not_a_bundle", "result.json", R"({"format": "keyshape-dataset", "version": 1})");
+  damaged("newer", "result.json", edited([](nlohmann::json& j) { j["version"] = 2; }));
+  damaged("nan_pose", "result.json", edited([](nlohmann::json& j) { j["T_world_grid"][0][3] = "nan"; }));
+  damaged("sheared_pose", "result.json", edited([](nlohmann::json& j) { j["T_world_camera"][0][1] = 0.5; }));
+  damaged("bad_keypoint", "result.json", edited([](nlohmann::json& j) { j["keypoints"][1]["world"] = {1, 2}; }));
+  damaged("no_grid", "result.json", edited([](nlohmann::json& j) { j.erase("grid"); }));
+  damaged("more_voxels", "result.json", edited([](nlohmann::json& j) { j["occupied_voxels"] = 6; }), "object_points.ply");
+  damaged("no_mesh", "object.obj", "");
+  damaged("junk_mesh", "object.obj", "not a mesh\n");
+  damaged("no_points", "object_points.ply", "");
+  damaged("junk_points", "object_points.ply", "ply\nformat ascii 1.0\nelement vertex 9\n");
 }
 
 TEST(Perceive, SegmentsTheObjectItselfAndIsSafeFromTwoThreads) {
@@ -237,6 +338,26 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   EXPECT_GT(r.methods[0].iou, r.methods[1].iou);
   const auto json = nlohmann::json::parse(r.Json());
   EXPECT_EQ(json["methods"].size(), 5u);
+}
+
+TEST(Package, ThePlannerLibraryNeedsOnlyWhatTheMapDraws) {
+  // docs/architecture.md: keyshape_infer uses datasets (OpenCV, assimp, PNG, JPEG, urdfdom), label's segmentation
+  // (PCL), voxelize's observation (OctoMap) and LibTorch; not Ceres (reconstruct), CGAL, or SuiteSparse.
+  const fs::path dir = test::TempDir();
+  const std::string library = std::string(KEYSHAPE_BUILD_DIR) + "/infer/libkeyshape_infer.so";
+  const std::string command = "readelf -d " + library + " > " + (dir / "dynamic").string();
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const std::regex needed(R"(\(NEEDED\)\s+Shared library: \[([^\]]+)\])");
+  const std::regex drawn(
+      R"(^lib(opencv_|c10|torch|pcl_(common|kdtree|search|segmentation|sample_consensus)|assimp|png|jpeg|urdfdom|)"
+      R"(console_bridge|octom|stdc\+\+|m\.|gcc_s|c\.|ld-linux|asan|ubsan|tsan))");
+  const std::string text = ReadFileBytes(dir / "dynamic");
+  int count = 0;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), needed); it != std::sregex_iterator(); ++it, ++count) {
+    const std::string name = (*it)[1];
+    EXPECT_TRUE(std::regex_search(name, drawn)) << library << " needs " << name << ", which the map does not draw";
+  }
+  EXPECT_GT(count, 5);
 }
 
 TEST(Package, TheExamplePlannerBuildsAgainstTheInstalledLibraryAndRuns) {

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numbers>
 
 #include <nlohmann/json.hpp>
@@ -129,7 +131,9 @@ TEST(Reconstruct, RealTumKeyframesFromPerturbedGroundTruth) {
              scan);
   const std::vector<StampedPose> truth = ReadTumTrajectory(scan / "poses.txt");
   std::vector<StampedPose> perturbed = truth;
-  sim::Rng rng(1);
+  // KEYSHAPE_PERTURB_SEED draws another perturbation (the bounds below come from seeds 1-5).
+  const char* seed = std::getenv("KEYSHAPE_PERTURB_SEED");
+  sim::Rng rng(seed ? std::stoull(seed) : 1);
   auto direction = [&rng] { return Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized(); };
   for (StampedPose& pose : perturbed) {
     pose.T_world_camera.linear() = Eigen::AngleAxisd(2 * std::numbers::pi / 180, direction()).toRotationMatrix() *
@@ -147,6 +151,8 @@ TEST(Reconstruct, RealTumKeyframesFromPerturbedGroundTruth) {
   for (const auto& p : truth) truth_poses.push_back(p.T_world_camera);
   const TrajectoryError before = CompareTrajectories(reader.poses(), truth_poses);
   const TrajectoryError after = CompareTrajectories(result.poses, truth_poses);
+  std::printf("perturbed: ATE %.2f mm, %.3f deg; refined: ATE %.2f mm, %.3f deg\n", 1e3 * before.ate_rmse_m,
+              before.mean_rotation_deg, 1e3 * after.ate_rmse_m, after.mean_rotation_deg);
   EXPECT_GT(before.ate_rmse_m, 0.015);
   EXPECT_LT(after.ate_rmse_m, 0.04) << before.ate_rmse_m;
   // The result moves with float-level changes anywhere in the pipeline (1.2-1.5 degrees, 23-34 mm over the changes

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <random>
 #include <set>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 #include <torch/script.h>
@@ -115,6 +116,82 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
     EXPECT_LE(out.keypoints.max().item<float>(), 0.24f);
   }
   EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
+}
+
+/// Setting k of `config` (in Visit's order) changed to another value of its type.
+void ChangeSetting(TrainConfig& config, int k) {
+  int at = 0;
+  config.Visit([&](const Setting&, auto& value) {
+    using T = std::decay_t<decltype(value)>;
+    if (at++ != k) return;
+    if constexpr (std::is_same_v<T, bool>) {
+      value = !value;
+    } else if constexpr (std::is_arithmetic_v<T>) {
+      value = static_cast<T>(value * 2 + 1);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      value += "-other";
+    } else {
+      value = value.string() + "-other";
+    }
+  });
+}
+
+TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
+  // run.json's "settings" of the demo's run (12 epochs, the rest default), as the code before TrainConfig::Visit
+  // wrote it: existing runs must resume, and their models' metadata must read the same.
+  TrainConfig c;
+  c.epochs = 12;
+  c.threads = 2;  // not a run setting: it does not enter
+  c.dataset = "/anywhere";
+  EXPECT_EQ(RunSettingsJson(c, "761bc606"),
+            R"({"batch_size":8,"dataset_checksum":"761bc606","epochs":12,"final_lr_share":0.05,"flip":true,)"
+            R"("keypoint_weight":10.0,"learning_rate":0.001,"levels":4,"max_batches":0,"pos_weight":0.0,"seed":0,)"
+            R"("shift":2,"shuffle_files":16,"soft_iou_weight":0.0,"upsample":"transposed","validity_weight":0.1,)"
+            R"("width":8})");
+}
+
+TEST(Settings, EveryVisitedSettingReachesTheFingerprintUnlessMarkedOut) {
+  const TrainConfig base;
+  const std::string before = RunSettingsJson(base, "0");
+  std::vector<Setting> settings;
+  base.Visit([&](const Setting& setting, const auto&) { settings.push_back(setting); });
+  ASSERT_GE(settings.size(), 20u);
+  for (int k = 0; k < static_cast<int>(settings.size()); ++k) {
+    TrainConfig changed = base;
+    ChangeSetting(changed, k);
+    const bool differs = RunSettingsJson(changed, "0") != before;
+    EXPECT_EQ(differs, settings[k].fingerprint) << settings[k].key;
+  }
+}
+
+/// A config as a new field would leave it: one more line in its Visit, nothing else.
+struct Grown {
+  int old_field = 3;
+  double new_field = 0.25;
+  template <typename Visitor>
+  void Visit(Visitor&& v) const {
+    v(Setting{.key = "old_field", .flag = "--old-field"}, old_field);
+    v(Setting{.key = "new_field", .flag = "--new-field"}, new_field);
+  }
+};
+
+TEST(Settings, ANewFieldReachesTheFingerprintWithoutAnotherEdit) {
+  const nlohmann::json json = FingerprintJson(Grown{});
+  EXPECT_EQ(json, nlohmann::json::parse(R"({"old_field": 3, "new_field": 0.25})"));
+}
+
+TEST(Settings, TrainsHelpListsEveryFlaggedSetting) {
+  const fs::path dir = test::TempDir();
+  const std::string command = std::string(KEYSHAPE_BINARY) + " train --help > " + (dir / "help").string();
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const std::string help = ReadFileBytes(dir / "help");
+  TrainConfig{}.Visit([&](const Setting& setting, const auto&) {
+    std::string flag = setting.flag;
+    if (flag.starts_with("!")) flag = flag.substr(1);
+    if (flag.empty()) return;
+    EXPECT_NE(help.find(flag), std::string::npos) << flag;
+    EXPECT_NE(help.find(setting.help), std::string::npos) << setting.help;
+  });
 }
 
 TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {

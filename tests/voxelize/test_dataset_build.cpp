@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/sim/Simulate.hpp"
@@ -71,7 +72,7 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
   BuildDataset(dir / "scans", dir / "shard0", shard);
   shard.shard = 1;
   BuildDataset(dir / "scans", dir / "shard1", shard);
-  voxelize::MergeDatasets({dir / "shard0", dir / "shard1"}, dir / "merged");
+  MergeDatasets({dir / "shard0", dir / "shard1"}, dir / "merged");
   EXPECT_EQ(Contents(dir / "merged"), expected);
 }
 

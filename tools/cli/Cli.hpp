@@ -4,8 +4,11 @@
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <CLI/CLI.hpp>
+
+#include "datasets/Settings.hpp"
 
 namespace keyshape::cli {
 
@@ -25,6 +28,29 @@ inline const CLI::Validator kPositive(
       return "must be a positive number, got " + value;
     },
     "POSITIVE");
+
+/// One flag from a config's setting (datasets/Settings.hpp): an option, or a flag for a bool; its check, choices and
+/// default as the setting says. Settings without a flag are left out.
+template <typename T>
+void AddSetting(CLI::App* sub, const Setting& setting, T& value) {
+  if (*setting.flag == '\0') return;
+  if constexpr (std::is_same_v<T, bool>) {
+    sub->add_flag(setting.flag, value, setting.help);
+  } else {
+    CLI::Option* option = sub->add_option(setting.flag, value, setting.help);
+    if (setting.check == SettingCheck::kPositive) option->check(std::is_integral_v<T> ? CLI::PositiveNumber : kPositive);
+    if (setting.check == SettingCheck::kNonNegative) option->check(CLI::NonNegativeNumber);
+    if (!setting.choices.empty()) option->check(CLI::IsMember(setting.choices));
+    if (setting.required) option->required();
+    if (setting.show_default) option->capture_default_str();
+  }
+}
+
+/// Every flag of `config` (a struct with a `Visit(visitor)`), in the order it lists its settings.
+template <typename Config>
+void AddSettings(CLI::App* sub, Config& config) {
+  config.Visit([sub](const Setting& setting, auto& value) { AddSetting(sub, setting, value); });
+}
 
 /// Runs `validate` and turns its std::invalid_argument into a UsageError.
 template <typename Config>

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "datasets/Dataset.hpp"
 #include "tools/cli/Cli.hpp"
 #include "tools/pipeline/Build.hpp"
 
@@ -73,7 +74,7 @@ void AddDatasetCommands(CLI::App& app) {
   merge->add_option("--out", *out, "Merged dataset folder")->required();
   merge->callback([inputs, out] {
     std::vector<std::filesystem::path> paths(inputs->begin(), inputs->end());
-    voxelize::MergeDatasets(paths, *out);
+    MergeDatasets(paths, *out);
     std::printf("merged %zu datasets into %s\n", paths.size(), out->c_str());
   });
 }

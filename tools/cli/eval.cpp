@@ -4,23 +4,23 @@
 #include <memory>
 
 #include "datasets/AtomicFile.hpp"
-#include "infer/Eval.hpp"
+#include "tools/eval/Eval.hpp"
 #include "tools/cli/Cli.hpp"
 
 namespace keyshape::cli {
 namespace {
 
 struct EvalFlags {
-  infer::EvalConfig config;
+  eval::EvalConfig config;
   std::string out;
 };
 
 void RunEval(const EvalFlags& f) {
   ValidateFlags(f.config);
-  infer::EvalResult result;
+  eval::EvalResult result;
   {
     Progress progress("eval");
-    result = infer::Evaluate(f.config, std::ref(progress));
+    result = eval::Evaluate(f.config, std::ref(progress));
   }
   WriteFileAtomic(f.out, result.Json());
   std::printf("%d %s samples of %s%s\n\n%s\nmetrics in %s\n", result.samples, result.split.c_str(),

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
 #include "tools/cli/Cli.hpp"
 

@@ -4,12 +4,7 @@
 #include <memory>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-
-#include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
-#include "datasets/Image.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/Text.hpp"
 #include "label/Label.hpp"
@@ -41,39 +36,15 @@ Eigen::AlignedBox3d ParseWorkspace(const std::string& text) {
   return {low, high};
 }
 
-nlohmann::json Json(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-
 /// --frame: the one view's table and instances, into SCAN/label/frame_NNNNNN/.
 void RunFrame(const LabelFlags& flags) {
   const ScanReader scan(flags.scan);
   if (flags.frame >= scan.size()) {
     throw UsageError("--frame " + std::to_string(flags.frame) + ": the scan has " + std::to_string(scan.size()) + " frames");
   }
-  label::FrameSegmentation found;
-  try {
-    found = label::SegmentFrame(scan.ReadDepth(flags.frame), scan.info().camera, flags.config.segment);
-  } catch (const std::runtime_error& error) {
-    throw InputError(DepthPath(flags.scan, flags.frame), flags.frame, error.what());
-  }
-  const std::string name = MaskFileName(flags.frame);
-  const std::filesystem::path out = std::filesystem::path(flags.scan) / "label" / ("frame_" + name.substr(0, 6));
-  std::filesystem::create_directories(out);
-  std::vector<uint8_t> png;
-  cv::imencode(".png", found.instances, png);
-  WriteFileAtomic(out / "instances.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-  nlohmann::json instances = nlohmann::json::array();
-  for (size_t i = 0; i < found.found.size(); ++i) {
-    const auto [box, pixels] = MaskExtent(found.instances == static_cast<int>(i + 1));
-    instances.push_back({{"id", i + 1}, {"pixels", pixels}, {"bbox", {box.x, box.y, box.width, box.height}},
-                         {"centroid_camera", Json(found.found[i].centroid)}});
-  }
-  WriteFileAtomic(out / "instances.json",
-                  nlohmann::json{{"frame", flags.frame},
-                                 {"table_camera", {{"normal", Json(found.table_camera.normal)},
-                                                   {"offset", found.table_camera.offset}}},
-                                 {"instances", instances}}.dump(2) + "\n");
+  const label::FrameLabelling found = label::LabelSingleFrame(scan, flags.frame, flags.config.segment);
   std::printf("frame %d: table found, %zu objects on it -> %s/instances.png (16-bit ids, 0 = none)\n", flags.frame,
-              found.found.size(), out.c_str());
+              found.segmentation.found.size(), found.out.c_str());
 }
 
 void RunLabel(LabelFlags& flags) {

@@ -57,53 +57,7 @@ void AddTrainCommands(CLI::App& app) {
       "Train the shape completer with keypoint heads on a dataset (LibTorch). Data-parallel under torchrun or srun: "
       "RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (README \"Training on several "
       "processes\")");
-  sub->add_option("--dataset", c.dataset, "Dataset folder (keyshape voxelize / dataset build)")->required();
-  sub->add_option("--out", c.out, "Run folder: checkpoints, metrics.csv, best/model.pt")->required();
-  sub->add_option("--epochs", c.epochs, "Passes over the train split")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--batch-size", c.batch_size, "Samples per step (the global batch, divided among the ranks)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  sub->add_option("--learning-rate", c.learning_rate, "Adam's step size, decayed along a cosine")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--width", c.width, "Network channels at full resolution (a multiple of 4)")->capture_default_str();
-  sub->add_option("--levels", c.levels, "Network resolutions (R must divide by 2^(levels-1))")->capture_default_str();
-  sub->add_option("--upsample", c.upsample, "Up a level: transposed (2x2x2 stride-2 convolution) or nearest (+ 3x3x3)")
-      ->check(CLI::IsMember({"transposed", "nearest"}))
-      ->capture_default_str();
-  sub->add_option("--soft-iou", c.soft_iou_weight, "Weight of the soft-IoU loss term (0: weighted BCE alone)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--keypoint-weight", c.keypoint_weight, "Weight of the keypoints' L1 loss, per metre")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--pos-weight", c.pos_weight, "BCE weight of occupied voxels (0: sqrt(empty/occupied) per batch)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_flag("!--no-flip", c.flip, "Do not mirror samples left-right (categories whose keypoints have a side)");
-  sub->add_option("--shift", c.shift, "Shift samples by up to this many voxels per axis (0: no shifts)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--shuffle-files", c.shuffle_files, "Sample files shuffled together (held decoded in memory)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  sub->add_option("--checkpoint-every", c.checkpoint_every, "Batches between checkpoints (and one per epoch)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--max-batches", c.max_batches, "Stop each epoch after this many batches (0: the whole split)")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
-  sub->add_option("--seed", c.seed, "Seed of the initial weights, the order and the augmentation")->capture_default_str();
-  sub->add_flag("--resume", c.resume, "Continue the run in --out from its last checkpoint");
-  sub->add_option("--device", c.device, "cpu, or cuda with a CUDA-enabled LibTorch (each rank: GPU LOCAL_RANK)")
-      ->check(CLI::IsMember({"cpu", "cuda"}))
-      ->capture_default_str();
-  sub->add_flag("--mixed-precision", c.mixed_precision,
-                "CUDA: bfloat16 autocast for the network (weights stay float32)");
-  sub->add_option("--dist-timeout", c.distributed.timeout_s,
-                  "Data-parallel runs: seconds a rank may wait for the others (rendezvous, each collective)")
-      ->check(kPositive)
-      ->capture_default_str();
+  AddSettings(sub, c);
   sub->callback([config] { RunTrain(*config); });
 
   struct ExportFlags {

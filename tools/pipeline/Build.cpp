@@ -4,9 +4,8 @@
 #include <atomic>
 #include <mutex>
 
-#include <nlohmann/json.hpp>
-
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/Text.hpp"
@@ -107,16 +106,14 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
           ++built;
         } catch (const std::exception& error) {
           const std::lock_guard lock(index);
-          voxelize::RecordFailure(out, name, error.what(), config.voxelize.grid);
+          const voxelize::GridSpec& grid = config.voxelize.grid;
+          RecordFailure(out, name, error.what(), {grid.resolution, grid.extent_m, grid.front_margin});
           ++failed;
         }
       },
       progress);
   result.built = built, result.up_to_date = skipped, result.failed = failed;
-  if (fs::exists(out / "dataset.json")) {
-    const auto json = nlohmann::json::parse(ReadFileBytes(out / "dataset.json"), nullptr, false);
-    if (json.is_object()) result.samples = json.value("samples", 0);
-  }
+  if (fs::exists(out / "dataset.json")) result.samples = ReadDatasetInfo(out).samples;
   return result;
 }
 

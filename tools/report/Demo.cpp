@@ -16,8 +16,9 @@
 #include "datasets/Pose.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/ShapeMetrics.hpp"
-#include "infer/Eval.hpp"
+#include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
+#include "tools/eval/Eval.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/report/Figures.hpp"
 #include "tools/sim/Simulate.hpp"
@@ -137,7 +138,7 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
   return n;
 }
 
-std::string MetricsHtml(const infer::EvalResult& eval) {
+std::string MetricsHtml(const eval::EvalResult& eval) {
   std::ostringstream s;
   s << "<table><tr><th>method</th><th>F@5mm</th><th>Chamfer mm</th><th>IoU</th>";
   for (const auto& k : eval.keypoint_names) s << "<th>" << Escape(k) << " mm</th>";
@@ -165,82 +166,109 @@ void DemoConfig::Validate() const {
   KS_THROW_UNLESS(threads >= 0, threads);
 }
 
-DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallback(const std::string&)>& stage) {
-  config.Validate();
-  const fs::path out = config.out;
-  fs::create_directories(out);
-  DemoResult result;
-  const auto step = [&](const std::string& name, const std::string& command, const auto& body) {
+namespace {
+
+/// The demo's steps, each timed and listed with the keyshape command it amounts to.
+struct Steps {
+  const std::function<ProgressCallback(const std::string&)>& stage;
+  DemoResult& result;
+  template <typename Body>
+  void Run(const std::string& name, const std::string& command, const Body& body) {
     const Clock::time_point start = Clock::now();
     ProgressCallback progress = stage ? stage(name) : ProgressCallback{};
     body(progress);
     result.steps.push_back({name, command, std::chrono::duration<double>(Clock::now() - start).count()});
-  };
-  const std::string o = out.string();
+  }
+};
 
+/// simulate, then dataset build; the dataset must hold training and test instances.
+DatasetInfo SimulateAndBuild(const DemoConfig& config, Steps& steps) {
+  const fs::path out = config.out;
+  const std::string o = out.string();
   sim::SimulateConfig simulate;
   simulate.category = "mug";
   simulate.scenes = config.scenes, simulate.frames = config.frames, simulate.seed = config.seed;
   simulate.width = config.width, simulate.height = config.height;
   simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
   simulate.threads = config.threads;
-  step("simulate",
-       "keyshape simulate --category mug --scenes " + std::to_string(config.scenes) + " --frames " +
-           std::to_string(config.frames) + " --width " + std::to_string(config.width) + " --height " +
-           std::to_string(config.height) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " + std::to_string(config.seed) +
-           " --out " + o + "/scans",
-       [&](const ProgressCallback& progress) { sim::Simulate(simulate, out / "scans", false, progress); });
-
+  steps.Run("simulate",
+            "keyshape simulate --category mug --scenes " + std::to_string(config.scenes) + " --frames " +
+                std::to_string(config.frames) + " --width " + std::to_string(config.width) + " --height " +
+                std::to_string(config.height) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " +
+                std::to_string(config.seed) + " --out " + o + "/scans",
+            [&](const ProgressCallback& progress) { sim::Simulate(simulate, out / "scans", false, progress); });
   pipeline::BuildConfig build;
   build.jobs = config.threads;
   pipeline::BuildResult built;
-  step("dataset build", "keyshape dataset build --scans " + o + "/scans --out " + o + "/dataset",
-       [&](const ProgressCallback& progress) { built = pipeline::BuildDataset(out / "scans", out / "dataset", build, progress); });
-  const DatasetInfo info = ReadDatasetInfo(out / "dataset");
+  steps.Run("dataset build", "keyshape dataset build --scans " + o + "/scans --out " + o + "/dataset",
+            [&](const ProgressCallback& progress) {
+              built = pipeline::BuildDataset(out / "scans", out / "dataset", build, progress);
+            });
+  DatasetInfo info = ReadDatasetInfo(out / "dataset");
   if (info.SplitSamples("train") == 0 || info.SplitSamples("test") == 0) {
     throw InputError(out / "dataset" / "dataset.json", std::nullopt,
                      "the demo needs training and test instances: built " + std::to_string(built.built + built.up_to_date) +
                          " scans, " + std::to_string(built.failed) + " failed");
   }
+  return info;
+}
 
+/// train (resuming an interrupted run), then export.
+train::TrainResult TrainAndExport(const DemoConfig& config, Steps& steps) {
+  const fs::path out = config.out;
+  const std::string o = out.string();
   train::TrainConfig training;
   training.dataset = out / "dataset", training.out = out / "run";
   training.epochs = config.epochs, training.seed = config.seed, training.threads = config.threads;
   training.resume = fs::exists(out / "run" / "run.json");
   train::TrainResult trained;
-  step("train", "keyshape train --dataset " + o + "/dataset --out " + o + "/run --epochs " + std::to_string(config.epochs),
-       [&](const ProgressCallback& progress) { trained = train::Train(training, progress); });
-  step("export", "keyshape export " + o + "/run --out " + o + "/model.pt",
-       [&](const ProgressCallback&) { train::ExportModel(out / "run", out / "model.pt"); });
+  steps.Run("train", "keyshape train --dataset " + o + "/dataset --out " + o + "/run --epochs " + std::to_string(config.epochs),
+            [&](const ProgressCallback& progress) { trained = train::Train(training, progress); });
+  steps.Run("export", "keyshape export " + o + "/run --out " + o + "/model.pt",
+            [&](const ProgressCallback&) { train::ExportModel(out / "run", out / "model.pt"); });
+  return trained;
+}
 
-  infer::EvalConfig eval;
+/// eval on the test split with every baseline, into metrics.json.
+eval::EvalResult EvaluateTestSplit(const DemoConfig& config, Steps& steps) {
+  const fs::path out = config.out;
+  const std::string o = out.string();
+  eval::EvalConfig eval;
   eval.model = out / "model.pt", eval.dataset = out / "dataset", eval.split = "test", eval.baselines = true;
   eval.threads = config.threads;
-  infer::EvalResult evaluated;
-  step("eval", "keyshape eval --model " + o + "/model.pt --dataset " + o + "/dataset --split test --baselines --out " + o +
-                   "/metrics.json",
-       [&](const ProgressCallback& progress) {
-         evaluated = infer::Evaluate(eval, progress);
-         WriteFileAtomic(out / "metrics.json", evaluated.Json());
-       });
+  eval::EvalResult evaluated;
+  steps.Run("eval", "keyshape eval --model " + o + "/model.pt --dataset " + o + "/dataset --split test --baselines --out " +
+                        o + "/metrics.json",
+            [&](const ProgressCallback& progress) {
+              evaluated = eval::Evaluate(eval, progress);
+              WriteFileAtomic(out / "metrics.json", evaluated.Json());
+            });
+  return evaluated;
+}
 
-  const int tile = 256;
+/// infer on each never-seen (val, test) instance: its planner bundle and its row of the summary.
+std::vector<NovelInstance> InferNovel(const DemoConfig& config, const DatasetInfo& info, Steps& steps, int tile) {
+  const fs::path out = config.out;
   std::vector<NovelInstance> novel;
-  step("infer", "keyshape infer --model " + o + "/model.pt --scan SCAN --frame I --mask SCAN/label/masks/I.png --out " + o +
-                    "/infer/SCAN  (each never-seen instance)",
-       [&](const ProgressCallback& progress) {
-         const infer::Perceiver perceiver(out / "model.pt", {.threads = config.threads});
-         std::vector<std::pair<std::string, std::string>> scans;  // (scan, split)
-         for (const DatasetFile& f : info.files)
-           if (f.split != "train") scans.emplace_back(f.scan, f.split);
-         for (size_t i = 0; i < scans.size(); ++i) {
-           novel.push_back(RunNovel(perceiver, out / "scans" / scans[i].first, scans[i].second,
-                                    out / "infer" / scans[i].first, tile));
-           if (progress) progress(static_cast<int>(i + 1), static_cast<int>(scans.size()));
-         }
-       });
+  steps.Run("infer", "keyshape infer --model " + out.string() + "/model.pt --scan SCAN --frame I --mask "
+                     "SCAN/label/masks/I.png --out " + out.string() + "/infer/SCAN  (each never-seen instance)",
+            [&](const ProgressCallback& progress) {
+              const infer::Perceiver perceiver(out / "model.pt", {.threads = config.threads});
+              std::vector<std::pair<std::string, std::string>> scans;  // (scan, split)
+              for (const DatasetFile& f : info.files)
+                if (f.split != "train") scans.emplace_back(f.scan, f.split);
+              for (size_t i = 0; i < scans.size(); ++i) {
+                novel.push_back(RunNovel(perceiver, out / "scans" / scans[i].first, scans[i].second,
+                                         out / "infer" / scans[i].first, tile));
+                if (progress) progress(static_cast<int>(i + 1), static_cast<int>(scans.size()));
+              }
+            });
+  return novel;
+}
 
-  // The report.
+/// summary.png (a row per never-seen instance, scored against the truth) and training.png (the curves).
+void WritePictures(const fs::path& out, const DatasetInfo& info, const std::vector<NovelInstance>& novel,
+                   const train::TrainResult& trained) {
   Sheet sheet;
   sheet.title = "keyshape demo: never-seen mugs completed from one frame";
   sheet.columns = {"frame, label mask, keypoints", "completed (grey), observed (blue)", "the same, a quarter turn",
@@ -257,7 +285,11 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
   }
   WritePng(out / "summary.png", sheet.Compose());
   WritePng(out / "training.png", PlotTrainingCurves(trained.epochs));
+}
 
+/// index.html: the data, the failed scans, the steps and their times, the metrics table, the pictures.
+std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const DemoResult& result,
+                       const eval::EvalResult& evaluated) {
   std::ostringstream html;
   html << "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>keyshape demo</title>\n<style>body{font-family:"
           "sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:"
@@ -284,7 +316,23 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
        << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
        << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Training</h2>\n<img src=\"training.png\" alt=\"training "
           "curves\">\n</body></html>\n";
-  WriteFileAtomic(out / "index.html", html.str());
+  return html.str();
+}
+
+}  // namespace
+
+DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallback(const std::string&)>& stage) {
+  config.Validate();
+  const fs::path out = config.out;
+  fs::create_directories(out);
+  DemoResult result;
+  Steps steps{stage, result};
+  const DatasetInfo info = SimulateAndBuild(config, steps);
+  const train::TrainResult trained = TrainAndExport(config, steps);
+  const eval::EvalResult evaluated = EvaluateTestSplit(config, steps);
+  const std::vector<NovelInstance> novel = InferNovel(config, info, steps, 256);
+  WritePictures(out, info, novel, trained);
+  WriteFileAtomic(out / "index.html", ReportHtml(config, info, result, evaluated));
   result.report = out / "index.html";
   return result;
 }

@@ -1,4 +1,4 @@
-#include "infer/Eval.hpp"
+#include "tools/eval/Eval.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,7 +22,7 @@
 #include "voxelize/Grid.hpp"
 #include "voxelize/Occupancy.hpp"
 
-namespace keyshape::infer {
+namespace keyshape::eval {
 namespace fs = std::filesystem;
 
 namespace {
@@ -241,156 +241,210 @@ double MethodResult::FalsePositiveRate() const {
   return free ? static_cast<double>(false_positives) / free : kNaN;
 }
 
-EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) {
-  config.Validate();
-  const Perceiver perceiver(config.model, {.threads = config.threads});
-  const DatasetInfo info = ReadDatasetInfo(config.dataset);
-  const ModelInfo& model = perceiver.info();
+namespace {
+
+/// What every sample of the evaluation shares: the dataset and its grid, the methods, the pose template.
+struct Setup {
+  DatasetInfo info;
+  int total = 0;  ///< samples to evaluate
+  int R = 0, K = 0;
+  int64_t cells = 0;
+  float voxel = 0;
+  voxelize::GridSpec spec;
+  bool mug_keypoints = false;  ///< the safety experiment needs the mug's bottom, top and handle keypoints
+  Template pose_template;
+  std::vector<std::string> methods;
+  Accumulator empty;
+  int threads = 1;
+};
+
+/// The dataset checked against the model, and the methods to compare.
+Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
+  Setup s{.info = ReadDatasetInfo(config.dataset)};
+  const DatasetInfo& info = s.info;
   if (model.resolution != info.resolution || std::abs(model.extent_m - info.extent_m) > 1e-9 ||
       model.keypoint_names != info.keypoint_names) {
     throw InputError(config.dataset / "dataset.json", std::nullopt,
                      "the model was trained on another grid or keypoints than this dataset's");
   }
-  const auto files = info.Split(config.split);
-  int total = info.SplitSamples(config.split);
-  if (config.max_samples > 0) total = std::min(total, config.max_samples);
-  if (total == 0) throw InputError(config.dataset / "dataset.json", std::nullopt, "the " + config.split + " split is empty");
-
-  const int R = info.resolution, K = static_cast<int>(info.keypoint_names.size());
-  const int64_t cells = info.GridCount();
-  const float voxel = static_cast<float>(info.Voxel());
-  const voxelize::GridSpec spec{R, info.extent_m, info.front_margin};
-  const bool mug_keypoints = K >= 3 && info.keypoint_names[0] == "bottom_center" && info.keypoint_names[1] == "top_center" &&
-                             info.keypoint_names[2] == "handle_center";
-  const Template pose_template = config.baselines ? MakeTemplate(info) : Template{};
-  std::vector<std::string> methods = {"shape completion (keyshape)"};
+  s.total = info.SplitSamples(config.split);
+  if (config.max_samples > 0) s.total = std::min(s.total, config.max_samples);
+  if (s.total == 0) throw InputError(config.dataset / "dataset.json", std::nullopt, "the " + config.split + " split is empty");
+  s.R = info.resolution, s.K = static_cast<int>(info.keypoint_names.size());
+  s.cells = info.GridCount();
+  s.voxel = static_cast<float>(info.Voxel());
+  s.spec = voxelize::GridSpec{s.R, info.extent_m, info.front_margin};
+  s.mug_keypoints = s.K >= 3 && info.keypoint_names[0] == "bottom_center" && info.keypoint_names[1] == "top_center" &&
+                    info.keypoint_names[2] == "handle_center";
+  s.pose_template = config.baselines ? MakeTemplate(info) : Template{};
+  s.methods = {"shape completion (keyshape)"};
   if (config.baselines) {
-    methods.insert(methods.end(), {"visible only", "convex hull of observed", "6-DoF pose + template", "keypoints only (kPAM)"});
+    s.methods.insert(s.methods.end(),
+                     {"visible only", "convex hull of observed", "6-DoF pose + template", "keypoints only (kPAM)"});
   }
-  Accumulator empty;
-  empty.keypoint_sum.assign(K, 0), empty.keypoint_count.assign(K, 0);
-  std::vector<Accumulator> acc(methods.size(), empty);
-  const int threads = ThreadCount(config.threads);
+  s.empty.keypoint_sum.assign(s.K, 0), s.empty.keypoint_count.assign(s.K, 0);
+  s.threads = ThreadCount(config.threads);
+  return s;
+}
 
-  int done = 0;
-  for (const DatasetFile& file : files) {
-    if (done >= total) break;
-    const SampleBlock block = ReadSampleFile(info, file);
-    const int n = std::min(block.count, total - done);
-    for (int start = 0; start < n; start += 8) {
-      const int count = std::min(8, n - start);
-      const std::vector<uint8_t> partial(block.partial.begin() + start * cells, block.partial.begin() + (start + count) * cells);
-      const GridPrediction prediction = perceiver.Predict(partial, count);
-      std::vector<std::vector<Accumulator>> per(count, std::vector<Accumulator>(methods.size(), empty));
-      ParallelForEach(count, threads, [&](int b) {
-        const int s = start + b;
-        const std::vector<float> truth(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
-        const std::vector<uint8_t> truth_u8(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
-        const std::vector<Vec3> truth_surface = Surface(truth, R, voxel), truth_points = Occupied(truth, R, voxel);
-        std::vector<Vec3> true_keypoints;
-        std::vector<bool> valid;
-        for (int q = 0; q < K; ++q) {
-          const float* p = block.keypoints_grid.data() + (int64_t(s) * K + q) * 3;
-          true_keypoints.emplace_back(p[0], p[1], p[2]);
-          valid.push_back(block.keypoints_valid[int64_t(s) * K + q] != 0);
-        }
-        std::vector<float> seen(cells);
-        std::vector<Vec3> observed;
-        for (int64_t c = 0; c < cells; ++c) seen[c] = block.partial[s * cells + c] == 2;
-        observed = Occupied(seen, R, voxel);
+/// Sample `s` of a block as the truth it is scored against, and what its frame saw.
+struct SampleTruth {
+  std::vector<float> occupancy;
+  std::vector<uint8_t> occupancy_u8;
+  std::vector<Vec3> surface, points;  ///< the occupancy's surface and its occupied voxel centres
+  std::vector<Vec3> keypoints;
+  std::vector<bool> valid;
+  std::vector<float> seen;            ///< 1 where the frame saw the object
+  std::vector<Vec3> observed;         ///< the seen voxels' centres
+};
 
-        std::vector<Answer> answers(methods.size());
-        answers[0].has_geometry = true;
-        answers[0].grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
-        answers[0].has_keypoints = true;
-        for (int q = 0; q < K; ++q) {
-          const float* p = prediction.keypoints.data() + (int64_t(b) * K + q) * 3;
-          answers[0].keypoints.emplace_back(p[0], p[1], p[2]);
-        }
-        if (config.baselines) {
-          answers[1] = {true, seen, false, {}};
-          answers[2] = {true, HullOccupancy(observed, spec), false, {}};
-          if (pose_template.ok) {
-            const Eigen::Isometry3f T = PoseTemplate(pose_template, answers[0].keypoints, observed);
-            TriangleMesh posed = pose_template.mesh;
-            posed.Transform(T);
-            answers[3] = {true, ToFloat(voxelize::SolidOccupancy(posed, spec)), true, {}};
-            for (const auto& k : pose_template.keypoints) answers[3].keypoints.push_back(T * k);
-          }
-          answers[4] = {false, {}, true, answers[0].keypoints};
-        }
-        for (size_t m = 0; m < methods.size(); ++m) {
-          Accumulator& a = per[b][m];
-          const Answer& answer = answers[m];
-          if (answer.has_geometry) {
-            std::vector<uint8_t> binary(cells);
-            for (int64_t c = 0; c < cells; ++c) binary[c] = answer.grid[c] > 0.5f;
-            a.iou += OccupancyIoU(binary.data(), truth_u8.data(), cells);
-            const SurfaceComparison compared = CompareSurfaces(Surface(answer.grid, R, voxel), truth_surface, kFscoreThresholdM);
-            a.fscore += compared.fscore;
-            if (std::isfinite(compared.chamfer_m)) a.chamfer += compared.chamfer_m, ++a.chamfer_count;
-            ++a.geometry;
-          }
-          if (answer.has_keypoints) {
-            for (int q = 0; q < K; ++q) {
-              if (!valid[q]) continue;
-              a.keypoint_sum[q] += (answer.keypoints[q] - true_keypoints[q]).norm();
-              ++a.keypoint_count[q];
-            }
-          }
-          // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry
-          // (or keypoints as spheres) and the truth are checked under that placement.
-          if (!mug_keypoints || !valid[0] || !valid[1] || !valid[2]) continue;
-          const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].keypoints;
-          if (m == 3 && !pose_template.ok) continue;
-          const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
-          const std::vector<Vec3> points = answer.has_geometry
-                                               ? Occupied(answer.grid, R, voxel, config.safety.threshold)
-                                               : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
-          for (const double radius : config.container_radii_m) {
-            SafetyConfig container = config.safety;
-            container.radius_m = radius;
-            const bool real = Collides(truth_points, action, 0.0, container);
-            if (!answer.has_geometry) container.min_points = 1;  // any keypoint's sphere
-            const bool said = Collides(points, action, answer.has_geometry ? 0.0 : container.keypoint_radius_m, container);
-            ++a.cases;
-            a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
-          }
-        }
-      });
-      for (int b = 0; b < count; ++b) {
-        for (size_t m = 0; m < methods.size(); ++m) {
-          Accumulator &a = acc[m], &p = per[b][m];
-          a.fscore += p.fscore, a.chamfer += p.chamfer, a.iou += p.iou, a.geometry += p.geometry;
-          a.chamfer_count += p.chamfer_count;
-          for (int q = 0; q < K; ++q) a.keypoint_sum[q] += p.keypoint_sum[q], a.keypoint_count[q] += p.keypoint_count[q];
-          a.cases += p.cases, a.predicted += p.predicted, a.truth += p.truth, a.fn += p.fn, a.fp += p.fp;
-        }
-      }
-      done += count;
-      if (progress) progress(done, total);
+SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s) {
+  const int64_t cells = setup.cells;
+  SampleTruth t;
+  t.occupancy.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
+  t.occupancy_u8.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
+  t.surface = Surface(t.occupancy, setup.R, setup.voxel), t.points = Occupied(t.occupancy, setup.R, setup.voxel);
+  for (int q = 0; q < setup.K; ++q) {
+    const float* p = block.keypoints_grid.data() + (int64_t(s) * setup.K + q) * 3;
+    t.keypoints.emplace_back(p[0], p[1], p[2]);
+    t.valid.push_back(block.keypoints_valid[int64_t(s) * setup.K + q] != 0);
+  }
+  t.seen.resize(cells);
+  for (int64_t c = 0; c < cells; ++c) t.seen[c] = block.partial[s * cells + c] == 2;
+  t.observed = Occupied(t.seen, setup.R, setup.voxel);
+  return t;
+}
+
+/// Each method's answer for grid `b` of `prediction`: the completer's, then the baselines'.
+std::vector<Answer> Answers(const Setup& setup, const EvalConfig& config, const infer::GridPrediction& prediction, int b,
+                            const SampleTruth& truth) {
+  const int64_t cells = setup.cells;
+  std::vector<Answer> answers(setup.methods.size());
+  answers[0].has_geometry = true;
+  answers[0].grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
+  answers[0].has_keypoints = true;
+  for (int q = 0; q < setup.K; ++q) {
+    const float* p = prediction.keypoints.data() + (int64_t(b) * setup.K + q) * 3;
+    answers[0].keypoints.emplace_back(p[0], p[1], p[2]);
+  }
+  if (!config.baselines) return answers;
+  answers[1] = {true, truth.seen, false, {}};
+  answers[2] = {true, HullOccupancy(truth.observed, setup.spec), false, {}};
+  if (setup.pose_template.ok) {
+    const Eigen::Isometry3f T = PoseTemplate(setup.pose_template, answers[0].keypoints, truth.observed);
+    TriangleMesh posed = setup.pose_template.mesh;
+    posed.Transform(T);
+    answers[3] = {true, ToFloat(voxelize::SolidOccupancy(posed, setup.spec)), true, {}};
+    for (const auto& k : setup.pose_template.keypoints) answers[3].keypoints.push_back(T * k);
+  }
+  answers[4] = {false, {}, true, answers[0].keypoints};
+  return answers;
+}
+
+/// Method `m`'s answer scored into `a`: its geometry and keypoints against the truth, then the safety experiment.
+void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& truth, const std::vector<Answer>& answers,
+           size_t m, Accumulator& a) {
+  const Answer& answer = answers[m];
+  if (answer.has_geometry) {
+    std::vector<uint8_t> binary(setup.cells);
+    for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > 0.5f;
+    a.iou += OccupancyIoU(binary.data(), truth.occupancy_u8.data(), setup.cells);
+    const SurfaceComparison compared =
+        CompareSurfaces(Surface(answer.grid, setup.R, setup.voxel), truth.surface, kFscoreThresholdM);
+    a.fscore += compared.fscore;
+    if (std::isfinite(compared.chamfer_m)) a.chamfer += compared.chamfer_m, ++a.chamfer_count;
+    ++a.geometry;
+  }
+  if (answer.has_keypoints) {
+    for (int q = 0; q < setup.K; ++q) {
+      if (!truth.valid[q]) continue;
+      a.keypoint_sum[q] += (answer.keypoints[q] - truth.keypoints[q]).norm();
+      ++a.keypoint_count[q];
     }
   }
+  // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry
+  // (or keypoints as spheres) and the truth are checked under that placement.
+  if (!setup.mug_keypoints || !truth.valid[0] || !truth.valid[1] || !truth.valid[2]) return;
+  const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].keypoints;
+  if (m == 3 && !setup.pose_template.ok) return;
+  const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
+  const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, config.safety.threshold)
+                                                       : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
+  for (const double radius : config.container_radii_m) {
+    SafetyConfig container = config.safety;
+    container.radius_m = radius;
+    const bool real = Collides(truth.points, action, 0.0, container);
+    if (!answer.has_geometry) container.min_points = 1;  // any keypoint's sphere
+    const bool said = Collides(points, action, answer.has_geometry ? 0.0 : container.keypoint_radius_m, container);
+    ++a.cases;
+    a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
+  }
+}
 
+void Add(Accumulator& a, const Accumulator& p) {
+  a.fscore += p.fscore, a.chamfer += p.chamfer, a.iou += p.iou, a.geometry += p.geometry;
+  a.chamfer_count += p.chamfer_count;
+  for (size_t q = 0; q < a.keypoint_sum.size(); ++q) {
+    a.keypoint_sum[q] += p.keypoint_sum[q], a.keypoint_count[q] += p.keypoint_count[q];
+  }
+  a.cases += p.cases, a.predicted += p.predicted, a.truth += p.truth, a.fn += p.fn, a.fp += p.fp;
+}
+
+EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::vector<Accumulator>& acc, int done) {
   EvalResult result;
   result.split = config.split;
   result.samples = done;
-  result.keypoint_names = info.keypoint_names;
-  result.template_instance = pose_template.instance;
-  for (size_t m = 0; m < methods.size(); ++m) {
+  result.keypoint_names = setup.info.keypoint_names;
+  result.template_instance = setup.pose_template.instance;
+  for (size_t m = 0; m < setup.methods.size(); ++m) {
     const Accumulator& a = acc[m];
     MethodResult r;
-    r.method = methods[m];
+    r.method = setup.methods[m];
     r.samples = done;
     r.fscore = a.geometry ? a.fscore / a.geometry : kNaN;
     r.iou = a.geometry ? a.iou / a.geometry : kNaN;
     r.chamfer_mm = a.chamfer_count ? 1e3 * a.chamfer / a.chamfer_count : kNaN;
-    for (int q = 0; q < K; ++q) r.keypoint_mm.push_back(a.keypoint_count[q] ? 1e3 * a.keypoint_sum[q] / a.keypoint_count[q] : kNaN);
+    for (int q = 0; q < setup.K; ++q) {
+      r.keypoint_mm.push_back(a.keypoint_count[q] ? 1e3 * a.keypoint_sum[q] / a.keypoint_count[q] : kNaN);
+    }
     r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.truth;
     r.false_negatives = a.fn, r.false_positives = a.fp;
     result.methods.push_back(r);
   }
   return result;
+}
+
+}  // namespace
+
+EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) {
+  config.Validate();
+  const infer::Perceiver perceiver(config.model, {.threads = config.threads});
+  const Setup setup = Prepare(config, perceiver.info());
+  std::vector<Accumulator> acc(setup.methods.size(), setup.empty);
+  int done = 0;
+  for (const DatasetFile& file : setup.info.Split(config.split)) {
+    if (done >= setup.total) break;
+    const SampleBlock block = ReadSampleFile(setup.info, file);
+    const int n = std::min(block.count, setup.total - done);
+    for (int start = 0; start < n; start += 8) {
+      const int count = std::min(8, n - start);
+      const std::vector<uint8_t> partial(block.partial.begin() + start * setup.cells,
+                                         block.partial.begin() + (start + count) * setup.cells);
+      const infer::GridPrediction prediction = perceiver.Predict(partial, count);
+      std::vector<std::vector<Accumulator>> per(count, std::vector<Accumulator>(setup.methods.size(), setup.empty));
+      ParallelForEach(count, setup.threads, [&](int b) {
+        const SampleTruth truth = TruthOf(setup, block, start + b);
+        const std::vector<Answer> answers = Answers(setup, config, prediction, b, truth);
+        for (size_t m = 0; m < setup.methods.size(); ++m) Score(setup, config, truth, answers, m, per[b][m]);
+      });
+      for (int b = 0; b < count; ++b) {
+        for (size_t m = 0; m < setup.methods.size(); ++m) Add(acc[m], per[b][m]);
+      }
+      done += count;
+      if (progress) progress(done, setup.total);
+    }
+  }
+  return Summarise(setup, config, acc, done);
 }
 
 namespace {
@@ -446,4 +500,4 @@ std::string EvalResult::Table() const {
   return s.str();
 }
 
-}  // namespace keyshape::infer
+}  // namespace keyshape::eval

@@ -11,7 +11,7 @@
 
 #include "datasets/Progress.hpp"
 
-namespace keyshape::infer {
+namespace keyshape::eval {
 
 /// The container of the safety experiment, in its own frame (z up, floor at z = 0): an open cylinder of inner radius
 /// radius_m about the z axis, walls up to wall_height_m (a mug's holder: the handle must fit too, whichever way it
@@ -80,4 +80,4 @@ struct EvalResult {
 /// Runs the evaluation. Throws InputError for a bad model or dataset, or a split without samples.
 EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress = {});
 
-}  // namespace keyshape::infer
+}  // namespace keyshape::eval
