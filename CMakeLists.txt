@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-# C as well as CXX: PCL's VTK config needs MPI's C component (see DESIGN.md build notes).
+# C as well as CXX: PCL's VTK config needs MPI's C component (docs/development.md, "Build notes").
 project(keyshape VERSION 0.1.0 LANGUAGES C CXX)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")

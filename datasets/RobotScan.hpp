@@ -1,5 +1,6 @@
 #pragma once
-/// A robot scan's own files (DESIGN.md "Formats"): SCAN/joints.txt, the joint log ("index time q1 ... qN", radians),
+/// A robot scan's own files (docs/robots.md; owners: docs/architecture.md): SCAN/joints.txt, the joint log
+/// ("index time q1 ... qN", radians),
 /// and SCAN/hand_eye.json, the camera's mount on the flange (T_flange_camera), with the arm named in scan.json
 /// "robot" (a built-in robot or SCAN/<name>.urdf). The camera poses are their forward kinematics:
 /// T_world_camera = T_world_base * FK(q + joint_offsets) * T_flange_camera.

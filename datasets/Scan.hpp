@@ -1,5 +1,6 @@
 #pragma once
-/// The keyshape scan folder (DESIGN.md "Formats"): scan.json, rgb/NNNNNN.png, depth/NNNNNN.png, poses.txt.
+/// The keyshape scan folder (docs/scans.md; its owners: docs/architecture.md): scan.json, rgb/NNNNNN.png,
+/// depth/NNNNNN.png, poses.txt.
 /// ScanReader streams frames one at a time; ScanWriter stages a scan in "<SCAN>.partial" and renames it
 /// into place when complete, resuming a staged scan an interrupted run left behind.
 

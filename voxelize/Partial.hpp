@@ -1,7 +1,7 @@
 #pragma once
 /// The partial observation of one frame in its grid, by OctoMap ray casting: occupied where the object's surface was
 /// seen, free where rays passed (the object's pixels up to its surface, and every other pixel's ray up to what it
-/// saw, which carves the space around the object's silhouette), unknown elsewhere. Encoded per DESIGN.md:
+/// saw, which carves the space around the object's silhouette), unknown elsewhere. Encoded as docs/architecture.md says:
 /// 0 unknown, 1 free, 2 occupied. The octree of a grid is written as OctoMap's .bt for octovis.
 
 #include <cstdint>

@@ -8,7 +8,7 @@ mesh against the true object (mean distance of mesh vertices near the object to 
   tools/bench/tsdf_vs_open3d.py SCAN [--voxel 0.005] [--truncation 0.02] [--max-depth 3.0] [--repeat 3]
 
 Open3D is a reference here, never a dependency of keyshape. Each Open3D path runs in its own process, because
-VoxelBlockGrid.extract_triangle_mesh can abort (see DESIGN.md).
+VoxelBlockGrid.extract_triangle_mesh can abort (docs/development.md, "Build notes").
 """
 import argparse
 import json
@@ -79,7 +79,7 @@ def run_open3d(scan, path_name, voxel, truncation, max_depth, mesh_out):
             blocks = grid.compute_unique_block_coordinates(depth, intrinsic, extrinsic, scale, max_depth, truncation / voxel)
             grid.integrate(blocks, depth, color, intrinsic, extrinsic, scale, max_depth, truncation / voxel)
             integrate += time.perf_counter() - start
-        # Integration's figure first: extract_triangle_mesh can abort the process (see DESIGN.md).
+        # Integration's figure first: extract_triangle_mesh can abort the process (docs/development.md, "Build notes").
         print(json.dumps({"integrate_ms_per_frame": 1e3 * integrate / len(frames)}), flush=True)
         start = time.perf_counter()
         mesh = grid.extract_triangle_mesh()
