@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -70,11 +71,12 @@ struct SampleFileEntry {
 /// (80 % train, 10 % val, 10 % test).
 std::string SplitOf(const std::string& instance);
 
-/// Adds a scan's sample file (`bytes`, the .npz) to the dataset at `dataset` (created when absent; a scan already
-/// there is replaced): the samples file first, then dataset.json, both atomically. A dataset made with another grid,
-/// category or keypoints is an InputError. Not safe to call for one dataset from several threads at once.
+/// Adds a scan's sample file to the dataset at `dataset` (created when absent; a scan already there is replaced):
+/// `encode` gives the .npz bytes once the index has accepted the scan; the samples file is written first, then
+/// dataset.json, both atomically. A dataset made with another grid, category or keypoints is an InputError. Not
+/// safe to call for one dataset from several threads at once.
 void AddSampleFile(const std::filesystem::path& dataset, const DatasetGrid& grid, const SampleFileEntry& entry,
-                   const std::string& bytes);
+                   const std::function<std::string()>& encode);
 
 /// Records a scan that could not be made into samples (replacing its earlier files or failure).
 void RecordFailure(const std::filesystem::path& dataset, const std::string& scan, const std::string& reason,

@@ -84,7 +84,7 @@ std::string SplitOf(const std::string& instance) {
 }
 
 void AddSampleFile(const fs::path& dataset, const DatasetGrid& grid, const SampleFileEntry& entry,
-                   const std::string& bytes) {
+                   const std::function<std::string()>& encode) {
   nlohmann::json json = OpenIndex(dataset, grid);
   const fs::path index = dataset / "dataset.json";
   if (!json.contains("category")) {
@@ -99,7 +99,7 @@ void AddSampleFile(const fs::path& dataset, const DatasetGrid& grid, const Sampl
     throw InputError(index, std::nullopt, "scan " + entry.scan + "'s keypoints differ from the dataset's");
   }
   fs::create_directories(dataset / "samples");
-  const std::string file = "samples/" + entry.scan + ".npz";
+  const std::string file = "samples/" + entry.scan + ".npz", bytes = encode();
   WriteFileAtomic(dataset / file, bytes);
   Forget(json, entry.scan);
   json["files"].push_back({{"path", file}, {"scan", entry.scan}, {"instance", entry.scan},

@@ -250,9 +250,21 @@ Bundle ReadBundle(const fs::path& folder) {
   b.resolution = static_cast<int>(result.Count(grid, "resolution"));
   b.voxel_m = result.Number(grid, "voxel_m");
   b.extent_m = result.Number(grid, "extent_m");
-  if (b.resolution < 1 || !(b.voxel_m > 0) || !(b.extent_m > 0)) result.Fail("\"grid\" is not a grid");
+  if (b.resolution < 1 || b.resolution > kMaxModelResolution || !(b.voxel_m > 0) ||
+      std::abs(b.voxel_m * b.resolution - b.extent_m) > 1e-6 * b.extent_m) {
+    result.Fail("\"grid\" is not a grid of at most " + std::to_string(kMaxModelResolution) + " voxels a side");
+  }
+  if (!b.T_world_grid.isApprox(b.T_world_camera * b.T_camera_grid, 1e-6)) {
+    result.Fail("T_world_grid is not T_world_camera * T_camera_grid");
+  }
   b.keypoints = ReadKeypoints(result);
   b.model_metadata = result.At(json, "model").dump();
+  for (const char* file : {"object.obj", "object_points.ply"}) {
+    std::error_code error;
+    if (!fs::is_regular_file(folder / file, error)) {
+      throw InputError(folder / file, std::nullopt, "missing: the bundle is incomplete");
+    }
+  }
   const int64_t triangles = result.Count(result.At(json, "mesh"), "triangles");
   if (triangles > 0) b.mesh_world = ReadMesh(folder / "object.obj");
   if (static_cast<int64_t>(b.mesh_world.triangles.size()) != triangles) {

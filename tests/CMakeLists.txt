@@ -136,9 +136,22 @@ target_compile_definitions(test_fuzz_corpus PRIVATE KEYSHAPE_FUZZ_DIR="${CMAKE_C
 
 # The map's test (docs/architecture.md): every library and the binary, with their sources and direct links, as
 # CMake sees them, into one file the test compares with the map's table and with the sources' #include lines.
+# Every folder of the build but tests/, found by walking the folders CMake adds, so a new library cannot hide.
+function(keyshape_collect_folders dir out)
+  set(folders ${dir})
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(sub ${subdirs})
+    if(NOT sub MATCHES "^${PROJECT_SOURCE_DIR}/tests")
+      keyshape_collect_folders(${sub} sub_folders)
+      list(APPEND folders ${sub_folders})
+    endif()
+  endforeach()
+  set(${out} ${folders} PARENT_SCOPE)
+endfunction()
+keyshape_collect_folders(${PROJECT_SOURCE_DIR} keyshape_map_folders)
 set(keyshape_map_lines "")
-foreach(dir datasets reconstruct label voxelize train infer tools)
-  get_property(dir_targets DIRECTORY ${PROJECT_SOURCE_DIR}/${dir} PROPERTY BUILDSYSTEM_TARGETS)
+foreach(dir ${keyshape_map_folders})
+  get_property(dir_targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
   foreach(target ${dir_targets})
     get_target_property(type ${target} TYPE)
     if(type MATCHES "_LIBRARY$" OR target STREQUAL "keyshape")

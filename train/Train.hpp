@@ -40,7 +40,7 @@ struct DistributedConfig {
   void Validate() const;
 };
 
-/// The run's place from the environment, as torchrun and the README's Slurm script set it: RANK, WORLD_SIZE,
+/// The run's place from the environment, as torchrun and docs/training.md's Slurm script set it: RANK, WORLD_SIZE,
 /// LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (and torchrun's TORCHELASTIC_*, GLOO_SOCKET_IFNAME). None of them
 /// set: one process. Throws std::invalid_argument naming the variable that is missing or malformed.
 DistributedConfig DistributedFromEnvironment();

@@ -138,7 +138,8 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
 
 void AddToDataset(const fs::path& dataset, const ScanSamples& samples, const GridSpec& grid) {
   AddSampleFile(dataset, {grid.resolution, grid.extent_m, grid.front_margin},
-                {samples.scan, samples.category, samples.keypoint_names, samples.Count()}, EncodeSamples(samples, grid));
+                {samples.scan, samples.category, samples.keypoint_names, samples.Count()},
+                [&] { return EncodeSamples(samples, grid); });
 }
 
 int AppendToDataset(const fs::path& dataset, const fs::path& scan, const VoxelizeConfig& config,

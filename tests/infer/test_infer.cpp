@@ -227,6 +227,8 @@ TEST(Bundle, ReadsBackWhatWriteBundleWroteAndRefusesDamagedOnes) {
   damaged("sheared_pose", "result.json", edited([](nlohmann::json& j) { j["T_world_camera"][0][1] = 0.5; }));
   damaged("bad_keypoint", "result.json", edited([](nlohmann::json& j) { j["keypoints"][1]["world"] = {1, 2}; }));
   damaged("no_grid", "result.json", edited([](nlohmann::json& j) { j.erase("grid"); }));
+  damaged("other_voxel", "result.json", edited([](nlohmann::json& j) { j["grid"]["voxel_m"] = 0.05; }));
+  damaged("grid_moved", "result.json", edited([](nlohmann::json& j) { j["T_world_grid"][2][3] = 0.9; }));
   damaged("more_voxels", "result.json", edited([](nlohmann::json& j) { j["occupied_voxels"] = 6; }), "object_points.ply");
   damaged("no_mesh", "object.obj", "");
   damaged("junk_mesh", "object.obj", "not a mesh\n");
@@ -349,8 +351,8 @@ TEST(Package, ThePlannerLibraryNeedsOnlyWhatTheMapDraws) {
   ASSERT_EQ(std::system(command.c_str()), 0);
   const std::regex needed(R"(\(NEEDED\)\s+Shared library: \[([^\]]+)\])");
   const std::regex drawn(
-      R"(^lib(opencv_|c10|torch|pcl_(common|kdtree|search|segmentation|sample_consensus)|assimp|png|jpeg|urdfdom|)"
-      R"(console_bridge|octom|stdc\+\+|m\.|gcc_s|c\.|ld-linux|asan|ubsan|tsan))");
+      R"(^(ld-linux|lib(opencv_|c10|torch|pcl_(common|kdtree|search|segmentation|sample_consensus)|assimp|png|jpeg|)"
+      R"(urdfdom|console_bridge|octom|stdc\+\+|m\.|gcc_s|c\.|asan|ubsan|tsan)))");
   const std::string text = ReadFileBytes(dir / "dynamic");
   int count = 0;
   for (auto it = std::sregex_iterator(text.begin(), text.end(), needed); it != std::sregex_iterator(); ++it, ++count) {

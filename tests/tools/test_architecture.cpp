@@ -128,8 +128,9 @@ std::string PackageOf(const std::string& item) {
       {std::regex("^urdfdom|^urdf_|^console_bridge"), "urdfdom"},
       {std::regex("^Ceres::|^ceres/"), "Ceres"},
       {std::regex("^CGAL"), "CGAL"},
-      {std::regex("^pcl[_/]|^Boost::|^FLANN::|^VTK::|boost|flann|vtk"), "PCL"},
-      {std::regex("octomap|octomath"), "OctoMap"},
+      {std::regex("^pcl[_/]|^Boost::|^FLANN::|^VTK::"), "PCL"},  // link items: PCL_LIBRARIES brings them
+      {std::regex("^boost/|^flann/|^vtk"), "Boost, FLANN or VTK"},
+      {std::regex("^octomap/|/liboctoma(p|th)\\.so"), "OctoMap"},
       {std::regex("^torch|^ATen/|^c10|libc10|libtorch|kineto|^caffe2"), "LibTorch"},
       {std::regex("^CLI11::|^CLI/"), "CLI11"},
   };
@@ -220,7 +221,10 @@ TEST(Architecture, TheMapListsEveryLibraryAndItsArrowsPointUpTheTable) {
 
 TEST(Architecture, EveryLinkIsAnArrowOfTheMapAndEveryArrowALink) {
   const auto map = ReadMap();
-  for (const auto& [name, target] : ReadTargets()) {
+  const auto targets = ReadTargets();
+  ASSERT_GE(map.size(), 10u) << "docs/architecture.md: no library table";
+  ASSERT_GE(targets.size(), 10u) << KEYSHAPE_TARGETS_FILE << ": no targets";
+  for (const auto& [name, target] : targets) {
     if (!map.contains(name)) continue;
     const MapRow& row = map.at(name);
     std::set<std::string> linked;
@@ -248,7 +252,10 @@ TEST(Architecture, EveryLinkIsAnArrowOfTheMapAndEveryArrowALink) {
 TEST(Architecture, EveryIncludeStaysWithinTheMap) {
   const auto map = ReadMap();
   const auto targets = ReadTargets();
+  ASSERT_GE(map.size(), 10u) << "docs/architecture.md: no library table";
+  ASSERT_GE(targets.size(), 10u) << KEYSHAPE_TARGETS_FILE << ": no targets";
   const Ownership own = Own(targets);
+  int includes = 0;
   const std::regex include_line(R"(^\s*#\s*include\s*([<"])([^>"]+)[>"])");
   for (const auto& [name, files] : own.files) {
     if (!map.contains(name)) continue;
@@ -261,6 +268,7 @@ TEST(Architecture, EveryIncludeStaysWithinTheMap) {
         ++line_number;
         std::smatch match;
         if (!std::regex_search(line, match, include_line)) continue;
+        ++includes;
         const std::string header = match[2];
         const std::string where = fs::relative(file, kSource).string() + ":" + std::to_string(line_number);
         if (match[1] == "\"") {
@@ -294,10 +302,12 @@ TEST(Architecture, EveryIncludeStaysWithinTheMap) {
           << "the map says " << name << " uses " << package << ", but it neither links nor includes it";
     }
   }
+  EXPECT_GT(includes, 500) << "the sources' #include lines were not read";
 }
 
 TEST(Architecture, ThePlannerLibraryCarriesNeitherTrainingNorEvaluationNorTheWholeStages) {
   const auto map = ReadMap();
+  ASSERT_GE(map.size(), 10u) << "docs/architecture.md: no library table";
   ASSERT_TRUE(map.contains("keyshape_infer"));
   const std::set<std::string> reach = Reach(map, "keyshape_infer");
   for (const char* kept_out : {"keyshape_train", "keyshape_eval", "keyshape_label", "keyshape_voxelize",

@@ -55,7 +55,7 @@ void AddTrainCommands(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "train",
       "Train the shape completer with keypoint heads on a dataset (LibTorch). Data-parallel under torchrun or srun: "
-      "RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (README \"Training on several "
+      "RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (docs/training.md, \"Training on several "
       "processes\")");
   AddSettings(sub, c);
   sub->callback([config] { RunTrain(*config); });

@@ -28,7 +28,7 @@ struct SafetyConfig {
   double tolerance_m = 0.002;
   double keypoint_radius_m = 0.01;
   /// The completer's probability above which a voxel is checked. 0.2: the largest of 0.5, 0.3, 0.2, 0.15, 0.1 with
-  /// at most 5 % false negatives on the val split of the 100-scan mug dataset (README); 0.5 is the likeliest surface,
+  /// at most 5 % false negatives on the val split of the 100-scan mug dataset (docs/evaluation.md); 0.5 is the likeliest surface,
   /// 0.2 the cautious one a collision check wants (infer --threshold 0.2 gives the planner that geometry).
   float threshold = 0.2f;
   int min_points = 1;      ///< a geometry collides when at least this many of its points do
@@ -74,7 +74,7 @@ struct EvalResult {
   std::vector<MethodResult> methods;
   std::string template_instance;  ///< the pose baseline's template
   std::string Json() const;       ///< metrics.json
-  std::string Table() const;      ///< the Markdown table the README shows
+  std::string Table() const;      ///< the Markdown table docs/evaluation.md shows
 };
 
 /// Runs the evaluation. Throws InputError for a bad model or dataset, or a split without samples.

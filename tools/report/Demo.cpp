@@ -311,7 +311,7 @@ std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const 
   }
   html << "</table>\n<h2>Test split against the baselines</h2>\n<p>" << evaluated.samples
        << " frames of never-seen instances (<code>metrics.json</code>). False negatives and positives: the safety "
-          "experiment (placing each mug upright in cylindrical holders of 70-95 mm radius; see README).</p>\n"
+          "experiment (placing each mug upright in cylindrical holders of 70-95 mm radius; see docs/evaluation.md).</p>\n"
        << MetricsHtml(evaluated) << "<h2>Never-seen instances</h2>\n<p>One frame each, with the label stage's mask; "
        << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
        << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Training</h2>\n<img src=\"training.png\" alt=\"training "

@@ -34,7 +34,7 @@ struct MugParams {
   std::array<uint8_t, 3> inside_rgb{200, 60, 50};
 };
 
-/// The sampled ranges, the single list SampleMugParams draws from (and the README's table).
+/// The sampled ranges, the single list SampleMugParams draws from (and the table in docs/scans.md).
 std::vector<ParameterRange> MugParameterRanges();
 
 /// A random mug from MugParameterRanges(); retries draws whose handle would touch the body or itself.

@@ -17,7 +17,7 @@ struct Keypoint {
   Eigen::Vector3d position;
 };
 
-/// One sampled parameter of a category: its name, range and unit, as the README's table lists it.
+/// One sampled parameter of a category: its name, range and unit, as docs/scans.md's tables list it.
 struct ParameterRange {
   std::string name;
   double min = 0;
