@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "datasets/Mesh.hpp"
+#include "datasets/Settings.hpp"
 #include "label/Plane.hpp"
 
 namespace keyshape::label {
@@ -13,7 +14,21 @@ namespace keyshape::label {
 struct CloseConfig {
   double cap_band_m = 0.012;  ///< the edge of the unseen bottom lies this close to the table ...
   double bottom_share = 0.6;  ///< ... along this share of it at least: there it is moved onto the table and capped
+
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "close.cap_band_m", .added_later = true}, c.cap_band_m);
+    v(Setting{.key = "close.bottom_share", .added_later = true}, c.bottom_share);
+  }
 };
 
 struct ClosedObject {

@@ -29,7 +29,26 @@ struct LabelConfig {
   std::filesystem::path keypoints_file;  ///< user keypoints instead of the category heuristic
   int threads = 0;                  ///< frames labelled at once; 0: one per core
 
+  /// Every setting once (datasets/Settings.hpp): the table cut first, so that fingerprints keep their order.
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "cut_height_m"}, c.cut_height_m);
+    v(Setting{.key = "category"}, c.category);
+    c.segment.Visit(v);
+    c.close.Visit(v);
+    c.masks.Visit(v);
+    v(Setting{.key = "background", .added_later = true}, c.background);
+    v(Setting{.key = "keypoints_file"}, c.keypoints_file);
+    v(Setting{.key = "threads", .fingerprint = false}, c.threads);
+  }
 };
 
 /// One object standing on the table.

@@ -12,6 +12,7 @@
 #include "datasets/Camera.hpp"
 #include "datasets/FrameLabels.hpp"
 #include "datasets/Mesh.hpp"
+#include "datasets/Settings.hpp"
 #include "label/Keypoints.hpp"
 
 namespace keyshape::label {
@@ -20,7 +21,20 @@ struct MaskConfig {
   /// A rendered object pixel is visible unless the observed depth is nearer by more than this (BOP's delta), or
   /// observed depth is missing there. A keypoint is visible when nothing is nearer than it by more than this.
   double visible_tolerance_m = 0.015;
+
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "masks.visible_tolerance_m"}, c.visible_tolerance_m);
+  }
 };
 
 struct FrameMasks {

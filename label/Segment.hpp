@@ -13,6 +13,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "datasets/Camera.hpp"
+#include "datasets/Settings.hpp"
 #include "label/Plane.hpp"
 
 namespace keyshape::label {
@@ -25,7 +26,24 @@ struct SegmentConfig {
   int min_cluster_points = 150;       ///< smaller clusters are noise
   double background_threshold_m = 0.008;  ///< --background: surface this close to the empty scene's is background
 
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "segment.workspace", .added_later = true}, c.workspace);
+    v(Setting{.key = "segment.plane_threshold_m", .added_later = true}, c.plane_threshold_m);
+    v(Setting{.key = "segment.table_margin_m", .added_later = true}, c.table_margin_m);
+    v(Setting{.key = "segment.cluster_tolerance_m"}, c.cluster_tolerance_m);
+    v(Setting{.key = "segment.min_cluster_points", .added_later = true}, c.min_cluster_points);
+    v(Setting{.key = "segment.background_threshold_m", .added_later = true}, c.background_threshold_m);
+  }
 };
 
 /// One object: indices into the points given, largest clusters first.

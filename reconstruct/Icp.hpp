@@ -10,6 +10,7 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Scan.hpp"
+#include "datasets/Settings.hpp"
 #include "reconstruct/TsdfVolume.hpp"
 
 namespace keyshape::reconstruct {
@@ -33,7 +34,32 @@ struct IcpConfig {
   int max_photometric_points = 2000;  ///< textured model pixels, spread evenly over the model view
   double min_gradient = 0.02;         ///< intensity change per model pixel below which a pixel carries no texture
 
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "icp.strides", .added_later = true}, c.strides);
+    v(Setting{.key = "icp.iterations_per_level", .added_later = true}, c.iterations_per_level);
+    v(Setting{.key = "icp.max_distance_m", .added_later = true}, c.max_distance_m);
+    v(Setting{.key = "icp.max_normal_angle_deg", .added_later = true}, c.max_normal_angle_deg);
+    v(Setting{.key = "icp.huber_m", .added_later = true}, c.huber_m);
+    v(Setting{.key = "icp.min_inlier_fraction", .added_later = true}, c.min_inlier_fraction);
+    v(Setting{.key = "icp.max_rms_m", .added_later = true}, c.max_rms_m);
+    v(Setting{.key = "icp.max_points", .added_later = true}, c.max_points);
+    v(Setting{.key = "icp.prior_sigma_m"}, c.prior_sigma_m);
+    v(Setting{.key = "icp.prior_sigma_deg"}, c.prior_sigma_deg);
+    v(Setting{.key = "icp.point_sigma_m", .added_later = true}, c.point_sigma_m);
+    v(Setting{.key = "icp.photometric_sigma"}, c.photometric_sigma);
+    v(Setting{.key = "icp.max_photometric_points", .added_later = true}, c.max_photometric_points);
+    v(Setting{.key = "icp.min_gradient", .added_later = true}, c.min_gradient);
+  }
 };
 
 /// Outcome of one alignment.

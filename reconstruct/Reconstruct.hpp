@@ -30,7 +30,30 @@ struct ReconstructConfig {
                                      ///< reconstruction starts again at twice the voxel size (and truncation) ...
   int max_coarsenings = 2;           ///< ... at most this often, then fails with an InputError
 
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    c.tsdf.Visit(v);
+    v(Setting{.key = "refine"}, c.refine);
+    c.icp.Visit(v);
+    c.meshing.Visit(v);
+    v(Setting{.key = "model_downscale", .added_later = true}, c.model_downscale);
+    v(Setting{.key = "max_failed_fraction", .added_later = true}, c.max_failed_fraction);
+    v(Setting{.key = "loop_min_gap", .added_later = true}, c.loop_min_gap);
+    v(Setting{.key = "loop_max_distance_m", .added_later = true}, c.loop_max_distance_m);
+    v(Setting{.key = "loop_max_angle_deg", .added_later = true}, c.loop_max_angle_deg);
+    v(Setting{.key = "max_loops", .added_later = true}, c.max_loops);
+    v(Setting{.key = "max_memory_bytes", .added_later = true}, c.max_memory_bytes);
+    v(Setting{.key = "max_coarsenings", .added_later = true}, c.max_coarsenings);
+  }
 };
 
 struct FrameReport {

@@ -15,6 +15,7 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Scan.hpp"
+#include "datasets/Settings.hpp"
 
 namespace keyshape::reconstruct {
 namespace internal {
@@ -37,7 +38,26 @@ struct TsdfConfig {
   int threads = 0;                ///< 0: one per core
   size_t max_blocks = 0;          ///< 0: no limit; else blocks beyond are not allocated (dropped_blocks() counts)
 
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "tsdf.voxel_size_m"}, c.voxel_size_m);
+    v(Setting{.key = "tsdf.truncation_m"}, c.truncation_m);
+    v(Setting{.key = "tsdf.min_depth_m", .added_later = true}, c.min_depth_m);
+    v(Setting{.key = "tsdf.max_depth_m"}, c.max_depth_m);
+    v(Setting{.key = "tsdf.max_weight", .added_later = true}, c.max_weight);
+    v(Setting{.key = "tsdf.edge_jump", .added_later = true}, c.edge_jump);
+    v(Setting{.key = "tsdf.threads", .fingerprint = false}, c.threads);
+    v(Setting{.key = "tsdf.max_blocks", .added_later = true}, c.max_blocks);
+  }
 };
 
 /// 8 bytes per voxel: TSDF in [-1, 1] as int16, weight in 1/256 steps, colour.

@@ -8,6 +8,8 @@
 
 #include <Eigen/Geometry>
 
+#include "datasets/Settings.hpp"
+
 namespace keyshape::voxelize {
 
 struct GridSpec {
@@ -19,7 +21,22 @@ struct GridSpec {
   double Voxel() const { return extent_m / resolution; }
   int64_t Count() const { return int64_t(resolution) * resolution * resolution; }
   int64_t Index(int i, int j, int k) const { return (int64_t(i) * resolution + j) * resolution + k; }
+
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "grid.resolution"}, c.resolution);
+    v(Setting{.key = "grid.extent_m"}, c.extent_m);
+    v(Setting{.key = "grid.front_margin"}, c.front_margin);
+  }
 };
 
 /// T_camera_grid for an object whose visible surface points (camera frame) are `visible`: centred on their extent

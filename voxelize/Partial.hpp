@@ -1,7 +1,7 @@
 #pragma once
 /// The partial observation of one frame in its grid, by OctoMap ray casting: occupied where the object's surface was
 /// seen, free where rays passed (the object's pixels up to its surface, and every other pixel's ray up to what it
-/// saw, which carves the space around the object's silhouette), unknown elsewhere. Encoded as docs/architecture.md says:
+/// saw, which carves the space around the object's silhouette), unknown elsewhere. Encoded as docs/datasets.md says:
 /// 0 unknown, 1 free, 2 occupied. The octree of a grid is written as OctoMap's .bt for octovis.
 
 #include <cstdint>
@@ -12,6 +12,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "datasets/Camera.hpp"
+#include "datasets/Settings.hpp"
 #include "voxelize/Grid.hpp"
 
 namespace keyshape::voxelize {
@@ -20,7 +21,20 @@ inline constexpr uint8_t kUnknown = 0, kFree = 1, kOccupied = 2;
 
 struct PartialConfig {
   int ray_stride_px = 2;  ///< free-space rays from every n-th pixel in each direction (all object pixels are surface)
+
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    v(Setting{.key = "partial.ray_stride_px"}, c.ray_stride_px);
+  }
 };
 
 /// `depth_m` CV_32FC1 (0 = no reading), `mask` CV_8UC1 (non-zero = object), both in the camera's image (distortion

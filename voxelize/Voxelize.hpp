@@ -23,7 +23,24 @@ struct VoxelizeConfig {
   /// A masked reading farther than this behind the object mesh's surface saw the background: not object surface.
   double surface_tolerance_m = 0.01;
   int threads = 0;           ///< frames at once; 0: one per core
+
+  /// Every setting once (datasets/Settings.hpp).
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    c.grid.Visit(v);
+    v(Setting{.key = "min_visible_px"}, c.min_visible_px);
+    v(Setting{.key = "surface_tolerance_m"}, c.surface_tolerance_m);
+    c.partial.Visit(v);
+    v(Setting{.key = "voxelize.threads", .fingerprint = false}, c.threads);
+  }
 };
 
 /// The samples of one scan, in frame order; arrays flattened in C order.

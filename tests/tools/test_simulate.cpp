@@ -16,7 +16,9 @@
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
+#include "datasets/Text.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tests/common/SettingChecks.hpp"
 #include "tools/sim/Camera.hpp"
 #include "tools/sim/Simulate.hpp"
 
@@ -350,6 +352,54 @@ TEST(Simulate, ARobotScanLogsJointsThatReachEveryView) {
   const double noise_deg = std::sqrt(sum_squares / samples) * 180 / std::numbers::pi;
   EXPECT_GT(noise_deg, 0.015);
   EXPECT_LT(noise_deg, 0.025);
+}
+
+TEST(SimulateSettings, TodaysSceneSettingsStaySoScansSimulatedBeforeStayUpToDate) {
+  // Hashes in scan.json's source as the code before SimulateConfig::Visit wrote them (scan.json's "[settings ...]").
+  const auto hash = [](const SimulateConfig& config, int index, bool background) {
+    Fingerprint fingerprint;
+    fingerprint.Add(SceneSettings(config, index, background));
+    return fingerprint.Hex();
+  };
+  EXPECT_EQ(SceneSettings(SimulateConfig{}, 0, false),
+            R"({"background":false,"category":"mug","distractors":0,"frames":40,"height":480,)"
+            R"("mesh_category":"object","mesh_scale":1.0,"mesh_up":"z","noise":"kinect","pose_noise_deg":0.3,)"
+            R"("pose_noise_mm":2.0,"scene":0,"seed":0,"trajectory":[25.0,65.0,0.45,0.7,300.0,0.008,1.5],)"
+            R"("width":640,"workspace_half_m":0.1})");
+  EXPECT_EQ(hash(SimulateConfig{}, 0, false), "366e70f9868736c3");
+  SimulateConfig shoe{.category = "shoe", .frames = 24, .seed = 7, .noise = NoiseModel::kRealsense};
+  shoe.scene.distractors = 3;
+  EXPECT_EQ(hash(shoe, 3, true), "3cc379eebab8dd5b");
+  SimulateConfig centred;
+  centred.trajectory.azimuth_center_deg = 30;
+  centred.trajectory.max_elevation_deg = 80;
+  EXPECT_EQ(hash(centred, 0, false), "065424bfc9074c8e");
+  SimulateConfig arm{.noise = NoiseModel::kRealsense};
+  arm.arm.robot = "iiwa14";
+  arm.arm.base_world.y() = 0.1;
+  EXPECT_EQ(hash(arm, 0, false), "4633abad085021f2");
+  SimulateConfig mesh{.category = "mesh:/a/b.obj"};
+  mesh.mesh = {.scale = 0.01, .up_axis = "y", .category = "mug"};
+  EXPECT_EQ(hash(mesh, 0, false), "ad15fc21cc604a38");
+}
+
+TEST(SimulateSettings, EveryVisitedSettingReachesTheSceneSettingsUnlessMarkedOut) {
+  // Without an arm its settings do not count (they change nothing); with one every one does.
+  SimulateConfig with_arm;
+  with_arm.arm.robot = "iiwa14";
+  for (const SimulateConfig& base : {SimulateConfig{}, with_arm}) {
+    const std::string before = SceneSettings(base, 0, false);
+    const std::vector<Setting> settings = test::VisitedSettings(base);
+    ASSERT_GE(settings.size(), 30u);
+    for (int k = 0; k < static_cast<int>(settings.size()); ++k) {
+      SimulateConfig changed = base;
+      test::ChangeSetting(changed, k);
+      const bool switched_off = std::string(settings[k].group) == "arm" && !base.arm.enabled() &&
+                                std::string(settings[k].key) != "robot";
+      EXPECT_EQ(SceneSettings(changed, 0, false) != before, settings[k].fingerprint && !switched_off)
+          << settings[k].key << " (robot \"" << base.arm.robot << "\")";
+    }
+  }
 }
 
 }  // namespace

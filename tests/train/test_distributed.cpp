@@ -115,7 +115,7 @@ TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAStoppedRankIsNamed
     ASSERT_TRUE(status.has_value()) << "rank 0 still waits for the killed rank";
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed_at).count();
     const std::string log = test::ReadText(dir / "killed0.log");
-    std::printf("rank 0 exited %.1f s after rank 1 was killed: %s\n", waited, log.c_str());
+    std::printf("rank 0 exited (status %d) %.1f s after rank 1 was killed: %s\n", *status, waited, log.c_str());
     EXPECT_NE(*status, 0);
     EXPECT_NE(log.find("rank 1 stopped"), std::string::npos) << log;
     EXPECT_NE(log.find("--resume"), std::string::npos) << log;

@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <random>
 #include <set>
-#include <type_traits>
 
 #include <nlohmann/json.hpp>
 #include <torch/script.h>
@@ -17,6 +16,7 @@
 #include "datasets/Error.hpp"
 #include "datasets/Npz.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tests/common/SettingChecks.hpp"
 #include "tests/common/SyntheticDataset.hpp"
 #include "train/Train.hpp"
 #include "train/internal/Loader.hpp"
@@ -118,24 +118,6 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
   EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
 }
 
-/// Setting k of `config` (in Visit's order) changed to another value of its type.
-void ChangeSetting(TrainConfig& config, int k) {
-  int at = 0;
-  config.Visit([&](const Setting&, auto& value) {
-    using T = std::decay_t<decltype(value)>;
-    if (at++ != k) return;
-    if constexpr (std::is_same_v<T, bool>) {
-      value = !value;
-    } else if constexpr (std::is_arithmetic_v<T>) {
-      value = static_cast<T>(value * 2 + 1);
-    } else if constexpr (std::is_same_v<T, std::string>) {
-      value += "-other";
-    } else {
-      value = value.string() + "-other";
-    }
-  });
-}
-
 TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
   // run.json's "settings" of the demo's run (12 epochs, the rest default), as the code before TrainConfig::Visit
   // wrote it: existing runs must resume, and their models' metadata must read the same.
@@ -153,12 +135,11 @@ TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
 TEST(Settings, EveryVisitedSettingReachesTheFingerprintUnlessMarkedOut) {
   const TrainConfig base;
   const std::string before = RunSettingsJson(base, "0");
-  std::vector<Setting> settings;
-  base.Visit([&](const Setting& setting, const auto&) { settings.push_back(setting); });
+  const std::vector<Setting> settings = test::VisitedSettings(base);
   ASSERT_GE(settings.size(), 20u);
   for (int k = 0; k < static_cast<int>(settings.size()); ++k) {
     TrainConfig changed = base;
-    ChangeSetting(changed, k);
+    test::ChangeSetting(changed, k);
     const bool differs = RunSettingsJson(changed, "0") != before;
     EXPECT_EQ(differs, settings[k].fingerprint) << settings[k].key;
   }

@@ -5,11 +5,14 @@
 #include <chrono>
 #include <map>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
+#include "datasets/Settings.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tests/common/SettingChecks.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/sim/Simulate.hpp"
 
@@ -74,6 +77,57 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
   BuildDataset(dir / "scans", dir / "shard1", shard);
   MergeDatasets({dir / "shard0", dir / "shard1"}, dir / "merged");
   EXPECT_EQ(Contents(dir / "merged"), expected);
+}
+
+TEST(DatasetBuildSettings, TodaysStampsStaySoBuiltScansStayDone) {
+  // out/build/SCAN.done as the code before BuildConfig::Visit wrote it: existing datasets must resume.
+  EXPECT_EQ(ScanStamp(BuildConfig{}), "059c608612febd08");
+  BuildConfig wide;
+  wide.voxelize.grid = {.resolution = 64, .extent_m = 0.4};
+  wide.jobs = 3;  // how the work is spread: not a setting of the samples
+  wide.label.threads = 2;
+  EXPECT_EQ(ScanStamp(wide), "e0016e35e414aba3");
+  BuildConfig shoe;
+  shoe.reconstruct.tsdf.voxel_size_m = 0.004f;
+  shoe.label.category = "shoe";
+  EXPECT_EQ(ScanStamp(shoe), "2820cc8630293f32");
+  BuildConfig full;
+  full.reconstruct.refine = "full";
+  full.reconstruct.icp.photometric_sigma = 0;
+  full.label.keypoints_file = "/x/k.json";
+  EXPECT_EQ(ScanStamp(full), "209195771f795cb5");
+}
+
+TEST(DatasetBuildSettings, EveryStageSettingReachesTheStampUnlessMarkedOut) {
+  // Each stage's config lists its settings once; BuildConfig visits them all, so a setting added to any stage (or a
+  // nested config) reaches the stamp with no edit here or in Build.cpp.
+  const BuildConfig base;
+  const std::string before = ScanStamp(base);
+  const std::vector<Setting> settings = test::VisitedSettings(base);
+  ASSERT_GE(settings.size(), 55u);
+  std::set<std::string> keys;
+  for (int k = 0; k < static_cast<int>(settings.size()); ++k) {
+    EXPECT_TRUE(keys.insert(settings[k].key).second || !settings[k].fingerprint) << "twice: " << settings[k].key;
+    BuildConfig changed = base;
+    test::ChangeSetting(changed, k);
+    EXPECT_EQ(ScanStamp(changed) != before, settings[k].fingerprint) << settings[k].key;
+  }
+}
+
+/// A config as a new field would leave it: one more line in its Visit, nothing else.
+struct Grown {
+  double old_field = 3;
+  double new_field = 0.25;
+  template <typename Visitor>
+  void Visit(Visitor&& v) const {
+    v(Setting{.key = "old_field"}, old_field);
+    v(Setting{.key = "new_field", .added_later = true}, new_field);
+  }
+};
+
+TEST(DatasetBuildSettings, ANewFieldEntersTheFingerprintTextWhenSetAndLeavesOldStampsAlone) {
+  EXPECT_EQ(FingerprintText(Grown{}), "3,");
+  EXPECT_EQ(FingerprintText(Grown{.new_field = 0.5}), "3,new_field=0.5;");
 }
 
 }  // namespace

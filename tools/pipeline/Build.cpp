@@ -8,32 +8,16 @@
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Parallel.hpp"
+#include "datasets/Settings.hpp"
 #include "datasets/Text.hpp"
 
 namespace keyshape::pipeline {
 namespace fs = std::filesystem;
-namespace {
-
-/// Everything that shapes a scan's samples.
-std::string SettingsFingerprint(const BuildConfig& c) {
-  Fingerprint f;
-  for (const double value : {double(c.reconstruct.tsdf.voxel_size_m), double(c.reconstruct.tsdf.truncation_m),
-                             double(c.reconstruct.tsdf.max_depth_m), c.reconstruct.icp.prior_sigma_m,
-                             c.reconstruct.icp.prior_sigma_deg, c.reconstruct.icp.photometric_sigma, c.label.cut_height_m,
-                             c.label.segment.cluster_tolerance_m, c.label.masks.visible_tolerance_m,
-                             double(c.voxelize.grid.resolution), c.voxelize.grid.extent_m, c.voxelize.grid.front_margin,
-                             double(c.voxelize.min_visible_px), c.voxelize.surface_tolerance_m,
-                             double(c.voxelize.partial.ray_stride_px)}) {
-    f.Add(FormatDouble(value));
-    f.Add(",");
-  }
-  f.Add(c.reconstruct.refine);
-  f.Add(c.label.category);
-  f.Add(c.label.keypoints_file.string());
-  return f.Hex();
+std::string ScanStamp(const BuildConfig& config) {
+  Fingerprint fingerprint;
+  fingerprint.Add(FingerprintText(config));
+  return fingerprint.Hex();
 }
-
-}  // namespace
 
 void BuildConfig::Validate() const {
   reconstruct.Validate();
@@ -67,7 +51,7 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
   }
   BuildResult result;
   result.scans = static_cast<int>(mine.size());
-  const std::string stamp = SettingsFingerprint(config);
+  const std::string stamp = ScanStamp(config);
   fs::create_directories(out / "build");
   const int jobs = std::max(1, std::min(ThreadCount(config.jobs), static_cast<int>(mine.size())));
   // With several scans at once each stage runs single-threaded: scans are the coarser, better-balanced unit.

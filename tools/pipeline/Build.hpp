@@ -20,7 +20,26 @@ struct BuildConfig {
   int jobs = 0;             ///< scans at once; 0: one per core (each stage then runs on one thread)
   int shard = 0;            ///< this process's shard ...
   int shards = 1;           ///< ... of this many: scans whose sorted position modulo `shards` is `shard`
+
+  /// Every setting once (datasets/Settings.hpp): the stages' settings shape a scan's samples, and their fingerprint
+  /// (FingerprintText) is the scan's stamp; how the work is spread does not.
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    c.reconstruct.Visit(v);
+    c.label.Visit(v);
+    c.voxelize.Visit(v);
+    v(Setting{.key = "jobs", .fingerprint = false}, c.jobs);
+    v(Setting{.key = "shard", .fingerprint = false}, c.shard);
+    v(Setting{.key = "shards", .fingerprint = false}, c.shards);
+  }
 };
 
 struct BuildResult {
@@ -30,6 +49,9 @@ struct BuildResult {
   int failed = 0;       ///< recorded in dataset.json with the reason
   int samples = 0;      ///< in the dataset after the run
 };
+
+/// A scan's stamp (out/build/SCAN.done): the fingerprint of what shapes its samples, BuildConfig's settings.
+std::string ScanStamp(const BuildConfig& config);
 
 /// The scans of `folder`: its subfolders with a scan.json, by name; "<name>_background" folders are the empty-scene
 /// scans of "<name>", not scans of their own.

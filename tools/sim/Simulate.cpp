@@ -25,6 +25,14 @@
 
 namespace keyshape::sim {
 namespace fs = std::filesystem;
+
+std::string SceneSettings(const SimulateConfig& c, int index, bool background) {
+  nlohmann::json settings = FingerprintJson(c);
+  settings["scene"] = index;
+  settings["background"] = background;
+  return settings.dump();
+}
+
 namespace {
 
 constexpr const char* kMeshPrefix = "mesh:";
@@ -39,27 +47,6 @@ MeshObjectConfig MeshConfig(const SimulateConfig& config) {
   return mesh;
 }
 
-/// Everything that changes a scene's bytes, as text: its hash goes into scan.json's source, so a rerun with other
-/// settings is never mistaken for an up-to-date scan, nor resumed into one.
-std::string SettingsText(const SimulateConfig& c, int index, bool background) {
-  nlohmann::json settings = {
-      {"category", c.category},     {"mesh_scale", c.mesh.scale},      {"mesh_up", c.mesh.up_axis},
-      {"mesh_category", c.mesh.category}, {"frames", c.frames},        {"seed", c.seed},
-      {"scene", index},             {"background", background},        {"width", c.width},
-      {"height", c.height},         {"noise", NoiseModelName(c.noise)}, {"pose_noise_mm", c.pose_noise.translation_mm},
-      {"pose_noise_deg", c.pose_noise.rotation_deg}, {"distractors", c.scene.distractors},
-      {"workspace_half_m", c.scene.workspace_half_m},
-      {"trajectory", {c.trajectory.min_elevation_deg, c.trajectory.max_elevation_deg, c.trajectory.min_distance_m,
-                      c.trajectory.max_distance_m, c.trajectory.azimuth_span_deg, c.trajectory.look_jitter_m,
-                      c.trajectory.roll_jitter_deg}}};
-  // Settings added later enter only when used, so that scans simulated before them stay up to date.
-  if (std::isfinite(c.trajectory.azimuth_center_deg)) settings["azimuth_center_deg"] = c.trajectory.azimuth_center_deg;
-  if (c.arm.enabled()) {
-    settings["arm"] = {c.arm.robot, c.arm.hand_eye_error_mm, c.arm.hand_eye_error_deg, c.arm.joint_noise_deg,
-                       c.arm.base_world.x(), c.arm.base_world.y(), c.arm.base_world.z()};
-  }
-  return settings.dump();
-}
 
 ScanInfo MakeScanInfo(const SimulateConfig& config, const std::string& category, int index, bool background) {
   ScanInfo info;
@@ -70,7 +57,7 @@ ScanInfo MakeScanInfo(const SimulateConfig& config, const std::string& category,
   if (config.arm.enabled()) info.robot = ArmRobotInfo(config.arm);
   info.category = background ? "background" : category;
   Fingerprint fingerprint;
-  fingerprint.Add(SettingsText(config, index, background));
+  fingerprint.Add(SceneSettings(config, index, background));
   char text[200];
   std::snprintf(text, sizeof(text), "keyshape simulate %s scene %d%s (seed %llu, %s noise) [settings %s]",
                 config.category.c_str(), index, background ? " without its object" : "",

@@ -9,6 +9,7 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Progress.hpp"
+#include "datasets/Settings.hpp"
 #include "tools/sim/Arm.hpp"
 #include "tools/sim/MeshObject.hpp"
 #include "tools/sim/ObjectModel.hpp"
@@ -17,6 +18,9 @@
 #include "tools/sim/Trajectory.hpp"
 
 namespace keyshape::sim {
+
+/// A noise model in settings and fingerprints: its name.
+inline void to_json(nlohmann::json& json, NoiseModel model) { json = NoiseModelName(model); }
 
 struct SimulateConfig {
   std::string category = "mug";  ///< mug | shoe | mesh:PATH
@@ -34,9 +38,66 @@ struct SimulateConfig {
   ArmConfig arm;                 ///< a robot: the camera rides on its wrist, the scans log joints (pose_noise unused)
   int threads = 0;               ///< frames rendered at once; 0: one per core
 
+  /// Every setting once (datasets/Settings.hpp). Their FingerprintJson, with the scene's index, is a scan's settings
+  /// hash in scan.json's source: a rerun with other settings is never mistaken for an up-to-date scan.
+  template <typename Visitor>
+  void Visit(Visitor&& v) { VisitFields(*this, v); }
+  template <typename Visitor>
+  void Visit(Visitor&& v) const { VisitFields(*this, v); }
+
   /// Throws std::invalid_argument naming the bad value.
   void Validate() const;
+
+ private:
+  template <typename Self, typename Visitor>
+  static void VisitFields(Self& c, Visitor& v) {
+    constexpr bool kLater = true;
+    v(Setting{.key = "category"}, c.category);
+    v(Setting{.key = "mesh_path", .fingerprint = false}, c.mesh.path);  // mesh:PATH's path, set from the category
+    v(Setting{.key = "mesh_scale"}, c.mesh.scale);
+    v(Setting{.key = "mesh_up"}, c.mesh.up_axis);
+    v(Setting{.key = "mesh_category"}, c.mesh.category);
+    v(Setting{.key = "scenes", .fingerprint = false}, c.scenes);  // each scan's own hash has its index instead
+    v(Setting{.key = "frames"}, c.frames);
+    v(Setting{.key = "seed"}, c.seed);
+    v(Setting{.key = "width"}, c.width);
+    v(Setting{.key = "height"}, c.height);
+    v(Setting{.key = "noise"}, c.noise);
+    v(Setting{.key = "pose_noise_mm"}, c.pose_noise.translation_mm);
+    v(Setting{.key = "pose_noise_deg"}, c.pose_noise.rotation_deg);
+    v(Setting{.key = "background_scan", .fingerprint = false}, c.background_scan);  // ... and whether it is one
+    v(Setting{.key = "table_length_m", .added_later = kLater}, c.scene.table_length_m);
+    v(Setting{.key = "table_width_m", .added_later = kLater}, c.scene.table_width_m);
+    v(Setting{.key = "table_height_m", .added_later = kLater}, c.scene.table_height_m);
+    v(Setting{.key = "workspace_half_m"}, c.scene.workspace_half_m);
+    v(Setting{.key = "distractors"}, c.scene.distractors);
+    const char* trajectory = "trajectory";
+    v(Setting{.key = "min_elevation_deg", .group = trajectory}, c.trajectory.min_elevation_deg);
+    v(Setting{.key = "max_elevation_deg", .group = trajectory}, c.trajectory.max_elevation_deg);
+    v(Setting{.key = "min_distance_m", .group = trajectory}, c.trajectory.min_distance_m);
+    v(Setting{.key = "max_distance_m", .group = trajectory}, c.trajectory.max_distance_m);
+    v(Setting{.key = "azimuth_span_deg", .group = trajectory}, c.trajectory.azimuth_span_deg);
+    v(Setting{.key = "look_jitter_m", .group = trajectory}, c.trajectory.look_jitter_m);
+    v(Setting{.key = "roll_jitter_deg", .group = trajectory}, c.trajectory.roll_jitter_deg);
+    v(Setting{.key = "azimuth_center_deg", .added_later = kLater}, c.trajectory.azimuth_center_deg);
+    // The arm's settings count when there is an arm: its robot switches the group on.
+    const char* arm = "arm";
+    v(Setting{.key = "robot", .added_later = kLater, .group = arm}, c.arm.robot);
+    v(Setting{.key = "hand_eye_error_mm", .added_later = kLater, .group = arm}, c.arm.hand_eye_error_mm);
+    v(Setting{.key = "hand_eye_error_deg", .added_later = kLater, .group = arm}, c.arm.hand_eye_error_deg);
+    v(Setting{.key = "joint_noise_deg", .added_later = kLater, .group = arm}, c.arm.joint_noise_deg);
+    v(Setting{.key = "arm_base_x", .added_later = kLater, .group = arm}, c.arm.base_world.x());
+    v(Setting{.key = "arm_base_y", .added_later = kLater, .group = arm}, c.arm.base_world.y());
+    v(Setting{.key = "arm_base_z", .added_later = kLater, .group = arm}, c.arm.base_world.z());
+    v(Setting{.key = "threads", .fingerprint = false}, c.threads);
+  }
 };
+
+
+/// Everything that changes scene `index`'s bytes (the fingerprinted settings of SimulateConfig::Visit), as JSON text:
+/// its hash goes into scan.json's source, so that a rerun with other settings is never mistaken for an up-to-date
+/// scan, nor resumed into one.
+std::string SceneSettings(const SimulateConfig& config, int index, bool background);
 
 /// `config` with the camera on `robot`'s wrist: its reachable path (ArmTrajectory), the objects at the scan spot, and a
 /// RealSense D4xx (0.2 m minimum range: the Kinect model's 0.4 m would not see an object 0.3 m away).

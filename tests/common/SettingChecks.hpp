@@ -1,0 +1,55 @@
+#pragma once
+/// Checks of configs that describe their settings once (datasets/Settings.hpp): every setting a visit lists, and a
+/// way to change any one of them.
+
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "datasets/Settings.hpp"
+
+namespace keyshape::test {
+
+/// The settings `config` visits, in order.
+template <typename Config>
+std::vector<Setting> VisitedSettings(const Config& config) {
+  std::vector<Setting> settings;
+  config.Visit([&](const Setting& setting, const auto&) { settings.push_back(setting); });
+  return settings;
+}
+
+/// Setting k of `config` (in visit order) changed to another value of its type.
+template <typename Config>
+void ChangeSetting(Config& config, int k) {
+  int at = 0;
+  config.Visit([&](const Setting&, auto& value) {
+    using T = std::decay_t<decltype(value)>;
+    if (at++ != k) return;
+    if constexpr (std::is_same_v<T, bool>) {
+      value = !value;
+    } else if constexpr (std::is_floating_point_v<T>) {
+      value = std::isfinite(value) ? static_cast<T>(value * 2 + 1) : T(0);
+    } else if constexpr (std::is_arithmetic_v<T>) {
+      value = static_cast<T>(value * 2 + 1);
+    } else if constexpr (std::is_enum_v<T>) {
+      value = static_cast<T>(static_cast<int>(value) == 0 ? 1 : 0);
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      value += "-other";
+    } else if constexpr (std::is_same_v<T, std::filesystem::path>) {
+      value = value.string() + "-other";
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      value.push_back(1);
+    } else if constexpr (std::is_same_v<T, std::optional<Eigen::AlignedBox3d>>) {
+      value = Eigen::AlignedBox3d(Eigen::Vector3d(-1, -1, 0), Eigen::Vector3d(1, 1, 1));
+    } else {
+      static_assert(sizeof(T) == 0, "ChangeSetting: a setting type it cannot change");
+    }
+  });
+}
+
+}  // namespace keyshape::test
