@@ -13,6 +13,7 @@
 ///   }
 
 #include <filesystem>
+#include <limits>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -33,6 +34,8 @@ struct Setting {
   const char* flag = "";  ///< the CLI flag ("--batch-size"; "!--no-flip" for a flag that clears a bool); "": none
   const char* help = "";
   SettingCheck check = SettingCheck::kNone;
+  double min = -std::numeric_limits<double>::infinity();  ///< the range a number's flag accepts
+  double max = std::numeric_limits<double>::infinity();
   std::vector<std::string> choices;  ///< the values allowed, when they are few
   bool fingerprint = true;   ///< part of what a run's outputs depend on: in its fingerprint and its resume check
   bool required = false;     ///< a flag the command cannot run without

@@ -55,6 +55,7 @@ keyshape_add_test(test_sim
   common/Fixtures.cpp
   common/MeshChecks.cpp
   LIBS keyshape::sim CGAL::CGAL)
+add_dependencies(test_sim keyshape)
 
 keyshape_add_test(test_reconstruct
   reconstruct/test_tsdf.cpp

@@ -2,7 +2,9 @@
 /// Checks of configs that describe their settings once (datasets/Settings.hpp): every setting a visit lists, and a
 /// way to change any one of them.
 
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -10,6 +12,7 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include "datasets/Settings.hpp"
 
@@ -50,6 +53,32 @@ void ChangeSetting(Config& config, int k) {
       static_assert(sizeof(T) == 0, "ChangeSetting: a setting type it cannot change");
     }
   });
+}
+
+/// `keyshape COMMAND --help` lists every flag that `config` visits, with its help text.
+template <typename Config>
+void ExpectHelpListsEveryFlag(const std::string& command, const Config& config) {
+  std::string help;
+  FILE* pipe = popen((std::string(KEYSHAPE_BINARY) + " " + command + " --help").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  char buffer[4096];
+  for (size_t n; (n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0;) help.append(buffer, n);
+  ASSERT_EQ(pclose(pipe), 0) << help;
+  int flags = 0;
+  config.Visit([&](const Setting& setting, const auto&) {
+    std::string flag = setting.flag;
+    if (flag.starts_with("!")) flag = flag.substr(1);
+    if (flag.empty()) return;
+    ++flags;
+    bool listed = false;  // as itself, not as the start of a longer flag
+    for (size_t at = help.find(flag); at != std::string::npos && !listed; at = help.find(flag, at + 1)) {
+      const char next = at + flag.size() < help.size() ? help[at + flag.size()] : ' ';
+      listed = !std::isalnum(static_cast<unsigned char>(next)) && next != '-';
+    }
+    EXPECT_TRUE(listed) << flag;
+    EXPECT_NE(help.find(setting.help), std::string::npos) << setting.help;
+  });
+  EXPECT_GT(flags, 0);
 }
 
 }  // namespace keyshape::test

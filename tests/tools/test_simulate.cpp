@@ -383,6 +383,10 @@ TEST(SimulateSettings, TodaysSceneSettingsStaySoScansSimulatedBeforeStayUpToDate
   EXPECT_EQ(hash(mesh, 0, false), "ad15fc21cc604a38");
 }
 
+TEST(SimulateSettings, SimulatesHelpListsEveryFlaggedSetting) {
+  test::ExpectHelpListsEveryFlag("simulate", SimulateConfig{});
+}
+
 TEST(SimulateSettings, EveryVisitedSettingReachesTheSceneSettingsUnlessMarkedOut) {
   // Without an arm its settings do not count (they change nothing); with one every one does.
   SimulateConfig with_arm;

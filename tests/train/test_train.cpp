@@ -161,19 +161,7 @@ TEST(Settings, ANewFieldReachesTheFingerprintWithoutAnotherEdit) {
   EXPECT_EQ(json, nlohmann::json::parse(R"({"old_field": 3, "new_field": 0.25})"));
 }
 
-TEST(Settings, TrainsHelpListsEveryFlaggedSetting) {
-  const fs::path dir = test::TempDir();
-  const std::string command = std::string(KEYSHAPE_BINARY) + " train --help > " + (dir / "help").string();
-  ASSERT_EQ(std::system(command.c_str()), 0);
-  const std::string help = ReadFileBytes(dir / "help");
-  TrainConfig{}.Visit([&](const Setting& setting, const auto&) {
-    std::string flag = setting.flag;
-    if (flag.starts_with("!")) flag = flag.substr(1);
-    if (flag.empty()) return;
-    EXPECT_NE(help.find(flag), std::string::npos) << flag;
-    EXPECT_NE(help.find(setting.help), std::string::npos) << setting.help;
-  });
-}
+TEST(Settings, TrainsHelpListsEveryFlaggedSetting) { test::ExpectHelpListsEveryFlag("train", TrainConfig{}); }
 
 TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
   const fs::path dir = test::TempDir();

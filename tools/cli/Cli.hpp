@@ -2,6 +2,7 @@
 /// Shared glue of the subcommands: usage errors, progress display, the registration functions.
 
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -40,6 +41,11 @@ void AddSetting(CLI::App* sub, const Setting& setting, T& value) {
     CLI::Option* option = sub->add_option(setting.flag, value, setting.help);
     if (setting.check == SettingCheck::kPositive) option->check(std::is_integral_v<T> ? CLI::PositiveNumber : kPositive);
     if (setting.check == SettingCheck::kNonNegative) option->check(CLI::NonNegativeNumber);
+    if constexpr (std::is_arithmetic_v<T>) {
+      if (std::isfinite(setting.min) || std::isfinite(setting.max)) {
+        option->check(CLI::Range(static_cast<T>(setting.min), static_cast<T>(setting.max)));
+      }
+    }
     if (!setting.choices.empty()) option->check(CLI::IsMember(setting.choices));
     if (setting.required) option->required();
     if (setting.show_default) option->capture_default_str();

@@ -5,7 +5,6 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Image.hpp"
-#include "datasets/Robot.hpp"
 #include "tools/cli/Cli.hpp"
 #include "tools/sim/Mug.hpp"
 #include "tools/sim/Sheet.hpp"
@@ -105,54 +104,11 @@ void AddSimulateCommand(CLI::App& app) {
   auto& c = flags->config;
   CLI::App* sub = app.add_subcommand(
       "simulate", "Scan random tabletop scenes with a simulated wrist RGBD camera (scans + truth/)");
-  sub->add_option("--category", c.category, "mug, shoe, or mesh:PATH (any mesh assimp reads)")->capture_default_str();
-  sub->add_option("--scenes", c.scenes, "Scenes (one scan each)")->check(CLI::Range(1, 100000))->capture_default_str();
-  sub->add_option("--frames", c.frames, "Frames per scan")->check(CLI::Range(1, 100000))->capture_default_str();
   sub->add_option("--out", flags->out, "Folder to write the scans into (one sub-folder per scene)");
-  sub->add_option("--seed", c.seed, "Random seed: the same seed gives the same bytes")->capture_default_str();
-  sub->add_option("--width", c.width, "Image width in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
-  sub->add_option("--height", c.height, "Image height in pixels")->check(CLI::Range(16, 4096))->capture_default_str();
   sub->add_option("--noise", flags->noise, "Depth sensor model (--robot: realsense unless given)")
       ->check(CLI::IsMember({"none", "kinect", "realsense"}))
       ->capture_default_str();
-  sub->add_option("--pose-noise-mm", c.pose_noise.translation_mm, "RMS translation error of the reported poses")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--pose-noise-deg", c.pose_noise.rotation_deg, "RMS rotation error of the reported poses")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--min-elevation", c.trajectory.min_elevation_deg, "Lowest view above the table plane, degrees")
-      ->check(CLI::Range(1.0, 88.0))
-      ->capture_default_str();
-  sub->add_option("--max-elevation", c.trajectory.max_elevation_deg,
-                  "Highest view above the table plane, degrees (high views see into a mug's cavity)")
-      ->check(CLI::Range(1.0, 88.0))
-      ->capture_default_str();
-  sub->add_option("--robot", c.arm.robot,
-                  "Carry the camera on this arm's wrist (iiwa14): scans log joints.txt + hand_eye.json, poses by "
-                  "forward kinematics; each view reached by inverse kinematics")
-      ->check(CLI::IsMember(KinematicChain::BuiltinNames()));
-  sub->add_option("--hand-eye-error-mm", c.arm.hand_eye_error_mm, "--robot: translation error of the recorded hand-eye")
-      ->check(CLI::Range(0.0, 100.0))
-      ->capture_default_str();
-  sub->add_option("--hand-eye-error-deg", c.arm.hand_eye_error_deg, "--robot: rotation error of the recorded hand-eye")
-      ->check(CLI::Range(0.0, 30.0))
-      ->capture_default_str();
-  sub->add_option("--joint-noise-deg", c.arm.joint_noise_deg, "--robot: encoder noise (std. dev.) of each joint angle")
-      ->check(CLI::Range(0.0, 5.0))
-      ->capture_default_str();
-  sub->add_flag("--background-scan", c.background_scan, "Also scan each scene without its object (<scan>_background)");
-  sub->add_option("--distractors", c.scene.distractors, "Boxes and cylinders around the object")
-      ->check(CLI::Range(0, 20))
-      ->capture_default_str();
-  sub->add_option("--mesh-scale", c.mesh.scale, "mesh:PATH: multiplies positions (0.01 for centimetres)")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--mesh-up", c.mesh.up_axis, "mesh:PATH: the mesh axis that points up")
-      ->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}))
-      ->capture_default_str();
-  sub->add_option("--mesh-category", c.mesh.category, "mesh:PATH: category written to scan.json")->capture_default_str();
-  sub->add_option("--threads", c.threads, "Frames rendered at once (0: one per core)")->check(CLI::NonNegativeNumber);
+  AddSettings(sub, c);
   sub->add_flag("--overwrite", flags->overwrite, "Replace scans simulated with other settings");
   sub->add_option("--sheet", flags->sheet, "Instead of scanning: write a PNG of 16 random instances with keypoints");
   sub->add_flag("--list-parameters", flags->list_parameters, "Instead of scanning: print the category's parameter ranges");

@@ -9,6 +9,7 @@
 
 #include "datasets/Camera.hpp"
 #include "datasets/Progress.hpp"
+#include "datasets/Robot.hpp"
 #include "datasets/Settings.hpp"
 #include "tools/sim/Arm.hpp"
 #include "tools/sim/MeshObject.hpp"
@@ -52,28 +53,32 @@ struct SimulateConfig {
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
     constexpr bool kLater = true;
-    v(Setting{.key = "category"}, c.category);
-    v(Setting{.key = "mesh_path", .fingerprint = false}, c.mesh.path);  // mesh:PATH's path, set from the category
-    v(Setting{.key = "mesh_scale"}, c.mesh.scale);
-    v(Setting{.key = "mesh_up"}, c.mesh.up_axis);
-    v(Setting{.key = "mesh_category"}, c.mesh.category);
-    v(Setting{.key = "scenes", .fingerprint = false}, c.scenes);  // each scan's own hash has its index instead
-    v(Setting{.key = "frames"}, c.frames);
-    v(Setting{.key = "seed"}, c.seed);
-    v(Setting{.key = "width"}, c.width);
-    v(Setting{.key = "height"}, c.height);
-    v(Setting{.key = "noise"}, c.noise);
-    v(Setting{.key = "pose_noise_mm"}, c.pose_noise.translation_mm);
-    v(Setting{.key = "pose_noise_deg"}, c.pose_noise.rotation_deg);
-    v(Setting{.key = "background_scan", .fingerprint = false}, c.background_scan);  // ... and whether it is one
-    v(Setting{.key = "table_length_m", .added_later = kLater}, c.scene.table_length_m);
-    v(Setting{.key = "table_width_m", .added_later = kLater}, c.scene.table_width_m);
-    v(Setting{.key = "table_height_m", .added_later = kLater}, c.scene.table_height_m);
-    v(Setting{.key = "workspace_half_m"}, c.scene.workspace_half_m);
-    v(Setting{.key = "distractors"}, c.scene.distractors);
+    constexpr SettingCheck kPositive = SettingCheck::kPositive, kNonNegative = SettingCheck::kNonNegative;
+    v(Setting{.key = "category", .flag = "--category", .help = "mug, shoe, or mesh:PATH (any mesh assimp reads)"},
+      c.category);
+    v(Setting{.key = "scenes", .flag = "--scenes", .help = "Scenes (one scan each)", .min = 1, .max = 100000,
+              .fingerprint = false},  // each scan's own settings have its index instead
+      c.scenes);
+    v(Setting{.key = "frames", .flag = "--frames", .help = "Frames per scan", .min = 1, .max = 100000}, c.frames);
+    v(Setting{.key = "seed", .flag = "--seed", .help = "Random seed: the same seed gives the same bytes"}, c.seed);
+    v(Setting{.key = "width", .flag = "--width", .help = "Image width in pixels", .min = 16, .max = 4096}, c.width);
+    v(Setting{.key = "height", .flag = "--height", .help = "Image height in pixels", .min = 16, .max = 4096},
+      c.height);
+    v(Setting{.key = "noise"}, c.noise);  // --noise: by name (ParseNoiseModel)
+    v(Setting{.key = "pose_noise_mm", .flag = "--pose-noise-mm", .help = "RMS translation error of the reported poses",
+              .check = kNonNegative},
+      c.pose_noise.translation_mm);
+    v(Setting{.key = "pose_noise_deg", .flag = "--pose-noise-deg", .help = "RMS rotation error of the reported poses",
+              .check = kNonNegative},
+      c.pose_noise.rotation_deg);
     const char* trajectory = "trajectory";
-    v(Setting{.key = "min_elevation_deg", .group = trajectory}, c.trajectory.min_elevation_deg);
-    v(Setting{.key = "max_elevation_deg", .group = trajectory}, c.trajectory.max_elevation_deg);
+    v(Setting{.key = "min_elevation_deg", .flag = "--min-elevation", .help = "Lowest view above the table plane, degrees",
+              .min = 1, .max = 88, .group = trajectory},
+      c.trajectory.min_elevation_deg);
+    v(Setting{.key = "max_elevation_deg", .flag = "--max-elevation",
+              .help = "Highest view above the table plane, degrees (high views see into a mug's cavity)", .min = 1,
+              .max = 88, .group = trajectory},
+      c.trajectory.max_elevation_deg);
     v(Setting{.key = "min_distance_m", .group = trajectory}, c.trajectory.min_distance_m);
     v(Setting{.key = "max_distance_m", .group = trajectory}, c.trajectory.max_distance_m);
     v(Setting{.key = "azimuth_span_deg", .group = trajectory}, c.trajectory.azimuth_span_deg);
@@ -82,14 +87,49 @@ struct SimulateConfig {
     v(Setting{.key = "azimuth_center_deg", .added_later = kLater}, c.trajectory.azimuth_center_deg);
     // The arm's settings count when there is an arm: its robot switches the group on.
     const char* arm = "arm";
-    v(Setting{.key = "robot", .added_later = kLater, .group = arm}, c.arm.robot);
-    v(Setting{.key = "hand_eye_error_mm", .added_later = kLater, .group = arm}, c.arm.hand_eye_error_mm);
-    v(Setting{.key = "hand_eye_error_deg", .added_later = kLater, .group = arm}, c.arm.hand_eye_error_deg);
-    v(Setting{.key = "joint_noise_deg", .added_later = kLater, .group = arm}, c.arm.joint_noise_deg);
+    v(Setting{.key = "robot", .flag = "--robot",
+              .help = "Carry the camera on this arm's wrist (iiwa14): scans log joints.txt + hand_eye.json, poses by "
+                      "forward kinematics; each view reached by inverse kinematics",
+              .choices = KinematicChain::BuiltinNames(), .show_default = false, .added_later = kLater, .group = arm},
+      c.arm.robot);
+    v(Setting{.key = "hand_eye_error_mm", .flag = "--hand-eye-error-mm",
+              .help = "--robot: translation error of the recorded hand-eye", .min = 0, .max = 100,
+              .added_later = kLater, .group = arm},
+      c.arm.hand_eye_error_mm);
+    v(Setting{.key = "hand_eye_error_deg", .flag = "--hand-eye-error-deg",
+              .help = "--robot: rotation error of the recorded hand-eye", .min = 0, .max = 30, .added_later = kLater,
+              .group = arm},
+      c.arm.hand_eye_error_deg);
+    v(Setting{.key = "joint_noise_deg", .flag = "--joint-noise-deg",
+              .help = "--robot: encoder noise (std. dev.) of each joint angle", .min = 0, .max = 5,
+              .added_later = kLater, .group = arm},
+      c.arm.joint_noise_deg);
     v(Setting{.key = "arm_base_x", .added_later = kLater, .group = arm}, c.arm.base_world.x());
     v(Setting{.key = "arm_base_y", .added_later = kLater, .group = arm}, c.arm.base_world.y());
     v(Setting{.key = "arm_base_z", .added_later = kLater, .group = arm}, c.arm.base_world.z());
-    v(Setting{.key = "threads", .fingerprint = false}, c.threads);
+    v(Setting{.key = "background_scan", .flag = "--background-scan",
+              .help = "Also scan each scene without its object (<scan>_background)",
+              .fingerprint = false},  // ... and whether it is a background scan
+      c.background_scan);
+    v(Setting{.key = "table_length_m", .added_later = kLater}, c.scene.table_length_m);
+    v(Setting{.key = "table_width_m", .added_later = kLater}, c.scene.table_width_m);
+    v(Setting{.key = "table_height_m", .added_later = kLater}, c.scene.table_height_m);
+    v(Setting{.key = "workspace_half_m"}, c.scene.workspace_half_m);
+    v(Setting{.key = "distractors", .flag = "--distractors", .help = "Boxes and cylinders around the object", .min = 0,
+              .max = 20},
+      c.scene.distractors);
+    v(Setting{.key = "mesh_path", .fingerprint = false}, c.mesh.path);  // mesh:PATH's path, set from the category
+    v(Setting{.key = "mesh_scale", .flag = "--mesh-scale",
+              .help = "mesh:PATH: multiplies positions (0.01 for centimetres)", .check = kPositive},
+      c.mesh.scale);
+    v(Setting{.key = "mesh_up", .flag = "--mesh-up", .help = "mesh:PATH: the mesh axis that points up",
+              .choices = {"x", "y", "z", "-x", "-y", "-z"}},
+      c.mesh.up_axis);
+    v(Setting{.key = "mesh_category", .flag = "--mesh-category", .help = "mesh:PATH: category written to scan.json"},
+      c.mesh.category);
+    v(Setting{.key = "threads", .flag = "--threads", .help = "Frames rendered at once (0: one per core)",
+              .check = kNonNegative, .fingerprint = false, .show_default = false},
+      c.threads);
   }
 };
 
