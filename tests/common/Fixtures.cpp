@@ -29,6 +29,11 @@ unsigned KillSeed() {
   return std::random_device{}();
 }
 
+uint64_t TestSeed(uint64_t fallback) {
+  const char* seed = std::getenv("KEYSHAPE_TEST_SEED");
+  return seed ? std::stoull(seed) : fallback;
+}
+
 Child::Child(const std::vector<std::string>& args, const std::vector<std::string>& env, const std::string& log) {
   std::vector<std::string> copy = args;
   std::vector<char*> argv;

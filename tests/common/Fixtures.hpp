@@ -2,6 +2,7 @@
 /// Test fixtures: temporary folders, the optional real data in ../shared/data, synthetic RGBD sequences.
 
 #include <chrono>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -47,6 +48,10 @@ bool SpawnAndKill(const std::vector<std::string>& args, std::chrono::millisecond
 /// The seed of a kill test's moments: KEYSHAPE_KILL_SEED when set (to rerun a failure), else a fresh one per run, so
 /// that every run kills at other moments. Kill tests print it with SCOPED_TRACE.
 unsigned KillSeed();
+
+/// The seed of a seeded test: KEYSHAPE_TEST_SEED when set, else `fallback`, the seed its bounds were measured at. Its
+/// bounds are 1.5 times the worst of seeds 1-5 (docs/development.md): rerun it with another seed to check them.
+uint64_t TestSeed(uint64_t fallback);
 
 /// The running test's own folder: emptied on the first call in a test, kept for later calls in the same test.
 std::filesystem::path TempDir();

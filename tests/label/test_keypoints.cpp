@@ -96,7 +96,7 @@ struct Errors {
   void Print(const std::string& category) const {
     for (const auto& name : order) {
       const auto& e = by_name.at(name);
-      std::printf("%s %-14s median %.1f mm  max %.1f mm  (n=%zu)\n", category.c_str(), name.c_str(), 1000 * Median(e),
+      std::printf("%s %-14s median %.2f mm  max %.2f mm  (n=%zu)\n", category.c_str(), name.c_str(), 1000 * Median(e),
                   1000 * *std::max_element(e.begin(), e.end()), e.size());
     }
   }
@@ -133,7 +133,7 @@ void Measure(const sim::ObjectModel& model, Rng& rng, bool drop_inside, Errors& 
 }
 
 TEST(Keypoints, MugHeuristicMatchesTheSimulatorsKeypoints) {
-  Rng rng(11);
+  Rng rng(test::TestSeed(11));
   Errors errors;
   int unsure = 0;
   for (int i = 0; i < 20; ++i) {
@@ -144,14 +144,16 @@ TEST(Keypoints, MugHeuristicMatchesTheSimulatorsKeypoints) {
   }
   errors.Print("mug");
   EXPECT_EQ(unsure, 0);
+  // Seeds 11 (the default) and 1-5 (KEYSHAPE_TEST_SEED): worst median 0.54 mm (top_center), worst error 1.03 mm
+  // (handle_center); the bounds are 1.5 times those (were 5 and 12 mm).
   for (const auto& [name, e] : errors.by_name) {
-    EXPECT_LE(Errors::Median(e), 0.005) << name;
-    EXPECT_LE(*std::max_element(e.begin(), e.end()), 0.012) << name;
+    EXPECT_LE(Errors::Median(e), 0.0008) << name;
+    EXPECT_LE(*std::max_element(e.begin(), e.end()), 0.00155) << name;
   }
 }
 
 TEST(Keypoints, ShoeHeuristicMatchesTheSimulatorsKeypoints) {
-  Rng rng(12);
+  Rng rng(test::TestSeed(12));
   Errors errors;
   int unsure = 0, patched_unsure = 0;
   for (int i = 0; i < 20; ++i) {
@@ -166,7 +168,9 @@ TEST(Keypoints, ShoeHeuristicMatchesTheSimulatorsKeypoints) {
   EXPECT_EQ(unsure, 0);
   std::vector<double> all;
   for (const auto& [name, e] : errors.by_name) all.insert(all.end(), e.begin(), e.end());
-  EXPECT_LE(Errors::Median(all), 0.005);
+  std::printf("shoe: median of all keypoints %.2f mm\n", 1000 * Errors::Median(all));
+  // Seeds 12 (the default) and 1-5: 0.97 mm at worst (seed 12); the bound is 1.5 times that (was 5 mm).
+  EXPECT_LE(Errors::Median(all), 0.00145);
 }
 
 /// Closed cylinder (or a box with `sides` = 4) of the given size, standing on z = 0.

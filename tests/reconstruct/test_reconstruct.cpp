@@ -131,9 +131,8 @@ TEST(Reconstruct, RealTumKeyframesFromPerturbedGroundTruth) {
              scan);
   const std::vector<StampedPose> truth = ReadTumTrajectory(scan / "poses.txt");
   std::vector<StampedPose> perturbed = truth;
-  // KEYSHAPE_PERTURB_SEED draws another perturbation: the bounds below hold for the default, seed 1 (see below).
-  const char* seed = std::getenv("KEYSHAPE_PERTURB_SEED");
-  sim::Rng rng(seed ? std::stoull(seed) : 1);
+  // KEYSHAPE_TEST_SEED draws another perturbation: the bounds below hold for the default, seed 1 (see below).
+  sim::Rng rng(test::TestSeed(1));
   auto direction = [&rng] { return Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()).normalized(); };
   for (StampedPose& pose : perturbed) {
     pose.T_world_camera.linear() = Eigen::AngleAxisd(2 * std::numbers::pi / 180, direction()).toRotationMatrix() *

@@ -69,9 +69,10 @@ void ExpectSameModel(const fs::path& dataset, const fs::path& one, const fs::pat
 void ExpectSameCurve(const std::vector<EpochMetrics>& one, const std::vector<EpochMetrics>& two) {
   ASSERT_EQ(one.size(), two.size());
   for (size_t e = 0; e < one.size(); ++e) {
-    std::printf("epoch %zu: train loss %.6f vs %.6f, val IoU %.4f vs %.4f\n", e + 1, one[e].train_loss,
-                two[e].train_loss, one[e].val_iou, two[e].val_iou);
-    // The same gradients up to float32 rounding of sums in another order (README: within 1e-3 of the loss).
+    std::printf("epoch %zu: train loss %.6f vs %.6f (relative difference %.2g), val IoU %.4f vs %.4f\n", e + 1,
+                one[e].train_loss, two[e].train_loss, std::abs(two[e].train_loss / one[e].train_loss - 1),
+                one[e].val_iou, two[e].val_iou);
+    // The same gradients up to float32 rounding of sums in another order (docs/training.md: the same losses to 6 digits).
     EXPECT_NEAR(two[e].train_loss, one[e].train_loss, 1e-3 * one[e].train_loss) << "epoch " << e + 1;
     EXPECT_NEAR(two[e].val_iou, one[e].val_iou, 0.01) << "epoch " << e + 1;
     EXPECT_NEAR(two[e].val_keypoint_mm, one[e].val_keypoint_mm, 0.5) << "epoch " << e + 1;
