@@ -26,8 +26,8 @@
 
 namespace keyshape {
 
-/// What a flag's value must be.
-enum class SettingCheck { kNone, kPositive, kNonNegative };
+/// What a flag's value must be. kBytes: a byte count, with an optional unit (500M, 2G).
+enum class SettingCheck { kNone, kPositive, kNonNegative, kBytes };
 
 struct Setting {
   const char* key = "";   ///< its name in fingerprints and files ("batch_size"; "icp.huber_m" in a nested config)
@@ -46,7 +46,19 @@ struct Setting {
   /// In the fingerprint the value joins the array `group` (in visit order) instead of a key of its own. A group whose
   /// first setting is added later enters whole when that setting differs from its default (it switches the group on).
   const char* group = "";
+  /// The field holds the flag's value times this: 1e-3 for a flag in millimetres that sets a field in metres.
+  double flag_scale = 1;
 };
+
+/// The thread count of a stage, `key`: the flag --threads (0: one per core); outputs do not depend on it.
+inline Setting ThreadsSetting(const char* key) {
+  return Setting{.key = key,
+                 .flag = "--threads",
+                 .help = "Threads (0: one per core)",
+                 .check = SettingCheck::kNonNegative,
+                 .fingerprint = false,
+                 .show_default = false};
+}
 
 /// A setting's value as JSON: numbers, bools and text as themselves, a path as text, a box as [min..., max...] or
 /// null when unset. Other types convert through their `to_json`.

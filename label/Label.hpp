@@ -40,14 +40,32 @@ struct LabelConfig {
  private:
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
-    v(Setting{.key = "cut_height_m"}, c.cut_height_m);
-    v(Setting{.key = "category"}, c.category);
+    v(Setting{.key = "cut_height_m",
+              .flag = "--cut-height",
+              .help = "Surface less than this above the table (m) is table",
+              .check = SettingCheck::kNonNegative},
+      c.cut_height_m);
+    v(Setting{.key = "category",
+              .flag = "--category",
+              .help = "Keypoint heuristic: mug or shoe (default: the scan's category)",
+              .show_default = false},
+      c.category);
     c.segment.Visit(v);
     c.close.Visit(v);
     c.masks.Visit(v);
-    v(Setting{.key = "background", .added_later = true}, c.background);
-    v(Setting{.key = "keypoints_file"}, c.keypoints_file);
-    v(Setting{.key = "threads", .fingerprint = false}, c.threads);
+    v(Setting{.key = "background",
+              .flag = "--background",
+              .help = "Scan of the same scene without the object: surface near its surface is background "
+                      "(reconstructed first if needed)",
+              .show_default = false,
+              .added_later = true},
+      c.background);
+    v(Setting{.key = "keypoints_file",
+              .flag = "--keypoints",
+              .help = "Keypoint file (JSON or YAML: names -> world or object-frame positions) instead of the heuristic",
+              .show_default = false},
+      c.keypoints_file);
+    v(ThreadsSetting("threads"), c.threads);
   }
 };
 

@@ -33,7 +33,11 @@ struct MaskConfig {
  private:
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
-    v(Setting{.key = "masks.visible_tolerance_m"}, c.visible_tolerance_m);
+    v(Setting{.key = "masks.visible_tolerance_m",
+              .flag = "--visible-tolerance",
+              .help = "Observed depth nearer than the object's by more than this (m) hides it",
+              .check = SettingCheck::kPositive},
+      c.visible_tolerance_m);
   }
 };
 

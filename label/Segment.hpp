@@ -37,10 +37,20 @@ struct SegmentConfig {
  private:
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
-    v(Setting{.key = "segment.workspace", .added_later = true}, c.workspace);
+    v(Setting{.key = "segment.workspace",
+              .flag = "--workspace",
+              .help = "Box x0,y0,z0,x1,y1,z1 (world frame, metres) holding the table and the object; default: around "
+                      "the point the cameras looked at",
+              .show_default = false,
+              .added_later = true},
+      c.workspace);
     v(Setting{.key = "segment.plane_threshold_m", .added_later = true}, c.plane_threshold_m);
     v(Setting{.key = "segment.table_margin_m", .added_later = true}, c.table_margin_m);
-    v(Setting{.key = "segment.cluster_tolerance_m"}, c.cluster_tolerance_m);
+    v(Setting{.key = "segment.cluster_tolerance_m",
+              .flag = "--cluster-tolerance",
+              .help = "Points closer than this (m) belong to the same object",
+              .check = SettingCheck::kPositive},
+      c.cluster_tolerance_m);
     v(Setting{.key = "segment.min_cluster_points", .added_later = true}, c.min_cluster_points);
     v(Setting{.key = "segment.background_threshold_m", .added_later = true}, c.background_threshold_m);
   }

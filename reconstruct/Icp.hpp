@@ -53,10 +53,25 @@ struct IcpConfig {
     v(Setting{.key = "icp.min_inlier_fraction", .added_later = true}, c.min_inlier_fraction);
     v(Setting{.key = "icp.max_rms_m", .added_later = true}, c.max_rms_m);
     v(Setting{.key = "icp.max_points", .added_later = true}, c.max_points);
-    v(Setting{.key = "icp.prior_sigma_m"}, c.prior_sigma_m);
-    v(Setting{.key = "icp.prior_sigma_deg"}, c.prior_sigma_deg);
+    v(Setting{.key = "icp.prior_sigma_m",
+              .flag = "--motion-sigma-mm",
+              .help = "How far the scan's poses may be off per frame, mm: the prior ICP keeps where geometry is "
+                      "ambiguous (a plane, a body of revolution); 0: no prior",
+              .check = SettingCheck::kNonNegative,
+              .flag_scale = 1e-3},
+      c.prior_sigma_m);
+    v(Setting{.key = "icp.prior_sigma_deg",
+              .flag = "--motion-sigma-deg",
+              .help = "The same for rotation, degrees",
+              .check = SettingCheck::kPositive},
+      c.prior_sigma_deg);
     v(Setting{.key = "icp.point_sigma_m", .added_later = true}, c.point_sigma_m);
-    v(Setting{.key = "icp.photometric_sigma"}, c.photometric_sigma);
+    v(Setting{.key = "icp.photometric_sigma",
+              .flag = "--photometric-sigma",
+              .help = "Noise of one intensity difference (0..1) in ICP's photometric term, which holds the motions "
+                      "geometry leaves free on a textured table; 0: geometry only",
+              .check = SettingCheck::kNonNegative},
+      c.photometric_sigma);
     v(Setting{.key = "icp.max_photometric_points", .added_later = true}, c.max_photometric_points);
     v(Setting{.key = "icp.min_gradient", .added_later = true}, c.min_gradient);
   }

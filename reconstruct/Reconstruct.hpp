@@ -42,7 +42,12 @@ struct ReconstructConfig {
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
     c.tsdf.Visit(v);
-    v(Setting{.key = "refine"}, c.refine);
+    v(Setting{.key = "refine",
+              .flag = "--refine",
+              .help = "Pose refinement: none (fuse at the scan's poses), icp (frame-to-model), full (icp, then a pose "
+                      "graph with loop closures)",
+              .choices = {"none", "icp", "full"}},
+      c.refine);
     c.icp.Visit(v);
     c.meshing.Visit(v);
     v(Setting{.key = "model_downscale", .added_later = true}, c.model_downscale);
@@ -51,8 +56,21 @@ struct ReconstructConfig {
     v(Setting{.key = "loop_max_distance_m", .added_later = true}, c.loop_max_distance_m);
     v(Setting{.key = "loop_max_angle_deg", .added_later = true}, c.loop_max_angle_deg);
     v(Setting{.key = "max_loops", .added_later = true}, c.max_loops);
-    v(Setting{.key = "max_memory_bytes", .added_later = true}, c.max_memory_bytes);
-    v(Setting{.key = "max_coarsenings", .added_later = true}, c.max_coarsenings);
+    v(Setting{.key = "max_memory_bytes",
+              .flag = "--max-memory",
+              .help = "Budget of the TSDF volume (500M, 2G; 0: none): a scan that needs more is reconstructed again at "
+                      "twice the voxel size, at most --max-coarsenings times, then refused",
+              .check = SettingCheck::kBytes,
+              .show_default = false,
+              .added_later = true},
+      c.max_memory_bytes);
+    v(Setting{.key = "max_coarsenings",
+              .flag = "--max-coarsenings",
+              .help = "How often --max-memory may double the voxel size",
+              .min = 0,
+              .max = 4,
+              .added_later = true},
+      c.max_coarsenings);
   }
 };
 

@@ -49,13 +49,25 @@ struct TsdfConfig {
  private:
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
-    v(Setting{.key = "tsdf.voxel_size_m"}, c.voxel_size_m);
-    v(Setting{.key = "tsdf.truncation_m"}, c.truncation_m);
+    v(Setting{.key = "tsdf.voxel_size_m",
+              .flag = "--voxel-size",
+              .help = "TSDF voxel edge in metres (tabletop objects: 0.002-0.004)",
+              .check = SettingCheck::kPositive},
+      c.voxel_size_m);
+    v(Setting{.key = "tsdf.truncation_m",
+              .flag = "--truncation",
+              .help = "Half-width of the TSDF band in metres (about 3 voxels)",
+              .check = SettingCheck::kPositive},
+      c.truncation_m);
     v(Setting{.key = "tsdf.min_depth_m", .added_later = true}, c.min_depth_m);
-    v(Setting{.key = "tsdf.max_depth_m"}, c.max_depth_m);
+    v(Setting{.key = "tsdf.max_depth_m",
+              .flag = "--max-depth",
+              .help = "Ignore depth beyond this many metres",
+              .check = SettingCheck::kPositive},
+      c.max_depth_m);
     v(Setting{.key = "tsdf.max_weight", .added_later = true}, c.max_weight);
     v(Setting{.key = "tsdf.edge_jump", .added_later = true}, c.edge_jump);
-    v(Setting{.key = "tsdf.threads", .fingerprint = false}, c.threads);
+    v(ThreadsSetting("tsdf.threads"), c.threads);
     v(Setting{.key = "tsdf.max_blocks", .added_later = true}, c.max_blocks);
   }
 };

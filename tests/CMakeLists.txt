@@ -41,8 +41,9 @@ add_dependencies(test_datasets keyshape)
 
 keyshape_add_test(test_cli
   tools/test_cli.cpp
+  ../tools/cli/Cli.cpp
   common/Fixtures.cpp
-  LIBS keyshape::datasets)
+  LIBS keyshape::datasets keyshape::label keyshape::reconstruct)
 target_compile_definitions(test_cli PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_cli keyshape)
 

@@ -77,7 +77,7 @@ add_executable(keyshape
   main.cpp
   cli/demo.cpp
   cli/inspect.cpp
-  cli/Progress.cpp
+  cli/Cli.cpp
   cli/dataset.cpp
   cli/label.cpp
   cli/mesh.cpp

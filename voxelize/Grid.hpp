@@ -33,8 +33,17 @@ struct GridSpec {
  private:
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
-    v(Setting{.key = "grid.resolution"}, c.resolution);
-    v(Setting{.key = "grid.extent_m"}, c.extent_m);
+    v(Setting{.key = "grid.resolution",
+              .flag = "--resolution",
+              .help = "Grid voxels a side (32, 64 or 128)",
+              .min = 4,
+              .max = 512},
+      c.resolution);
+    v(Setting{.key = "grid.extent_m",
+              .flag = "--extent",
+              .help = "Grid edge in metres (mugs 0.24, shoes 0.40)",
+              .check = SettingCheck::kPositive},
+      c.extent_m);
     v(Setting{.key = "grid.front_margin"}, c.front_margin);
   }
 };

@@ -36,10 +36,14 @@ struct VoxelizeConfig {
   template <typename Self, typename Visitor>
   static void VisitFields(Self& c, Visitor& v) {
     c.grid.Visit(v);
-    v(Setting{.key = "min_visible_px"}, c.min_visible_px);
+    v(Setting{.key = "min_visible_px",
+              .flag = "--min-visible",
+              .help = "Frames seeing fewer object pixels with depth are left out",
+              .check = SettingCheck::kPositive},
+      c.min_visible_px);
     v(Setting{.key = "surface_tolerance_m"}, c.surface_tolerance_m);
     c.partial.Visit(v);
-    v(Setting{.key = "voxelize.threads", .fingerprint = false}, c.threads);
+    v(ThreadsSetting("voxelize.threads"), c.threads);
   }
 };
 

@@ -2,6 +2,7 @@
 /// Checks of configs that describe their settings once (datasets/Settings.hpp): every setting a visit lists, and a
 /// way to change any one of them.
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -55,20 +56,22 @@ void ChangeSetting(Config& config, int k) {
   });
 }
 
-/// `keyshape COMMAND --help` lists every flag that `config` visits, with its help text.
+/// `keyshape COMMAND --help` lists every flag that `config` visits, with its help text; or, when `keys` is given, the
+/// flags of those settings alone (a command that offers a few of a large config's settings).
 template <typename Config>
-void ExpectHelpListsEveryFlag(const std::string& command, const Config& config) {
+void ExpectHelpListsEveryFlag(const std::string& command, const Config& config, const std::vector<std::string>& keys = {}) {
   std::string help;
   FILE* pipe = popen((std::string(KEYSHAPE_BINARY) + " " + command + " --help").c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   char buffer[4096];
   for (size_t n; (n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0;) help.append(buffer, n);
   ASSERT_EQ(pclose(pipe), 0) << help;
-  int flags = 0;
+  size_t flags = 0;
   config.Visit([&](const Setting& setting, const auto&) {
     std::string flag = setting.flag;
     if (flag.starts_with("!")) flag = flag.substr(1);
     if (flag.empty()) return;
+    if (!keys.empty() && std::find(keys.begin(), keys.end(), setting.key) == keys.end()) return;
     ++flags;
     bool listed = false;  // as itself, not as the start of a longer flag
     for (size_t at = help.find(flag); at != std::string::npos && !listed; at = help.find(flag, at + 1)) {
@@ -78,7 +81,10 @@ void ExpectHelpListsEveryFlag(const std::string& command, const Config& config) 
     EXPECT_TRUE(listed) << flag;
     EXPECT_NE(help.find(setting.help), std::string::npos) << setting.help;
   });
-  EXPECT_GT(flags, 0);
+  EXPECT_GT(flags, 0u);
+  if (!keys.empty()) {
+    EXPECT_EQ(flags, keys.size()) << "a key that is not a flagged setting of the config";
+  }
 }
 
 }  // namespace keyshape::test

@@ -15,7 +15,10 @@
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
+#include "label/Label.hpp"
+#include "reconstruct/Reconstruct.hpp"
 #include "tests/common/Fixtures.hpp"
+#include "tools/cli/Cli.hpp"
 
 namespace keyshape {
 namespace {
@@ -81,6 +84,40 @@ TEST(Cli, BadUsageExitsTwo) {
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
   }
+}
+
+// A flag made from a setting sets its field: scaled (mm to m), as a size (2G), as a box, as a path.
+TEST(Cli, SettingFlagsSetTheirFields) {
+  reconstruct::ReconstructConfig recon;
+  CLI::App reconstruct_app;
+  cli::AddSettings(&reconstruct_app, recon);
+  reconstruct_app.parse("--motion-sigma-mm 2.5 --max-memory 2G --refine full --max-coarsenings 3 --threads 2", false);
+  EXPECT_EQ(recon.icp.prior_sigma_m, 2.5 * 1e-3);
+  EXPECT_EQ(recon.max_memory_bytes, size_t{2} << 30);
+  EXPECT_EQ(recon.refine, "full");
+  EXPECT_EQ(recon.max_coarsenings, 3);
+  EXPECT_EQ(recon.tsdf.threads, 2);
+  EXPECT_EQ(recon.tsdf.voxel_size_m, reconstruct::TsdfConfig{}.voxel_size_m);  // untouched
+  EXPECT_NE(reconstruct_app.help().find("--motion-sigma-mm FLOAT:NONNEGATIVE=1\n"), std::string::npos)
+      << reconstruct_app.help();  // the default in the flag's unit
+
+  label::LabelConfig labels;
+  CLI::App label_app;
+  cli::AddSettings(&label_app, labels);
+  label_app.parse("--workspace=-0.5,-0.5,0,0.5,0.5,0.3 --background empty_scene --keypoints k.yaml --category shoe", false);
+  ASSERT_TRUE(labels.segment.workspace.has_value());
+  EXPECT_EQ(labels.segment.workspace->min(), Eigen::Vector3d(-0.5, -0.5, 0));
+  EXPECT_EQ(labels.segment.workspace->max(), Eigen::Vector3d(0.5, 0.5, 0.3));
+  EXPECT_EQ(labels.background, "empty_scene");
+  EXPECT_EQ(labels.keypoints_file, "k.yaml");
+  EXPECT_EQ(labels.category, "shoe");
+  CLI::App bad_app;
+  label::LabelConfig bad;
+  cli::AddSettings(&bad_app, bad);
+  EXPECT_THROW(bad_app.parse("--workspace 1,0,0,0,1,1", false), cli::UsageError);
+
+  CLI::App subset_app;
+  EXPECT_THROW(cli::AddSettings(&subset_app, recon, {"tsdf.no_such_setting"}), std::logic_error);
 }
 
 TEST(Cli, ImportThenInfoOnSyntheticTum) {

@@ -130,5 +130,14 @@ TEST(DatasetBuildSettings, ANewFieldEntersTheFingerprintTextWhenSetAndLeavesOldS
   EXPECT_EQ(FingerprintText(Grown{.new_field = 0.5}), "3,new_field=0.5;");
 }
 
+// The stage commands' flags come from their configs' settings: each help lists them with the setting's text.
+TEST(DatasetBuildSettings, StageCommandsHelpListsEveryFlaggedSetting) {
+  test::ExpectHelpListsEveryFlag("reconstruct", reconstruct::ReconstructConfig{});
+  test::ExpectHelpListsEveryFlag("label", label::LabelConfig{});
+  test::ExpectHelpListsEveryFlag("voxelize", voxelize::VoxelizeConfig{});
+  test::ExpectHelpListsEveryFlag("dataset build", BuildConfig{},
+                                 {"jobs", "grid.resolution", "grid.extent_m", "tsdf.voxel_size_m", "category"});
+}
+
 }  // namespace
 }  // namespace keyshape::pipeline

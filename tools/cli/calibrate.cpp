@@ -92,7 +92,7 @@ void AddCalibrateCommand(CLI::App& app) {
   sub->add_option("--voxel-size", c.reconstruct.tsdf.voxel_size_m, "Voxel edge of the scans' reconstruction, metres")
       ->check(kPositive)
       ->capture_default_str();
-  sub->add_option("--threads", c.reconstruct.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", c.reconstruct.tsdf.threads, "Threads (0: one per core)")->check(kNonNegative);
   sub->callback([flags] { RunCalibrate(*flags); });
 }
 

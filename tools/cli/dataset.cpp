@@ -48,23 +48,15 @@ void AddDatasetCommands(CLI::App& app) {
   dataset->require_subcommand(1);
 
   auto flags = std::make_shared<BuildFlags>();
-  auto& c = flags->config;
   CLI::App* build = dataset->add_subcommand(
       "build", "reconstruct + label + voxelize every scan of a folder into a dataset (resumes after an interruption)");
   build->add_option("--scans", flags->scans, "Folder of scan folders (<name>_background: the empty scene of <name>)")
       ->required();
   build->add_option("--out", flags->out, "Dataset folder")->required();
-  build->add_option("--jobs", c.jobs, "Scans at once (0: one per core)")->check(CLI::NonNegativeNumber);
+  AddSettings(build, flags->config, {"jobs"});
   build->add_option("--shard", flags->shard, "i/n: this process builds the scans whose sorted position modulo n is i")
       ->capture_default_str();
-  build->add_option("--resolution", c.voxelize.grid.resolution, "Grid voxels a side")
-      ->check(CLI::Range(4, 512))
-      ->capture_default_str();
-  build->add_option("--extent", c.voxelize.grid.extent_m, "Grid edge in metres")->check(kPositive)->capture_default_str();
-  build->add_option("--voxel-size", c.reconstruct.tsdf.voxel_size_m, "TSDF voxel edge in metres")
-      ->check(kPositive)
-      ->capture_default_str();
-  build->add_option("--category", c.label.category, "Keypoint heuristic (default: each scan's category)");
+  AddSettings(build, flags->config, {"grid.resolution", "grid.extent_m", "tsdf.voxel_size_m", "category"});
   build->callback([flags] { RunBuild(*flags); });
 
   auto inputs = std::make_shared<std::vector<std::string>>();

@@ -20,7 +20,7 @@ void AddDemoCommand(CLI::App& app) {
   sub->add_option("--height", c->height, "Simulated image height")->check(CLI::Range(48, 4096))->capture_default_str();
   sub->add_option("--epochs", c->epochs, "Training epochs")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--seed", c->seed, "Simulation and training seed")->capture_default_str();
-  sub->add_option("--threads", c->threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", c->threads, "Threads (0: one per core)")->check(kNonNegative);
   sub->callback([c] {
     ValidateFlags(*c);
     std::unique_ptr<Progress> bar;

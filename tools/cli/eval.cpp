@@ -42,7 +42,7 @@ void AddEvalCommand(CLI::App& app) {
   sub->add_flag("--baselines", c.baselines,
                 "Also visible-only, convex hull of the observed voxels, 6-DoF pose + template, keypoints only");
   sub->add_option("--max-samples", c.max_samples, "Only the split's first this many samples (0: all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
   sub->add_option("--container-radius", c.container_radii_m,
                   "Safety: the cylindrical holders' inner radii, m (each sample is placed in each)")
       ->check(kPositive)
@@ -56,7 +56,7 @@ void AddEvalCommand(CLI::App& app) {
                   "Safety: the completer's occupancy probability above which a voxel is checked")
       ->check(CLI::Range(0.0, 1.0).description("in (0, 1)"))
       ->capture_default_str();
-  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(kNonNegative);
   sub->add_option("--out", flags->out, "metrics.json to write")->required();
   sub->callback([flags] { RunEval(*flags); });
 }

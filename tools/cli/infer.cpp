@@ -39,14 +39,14 @@ void AddInferCommand(CLI::App& app) {
       "infer", "One frame of an object -> completed mesh, points and keypoints in the world frame (the planner bundle)");
   sub->add_option("--model", flags->model, "model.pt (keyshape export)")->required();
   sub->add_option("--scan", flags->scan, "Scan folder holding the frame (its poses.txt gives T_world_camera)")->required();
-  sub->add_option("--frame", flags->frame, "Frame index")->required()->check(CLI::NonNegativeNumber);
+  sub->add_option("--frame", flags->frame, "Frame index")->required()->check(kNonNegative);
   sub->add_option("--mask", flags->mask, "PNG of the object's pixels (non-zero); without it the object is segmented "
                                          "(table plane + clusters, the one nearest the optical axis)");
   sub->add_option("--out", flags->out, "Bundle folder")->required();
   sub->add_option("--threshold", flags->config.threshold, "Occupancy probability of the object's surface")
       ->check(CLI::Range(0.01, 0.99))
       ->capture_default_str();
-  sub->add_option("--threads", flags->config.threads, "LibTorch threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", flags->config.threads, "LibTorch threads (0: one per core)")->check(kNonNegative);
   sub->callback([flags] { RunInfer(*flags); });
 }
 

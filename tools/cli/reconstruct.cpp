@@ -12,11 +12,9 @@ namespace {
 struct ReconstructFlags {
   std::string scan;
   reconstruct::ReconstructConfig config;
-  double motion_sigma_mm = reconstruct::IcpConfig{}.prior_sigma_m * 1e3;
 };
 
 void RunReconstruct(ReconstructFlags& flags) {
-  flags.config.icp.prior_sigma_m = flags.motion_sigma_mm * 1e-3;
   ValidateFlags(flags.config);
   const ScanReader scan(flags.scan);
   reconstruct::Reconstruction result;
@@ -43,44 +41,9 @@ void RunReconstruct(ReconstructFlags& flags) {
 
 void AddReconstructCommand(CLI::App& app) {
   auto flags = std::make_shared<ReconstructFlags>();
-  auto& c = flags->config;
   CLI::App* sub = app.add_subcommand("reconstruct", "Refine a scan's poses and fuse it into a TSDF and a mesh (SCAN/recon/)");
   sub->add_option("SCAN", flags->scan, "Scan folder")->required();
-  sub->add_option("--voxel-size", c.tsdf.voxel_size_m, "Voxel edge in metres (tabletop objects: 0.002-0.004)")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--truncation", c.tsdf.truncation_m, "Half-width of the TSDF band in metres (about 3 voxels)")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--max-depth", c.tsdf.max_depth_m, "Ignore depth beyond this many metres")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--refine", c.refine,
-                  "Pose refinement: none (fuse at the scan's poses), icp (frame-to-model), full (icp, then a pose graph "
-                  "with loop closures)")
-      ->check(CLI::IsMember({"none", "icp", "full"}))
-      ->capture_default_str();
-  sub->add_option("--motion-sigma-mm", flags->motion_sigma_mm,
-                  "How far the scan's poses may be off per frame, mm: the prior ICP keeps where geometry is "
-                  "ambiguous (a plane, a body of revolution); 0: no prior")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--motion-sigma-deg", c.icp.prior_sigma_deg, "The same for rotation, degrees")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--photometric-sigma", c.icp.photometric_sigma,
-                  "Noise of one intensity difference (0..1) in ICP's photometric term, which holds the motions geometry "
-                  "leaves free on a textured table; 0: geometry only")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--max-memory", c.max_memory_bytes,
-                  "Budget of the TSDF volume (500M, 2G; 0: none): a scan that needs more is reconstructed again at "
-                  "twice the voxel size, at most --max-coarsenings times, then refused")
-      ->transform(CLI::AsSizeValue(false));
-  sub->add_option("--max-coarsenings", c.max_coarsenings, "How often --max-memory may double the voxel size")
-      ->check(CLI::Range(0, 4))
-      ->capture_default_str();
-  sub->add_option("--threads", c.tsdf.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+  AddSettings(sub, flags->config);
   sub->callback([flags] { RunReconstruct(*flags); });
 }
 

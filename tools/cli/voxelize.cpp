@@ -60,25 +60,15 @@ void RunVoxelize(VoxelizeFlags& flags) {
 
 void AddVoxelizeCommand(CLI::App& app) {
   auto flags = std::make_shared<VoxelizeFlags>();
-  auto& c = flags->config;
   CLI::App* sub = app.add_subcommand(
       "voxelize", "Labelled scans to (partial, complete occupancy) pairs in viewer-centred grids, appended to a dataset");
   sub->add_option("SCAN", flags->scans, "Scan folders, after `keyshape label`")->required();
   sub->add_option("--dataset", flags->dataset, "Dataset folder (created when absent)")->required();
-  sub->add_option("--resolution", c.grid.resolution, "Voxels a side (32, 64 or 128)")
-      ->check(CLI::Range(4, 512))
-      ->capture_default_str();
-  sub->add_option("--extent", c.grid.extent_m, "Edge of the grid in metres (mugs 0.24, shoes 0.40)")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--min-visible", c.min_visible_px, "Frames seeing fewer object pixels with depth are left out")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
+  AddSettings(sub, flags->config);
   sub->add_option("--octomap-frame", flags->octomap_frame,
                   "Instead of appending: write this frame's partial and complete grids as OctoMap .bt files into "
                   "DATASET/octomap/ (view them with octovis)")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
   sub->callback([flags] { RunVoxelize(*flags); });
 }
 

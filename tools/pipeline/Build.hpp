@@ -36,7 +36,13 @@ struct BuildConfig {
     c.reconstruct.Visit(v);
     c.label.Visit(v);
     c.voxelize.Visit(v);
-    v(Setting{.key = "jobs", .fingerprint = false}, c.jobs);
+    v(Setting{.key = "jobs",
+              .flag = "--jobs",
+              .help = "Scans at once (0: one per core)",
+              .check = SettingCheck::kNonNegative,
+              .fingerprint = false,
+              .show_default = false},
+      c.jobs);
     v(Setting{.key = "shard", .fingerprint = false}, c.shard);
     v(Setting{.key = "shards", .fingerprint = false}, c.shards);
   }
