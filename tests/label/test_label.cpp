@@ -30,7 +30,7 @@ fs::path ReconstructedScan(const std::string& category, bool background, int dis
   config.frames = 30;
   config.width = 320;
   config.height = 240;
-  config.seed = 5;
+  config.seed = test::TestSeed(5);
   config.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
   config.background_scan = background;
   config.scene.distractors = distractors;
@@ -110,8 +110,8 @@ TEST(Label, MugScanGivesTheTrueMasksMeshAndKeypoints) {
   std::printf("mug: median visible-mask IoU %.3f (min %.3f), surface %.2f mm, keypoints %.1f mm\n", iou,
               *std::min_element(ious.begin(), ious.end()), 1e3 * surface, 1e3 * keypoint_error);
   EXPECT_GE(iou, 0.93);  // 320x240 (the README's 640x480 figures are higher): a pixel of border weighs twice as much
-  EXPECT_LE(surface, 0.002);
-  EXPECT_LE(keypoint_error, 0.005);
+  EXPECT_LE(surface, 0.002);  // seeds 1-5: 1.31-1.73 mm
+  EXPECT_LE(keypoint_error, 0.0024);  // seeds 1-5: 0.9-1.6 mm (docs/development.md, Test bounds)
   // The rim's centre is seen through the opening, the bottom's never.
   const auto frames = ReadFrameLabels(scan / "label/frames.json");
   int top = 0, bottom = 0;
@@ -125,7 +125,7 @@ TEST(Label, MugScanGivesTheTrueMasksMeshAndKeypoints) {
   LabelScan(scan, with_background);
   const double background_iou = Median(MaskIous(scan));
   std::printf("mug with --background: median visible-mask IoU %.3f\n", background_iou);
-  EXPECT_NEAR(background_iou, iou, 0.02);
+  EXPECT_NEAR(background_iou, iou, 0.002);  // seeds 1-5: equal to 3 digits
 
   // A user's keypoint file replaces the heuristic: the simulator's own truth file gives the true keypoints.
   LabelConfig from_file;
@@ -152,7 +152,7 @@ TEST(Label, ShoeScanAmongDistractorsGivesTheTrueMasksAndKeypoints) {
               1e3 * keypoint_error);
   EXPECT_GE(iou, 0.93);
   EXPECT_LE(surface, 0.0025);  // the shoe's cavity is seen only through its opening
-  EXPECT_LE(keypoint_error, 0.005);
+  EXPECT_LE(keypoint_error, 0.003);  // seeds 1-5: 0.9-2.0 mm
 }
 
 // A scan of the real YCB mug (a scanned mesh, not a procedural one): the mug heuristic finds its handle.

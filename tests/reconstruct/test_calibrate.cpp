@@ -33,7 +33,7 @@ std::vector<fs::path> ArmScans(const fs::path& dir, int scenes, int frames, uint
 }
 
 TEST(Calibrate, ThreeArmScansRecoverTheHandEyeAndReconstructAsWithTheTrueOne) {
-  const std::vector<fs::path> scans = ArmScans(test::TempDir(), 3, 24, 21);
+  const std::vector<fs::path> scans = ArmScans(test::TempDir(), 3, 24, test::TestSeed(21));
   const HandEye truth = ReadHandEye(HandEyePath(scans[0] / "truth"), 7);
 
   const CalibrationResult result = Calibrate(scans, CalibrateConfig{});
@@ -42,12 +42,16 @@ TEST(Calibrate, ThreeArmScansRecoverTheHandEyeAndReconstructAsWithTheTrueOne) {
   EXPECT_NEAR(1e3 * before.translation().norm(), 5.0, 1e-9);
   EXPECT_NEAR(AngleDeg(before), 1.0, 1e-9);
   const double error_mm = 1e3 * after.translation().norm(), error_deg = AngleDeg(after);
-  EXPECT_LT(error_mm, 1.5);  // 640 x 480 and 40 frames a scan reach the 1 mm (README, "Robot scans")
-  EXPECT_LT(error_deg, 0.1);
+  std::printf("hand-eye after calibration: %.3f mm, %.4f deg; stated sigma %.3f mm, %.4f deg\n", error_mm, error_deg,
+              result.sigma_translation_mm.norm(), result.sigma_rotation_deg.norm());
+  // Seeds 1-5 and 21: at most 0.95 mm and 0.060 degrees (docs/development.md, Test bounds); 640 x 480 and 40 frames
+  // a scan reach 1 mm (docs/robots.md).
+  EXPECT_LT(error_mm, 1.4);
+  EXPECT_LT(error_deg, 0.09);
   // The stated uncertainty is of the right order (it leaves out ICP's bias along the optical axis: README).
   EXPECT_GT(result.sigma_translation_mm.norm(), 0.05);
-  EXPECT_LT(result.sigma_translation_mm.norm(), 1.5);
-  EXPECT_LT(result.sigma_rotation_deg.norm(), 0.1);
+  EXPECT_LT(result.sigma_translation_mm.norm(), 0.5);  // seeds 1-5 and 21: 0.26-0.33 mm
+  EXPECT_LT(result.sigma_rotation_deg.norm(), 0.045);   // 0.023-0.029 degrees
   for (const ScanFit& fit : result.scans) {
     EXPECT_GE(fit.frames, 22);
     EXPECT_LT(fit.rms_after_mm, 0.5 * fit.rms_before_mm) << fit.scan;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <stdexcept>
@@ -13,6 +14,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "tests/common/Fixtures.hpp"
 #include "tools/sim/SensorNoise.hpp"
 
 namespace keyshape::sim {
@@ -81,11 +83,14 @@ TEST(SensorNoise, KinectPlaneSigmaMatchesFormula) {
   for (const double depth_m : {1.0, 2.0}) {
     SCOPED_TRACE(depth_m);
     const Scene scene = Plane(camera, depth_m);
-    Rng rng(7);
+    Rng rng(test::TestSeed(7));
     const cv::Mat reported = ApplyDepthNoise(NoiseModel::kKinect, scene.depth_m, scene.normals_camera, camera, rng);
     const ErrorStats stats = PlaneErrors(reported, depth_m, true);
-    EXPECT_NEAR(stats.sigma_m, KinectAxialSigma(depth_m), 0.10 * KinectAxialSigma(depth_m));
-    EXPECT_LT(std::abs(stats.mean_m), 0.001);
+    std::printf("kinect at %.0f m: sigma %.4f of the formula's, mean %.5f m\n", depth_m,
+                stats.sigma_m / KinectAxialSigma(depth_m), stats.mean_m);
+    // Seeds 1-5 and 7: at most 0.36 % off the formula, means within 0.03 mm (docs/development.md, Test bounds).
+    EXPECT_NEAR(stats.sigma_m, KinectAxialSigma(depth_m), 0.0054 * KinectAxialSigma(depth_m));
+    EXPECT_LT(std::abs(stats.mean_m), 5e-5);
     EXPECT_GT(stats.valid_fraction, 0.95);
   }
 }
@@ -93,12 +98,14 @@ TEST(SensorNoise, KinectPlaneSigmaMatchesFormula) {
 TEST(SensorNoise, RealsensePlaneSigmaMatchesFormula) {
   const CameraIntrinsics camera;
   const Scene scene = Plane(camera, 1.0);
-  Rng rng(8);
+  Rng rng(test::TestSeed(8));
   const cv::Mat reported = ApplyDepthNoise(NoiseModel::kRealsense, scene.depth_m, scene.normals_camera, camera, rng);
   const ErrorStats stats = PlaneErrors(reported, 1.0, true);
   const double expected_m = RealsenseAxialSigma(1.0, camera.fx_px);
-  EXPECT_NEAR(stats.sigma_m, expected_m, 0.10 * expected_m);
-  EXPECT_LT(std::abs(stats.mean_m), 0.001);
+  std::printf("realsense at 1 m: sigma %.4f of the formula's, mean %.5f m\n", stats.sigma_m / expected_m, stats.mean_m);
+  // Seeds 1-5 and 8: at most 0.09 % off the formula, means within 0.01 mm.
+  EXPECT_NEAR(stats.sigma_m, expected_m, 0.0014 * expected_m);
+  EXPECT_LT(std::abs(stats.mean_m), 5e-5);
   EXPECT_NEAR(RealsenseAxialSigma(2.0, camera.fx_px), 4 * expected_m, 1e-12);  // grows with z^2
 }
 

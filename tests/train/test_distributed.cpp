@@ -26,7 +26,8 @@ using std::chrono::seconds;
 std::vector<std::string> TrainFlags(const fs::path& dataset, const fs::path& out, int threads) {
   return {KEYSHAPE_BINARY, "train", "--dataset", dataset.string(), "--out", out.string(), "--epochs", "2",
           "--batch-size", "4", "--width", "4", "--levels", "3", "--learning-rate", "0.003",
-          "--threads", std::to_string(threads), "--checkpoint-every", "3", "--resume", "--dist-timeout", "60"};
+          "--threads", std::to_string(threads), "--checkpoint-every", "3", "--resume", "--dist-timeout", "60",
+          "--seed", std::to_string(test::TestSeed(0))};
 }
 
 std::vector<std::string> RankEnv(int rank, int world, int port) {
@@ -62,8 +63,10 @@ void ExpectSameModel(const fs::path& dataset, const fs::path& one, const fs::pat
       OutputDifference(dataset, one / "checkpoint" / "model-2-0.pt", other / "checkpoint" / "model-2-0.pt");
   std::printf("%s vs 1 rank: outputs differ by at most %.2g in occupancy probability, %.2g mm in keypoints\n", what,
               probability, keypoint_mm);
-  EXPECT_LT(probability, 1e-3) << what;
-  EXPECT_LT(keypoint_mm, 0.1) << what;
+  // Rounding differences grow over the steps: seed 0 3.3e-5 and 0.0015 mm, the worst of seeds 1-5 (4) 0.012 and
+  // 0.71 mm (docs/development.md, Test bounds).
+  EXPECT_LT(probability, 0.018) << what;
+  EXPECT_LT(keypoint_mm, 1.1) << what;
 }
 
 void ExpectSameCurve(const std::vector<EpochMetrics>& one, const std::vector<EpochMetrics>& two) {
@@ -72,20 +75,22 @@ void ExpectSameCurve(const std::vector<EpochMetrics>& one, const std::vector<Epo
     std::printf("epoch %zu: train loss %.6f vs %.6f (relative difference %.2g), val IoU %.4f vs %.4f\n", e + 1,
                 one[e].train_loss, two[e].train_loss, std::abs(two[e].train_loss / one[e].train_loss - 1),
                 one[e].val_iou, two[e].val_iou);
-    // The same gradients up to float32 rounding of sums in another order (docs/training.md: the same losses to 6 digits).
-    EXPECT_NEAR(two[e].train_loss, one[e].train_loss, 1e-3 * one[e].train_loss) << "epoch " << e + 1;
-    EXPECT_NEAR(two[e].val_iou, one[e].val_iou, 0.01) << "epoch " << e + 1;
+    // The same gradients up to float32 rounding of sums in another order (docs/training.md).
+    // Seeds 0-5: at most 9e-5 relative and 0.0025 in IoU.
+    EXPECT_NEAR(two[e].train_loss, one[e].train_loss, 1.4e-4 * one[e].train_loss) << "epoch " << e + 1;
+    EXPECT_NEAR(two[e].val_iou, one[e].val_iou, 0.004) << "epoch " << e + 1;
     EXPECT_NEAR(two[e].val_keypoint_mm, one[e].val_keypoint_mm, 0.5) << "epoch " << e + 1;
   }
 }
 
 TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAStoppedRankIsNamed) {
   const fs::path dir = test::TempDir();
-  testing::WriteSyntheticDataset(dir / "ds", {.files = 6, .samples_per_file = 8});
+  const unsigned seed = static_cast<unsigned>(test::TestSeed(0));
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 6, .samples_per_file = 8, .seed = seed});
   // One rank, in this process: the reference.
   TrainConfig c;
   c.dataset = dir / "ds", c.out = dir / "one", c.epochs = 2, c.batch_size = 4, c.width = 4, c.levels = 3;
-  c.learning_rate = 3e-3, c.threads = 2, c.checkpoint_every = 3;
+  c.learning_rate = 3e-3, c.threads = 2, c.checkpoint_every = 3, c.seed = seed;
   Train(c);
 
   // Two ranks, one thread each, as torchrun --nproc-per-node 2 starts them.

@@ -165,9 +165,11 @@ TEST(Settings, TrainsHelpListsEveryFlaggedSetting) { test::ExpectHelpListsEveryF
 
 TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
   const fs::path dir = test::TempDir();
-  testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16});
+  const unsigned seed = static_cast<unsigned>(test::TestSeed(0));
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .seed = seed});
   TrainConfig c = Tiny(dir / "ds", dir / "run");
   c.epochs = 6;
+  c.seed = seed;
   const TrainResult result = Train(c);
   ASSERT_EQ(result.epochs.size(), 6u);
   const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
