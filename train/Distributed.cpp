@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <optional>
 #include <stdexcept>
@@ -128,6 +129,10 @@ Communicator::Communicator(const DistributedConfig& config) : config_(config) {
   config_.Validate();
   if (!config_.Distributed()) return;
   const std::string me = Me(config_);
+  // Gloo sends with writev, which raises SIGPIPE when the peer rank is gone, and SIGPIPE's default ends the process
+  // without a word. Ignored, the send fails with EPIPE, Gloo throws, and the error names the stopped rank. (Python
+  // ignores SIGPIPE at start-up, so PyTorch's ranks under torchrun never see it.)
+  std::signal(SIGPIPE, SIG_IGN);
   try {
     store_ = Connect(config_, config_.rank == 0 && !config_.agent_store, !config_.agent_store);
   } catch (const std::exception& error) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <sstream>
 #include <thread>
@@ -123,6 +124,7 @@ TEST(Distributed, TwoRanksOnLoopbackTrainTheModelOfOneRankAndAStoppedRankIsNamed
     const std::string log = test::ReadText(dir / "killed0.log");
     std::printf("rank 0 exited (status %d) %.1f s after rank 1 was killed: %s\n", *status, waited, log.c_str());
     EXPECT_NE(*status, 0);
+    EXPECT_NE(*status, -SIGPIPE) << "rank 0 died of SIGPIPE writing to the killed rank";
     EXPECT_NE(log.find("rank 1 stopped"), std::string::npos) << log;
     EXPECT_NE(log.find("--resume"), std::string::npos) << log;
   }
