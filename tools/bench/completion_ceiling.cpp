@@ -7,8 +7,10 @@
 //   hybrid     inside, or within a quarter voxel of the surface: max(signed, quarter voxel - unsigned), level 0.
 // Meshes: simulated mugs and shoes (the simulator's parameter ranges), and optionally a mesh of the user's (a scan):
 //   build/bench/completion_ceiling [--mugs N] [--shoes N] [--placements K] [--mesh PATH --mesh-scale S --mesh-extent E]
+//                                  [--render PNG]   (the first mesh of each set and its decoded targets, as a picture)
 // Each mesh is placed K times, turned about z and shifted by a fraction of a voxel, its bounding box centred in the grid,
-// at R = 32 and 64 and two extents per set. Prints the medians (and the worst F-score) per set, extent, R and target.
+// at R = 32 and 64 and two extents per set. Prints the medians (and the worst F@5mm) per set, extent, R and target.
+// F@5mm does not see a decoded surface's holes when they are smaller than about a centimetre; F@2mm does.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -27,6 +29,7 @@
 #include "datasets/Mesh.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
+#include "tools/report/Figures.hpp"
 #include "tools/sim/Mug.hpp"
 #include "tools/sim/Random.hpp"
 #include "tools/sim/Shoe.hpp"
@@ -45,11 +48,11 @@ using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 
 constexpr int kTargets = 4;
 constexpr const char* kTargetNames[kTargets] = {"occupancy 0.5", "signed 0", "unsigned 1/4 voxel", "hybrid"};
-constexpr double kThresholdM = 0.005;
+constexpr double kThresholdM = 0.005, kFineThresholdM = 0.002;  // F@5mm, and F@2mm, which sees holes
 constexpr int kSurfaceSamples = 30000;
 
 struct Score {
-  double fscore = 0, chamfer_m = 0;
+  double fscore = 0, fine_fscore = 0, chamfer_m = 0;
 };
 
 /// Unsigned distance from every voxel centre of `spec` to `mesh` (grid frame), exact point-to-triangle.
@@ -78,9 +81,8 @@ std::vector<float> CentreDistances(const TriangleMesh& mesh, const GridSpec& spe
   return distances;
 }
 
-/// The four targets of `mesh` (grid frame) in `spec`, each decoded and scored against `truth` (points on the mesh).
-std::array<Score, kTargets> ScoreTargets(const TriangleMesh& mesh, const GridSpec& spec,
-                                         const std::vector<Eigen::Vector3f>& truth) {
+/// The four targets of `mesh` (grid frame) in `spec`, each decoded as inference decodes (marching cubes at its level).
+std::array<TriangleMesh, kTargets> DecodeTargets(const TriangleMesh& mesh, const GridSpec& spec) {
   const int64_t n = spec.Count();
   const float voxel = static_cast<float>(spec.Voxel()), band = voxel / 4;
   const std::vector<uint8_t> occupancy = keyshape::voxelize::SolidOccupancy(mesh, spec);
@@ -97,13 +99,23 @@ std::array<Score, kTargets> ScoreTargets(const TriangleMesh& mesh, const GridSpe
   }
   const std::array<float, kTargets> levels = {0.5f, 0.f, 0.f, 0.f};
   const std::array<float, kTargets> outside = {0.f, -1.f, -1.f, -1.f};
-  std::array<Score, kTargets> scores;
+  std::array<TriangleMesh, kTargets> decoded;
   const int R = spec.resolution;
   for (int t = 0; t < kTargets; ++t) {
-    const TriangleMesh decoded = keyshape::MarchingCubesGrid(fields[t], {R, R, R}, voxel, levels[t], outside[t]);
-    const auto comparison = keyshape::CompareSurfaces(keyshape::SampleSurface(decoded, kSurfaceSamples, 1), truth,
-                                                      kThresholdM);
-    scores[t] = {comparison.fscore, comparison.chamfer_m};
+    decoded[t] = keyshape::MarchingCubesGrid(fields[t], {R, R, R}, voxel, levels[t], outside[t]);
+  }
+  return decoded;
+}
+
+/// Each decoded target scored against `truth` (points on the true mesh).
+std::array<Score, kTargets> ScoreTargets(const std::array<TriangleMesh, kTargets>& decoded,
+                                         const std::vector<Eigen::Vector3f>& truth) {
+  std::array<Score, kTargets> scores;
+  for (int t = 0; t < kTargets; ++t) {
+    const std::vector<Eigen::Vector3f> points = keyshape::SampleSurface(decoded[t], kSurfaceSamples, 1);
+    const auto comparison = keyshape::CompareSurfaces(points, truth, kThresholdM);
+    scores[t] = {comparison.fscore, keyshape::CompareSurfaces(points, truth, kFineThresholdM).fscore,
+                 comparison.chamfer_m};
   }
   return scores;
 }
@@ -126,13 +138,29 @@ double Median(std::vector<double> values) {
   return values.empty() ? std::nan("") : values[values.size() / 2];
 }
 
+/// A row of the picture: the set's first mesh, unturned, and its four decoded targets at `spec`.
+std::vector<cv::Mat> RenderRow(const TriangleMesh& mesh, const GridSpec& spec) {
+  const TriangleMesh placed = Place(mesh, spec, 0, Eigen::Vector3d::Zero());
+  const std::array<TriangleMesh, kTargets> decoded = DecodeTargets(placed, spec);
+  const Eigen::Vector3d centre = Eigen::Vector3d::Constant(spec.extent_m / 2);
+  const Eigen::Vector3d eye = centre + Eigen::Vector3d(0.5, -0.8, 0.6);
+  const double radius = 0.6 * (placed.Bounds().max() - placed.Bounds().min()).norm();
+  std::vector<cv::Mat> tiles;
+  for (int t = -1; t < kTargets; ++t) {
+    keyshape::report::Scene3d scene;
+    scene.meshes.push_back({t < 0 ? &placed : &decoded[t], t < 0 ? cv::Scalar(90, 170, 90) : cv::Scalar(200, 160, 90)});
+    tiles.push_back(keyshape::report::RenderScene(scene, eye, centre, radius, 240));
+  }
+  return tiles;
+}
+
 struct MeshSet {
   std::string name;
   std::vector<TriangleMesh> meshes;
   std::array<double, 2> extents_m;
 };
 
-void Run(const MeshSet& set, int placements) {
+void Run(const MeshSet& set, int placements, keyshape::report::Sheet* sheet) {
   for (const double extent_m : set.extents_m) {
     for (const int resolution : {32, 64}) {
       const GridSpec spec{.resolution = resolution, .extent_m = extent_m};
@@ -143,16 +171,22 @@ void Run(const MeshSet& set, int placements) {
         const double yaw = rng.Uniform(0, 2 * std::numbers::pi);
         const Eigen::Vector3d shift(rng.Uniform(-0.5, 0.5), rng.Uniform(-0.5, 0.5), rng.Uniform(-0.5, 0.5));
         const TriangleMesh placed = Place(set.meshes[c / placements], spec, yaw, shift);
-        scores[c] = ScoreTargets(placed, spec, keyshape::SampleSurface(placed, kSurfaceSamples, 2));
+        scores[c] = ScoreTargets(DecodeTargets(placed, spec), keyshape::SampleSurface(placed, kSurfaceSamples, 2));
       });
       for (int t = 0; t < kTargets; ++t) {
-        std::vector<double> fscores, chamfers;
-        for (const auto& s : scores) fscores.push_back(s[t].fscore), chamfers.push_back(s[t].chamfer_m);
-        std::printf("| %s | %.2f m | %d (%.2f mm) | %s | %.3f | %.3f | %.2f |\n", set.name.c_str(), extent_m, resolution,
-                    1e3 * spec.Voxel(), kTargetNames[t], Median(fscores),
-                    *std::min_element(fscores.begin(), fscores.end()), 1e3 * Median(chamfers));
+        std::vector<double> fscores, fine, chamfers;
+        for (const auto& s : scores) {
+          fscores.push_back(s[t].fscore), fine.push_back(s[t].fine_fscore), chamfers.push_back(s[t].chamfer_m);
+        }
+        std::printf("| %s | %.2f m | %d (%.2f mm) | %s | %.3f | %.3f | %.3f | %.2f |\n", set.name.c_str(), extent_m,
+                    resolution, 1e3 * spec.Voxel(), kTargetNames[t], Median(fscores),
+                    *std::min_element(fscores.begin(), fscores.end()), Median(fine), 1e3 * Median(chamfers));
       }
       std::fflush(stdout);
+      if (sheet != nullptr && extent_m == set.extents_m[0]) {
+        sheet->rows.push_back({set.name.substr(set.name.find_last_of('/') + 1) + ", R=" + std::to_string(resolution),
+                               RenderRow(set.meshes.front(), spec)});
+      }
     }
   }
 }
@@ -161,7 +195,7 @@ void Run(const MeshSet& set, int placements) {
 
 int main(int argc, char** argv) {
   int mugs = 5, shoes = 3, placements = 3;
-  std::string mesh_path;
+  std::string mesh_path, render_path;
   double mesh_scale = 1, mesh_extent = 0.24;
   for (int i = 1; i < argc; ++i) {
     const bool has_value = i + 1 < argc;
@@ -177,9 +211,11 @@ int main(int argc, char** argv) {
       mesh_scale = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--mesh-extent") && has_value) {
       mesh_extent = std::atof(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--render") && has_value) {
+      render_path = argv[++i];
     } else {
       std::fprintf(stderr, "usage: completion_ceiling [--mugs N] [--shoes N] [--placements K] "
-                           "[--mesh PATH --mesh-scale S --mesh-extent E]\n");
+                           "[--mesh PATH --mesh-scale S --mesh-extent E] [--render PNG]\n");
       return 2;
     }
   }
@@ -198,8 +234,17 @@ int main(int argc, char** argv) {
   if (mugs > 0) sets.push_back(mug_set);
   if (shoes > 0) sets.push_back(shoe_set);
   std::printf("Ceilings: each target encoded exactly from the true mesh, decoded by marching cubes at its level, scored "
-              "against the mesh (%d placements a mesh; medians, and the worst F-score)\n\n", placements);
-  std::printf("| meshes | extent | R (voxel) | target, level | F@5mm | worst F | Chamfer mm |\n|---|---|---|---|---|---|---|\n");
-  for (const MeshSet& set : sets) Run(set, placements);
+              "against the mesh (%d placements a mesh; medians, and the worst F@5mm). F@5mm does not see holes smaller than "
+              "about a centimetre; F@2mm does, and --render shows them\n\n", placements);
+  std::printf("| meshes | extent | R (voxel) | target, level | F@5mm | worst F@5mm | F@2mm | Chamfer mm |\n"
+              "|---|---|---|---|---|---|---|---|\n");
+  keyshape::report::Sheet sheet{.title = "The true mesh and each target decoded (first mesh of each set, first extent)",
+                                .columns = {"true mesh"}};
+  for (const char* name : kTargetNames) sheet.columns.push_back(name);
+  for (const MeshSet& set : sets) Run(set, placements, render_path.empty() ? nullptr : &sheet);
+  if (!render_path.empty()) {
+    keyshape::report::WritePng(render_path, sheet.Compose());
+    std::printf("\nwrote %s\n", render_path.c_str());
+  }
   return 0;
 }
