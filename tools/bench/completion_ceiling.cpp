@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -193,7 +194,7 @@ void Run(const MeshSet& set, int placements, keyshape::report::Sheet* sheet) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int Main(int argc, char** argv) {
   int mugs = 5, shoes = 3, placements = 3;
   std::string mesh_path, render_path;
   double mesh_scale = 1, mesh_extent = 0.24;
@@ -247,4 +248,13 @@ int main(int argc, char** argv) {
     std::printf("\nwrote %s\n", render_path.c_str());
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return Main(argc, argv);
+  } catch (const std::exception& error) {  // a mesh that cannot be read, a picture that cannot be written
+    std::fprintf(stderr, "completion_ceiling: %s\n", error.what());
+    return 1;
+  }
 }
