@@ -135,9 +135,7 @@ struct TrainConfig {
               .help = "Stop each epoch after this many batches (0: the whole split)", .check = kNonNegative,
               .show_default = false},
       c.max_batches);
-    v(Setting{.key = "threads", .flag = "--threads", .help = "Threads (0: one per core)", .check = kNonNegative,
-              .fingerprint = false, .show_default = false},
-      c.threads);
+    v(ThreadsSetting("threads"), c.threads);
     v(Setting{.key = "seed", .flag = "--seed", .help = "Seed of the initial weights, the order and the augmentation"},
       c.seed);
     v(Setting{.key = "resume", .flag = "--resume", .help = "Continue the run in --out from its last checkpoint",

@@ -135,6 +135,7 @@ TEST(DatasetBuildSettings, StageCommandsHelpListsEveryFlaggedSetting) {
   test::ExpectHelpListsEveryFlag("reconstruct", reconstruct::ReconstructConfig{});
   test::ExpectHelpListsEveryFlag("label", label::LabelConfig{});
   test::ExpectHelpListsEveryFlag("voxelize", voxelize::VoxelizeConfig{});
+  test::ExpectHelpListsEveryFlag("calibrate", reconstruct::ReconstructConfig{}, {"tsdf.voxel_size_m", "tsdf.threads"});
   test::ExpectHelpListsEveryFlag("dataset build", BuildConfig{},
                                  {"jobs", "grid.resolution", "grid.extent_m", "tsdf.voxel_size_m", "category"});
 }

@@ -89,10 +89,7 @@ void AddCalibrateCommand(CLI::App& app) {
                   "Write the calibration here; without it every scan's hand_eye.json and poses.txt are updated");
   sub->add_option("--rounds", c.rounds, "Fuse + align + solve at most this often")->check(CLI::Range(1, 10))->capture_default_str();
   sub->add_flag("--joint-offsets", c.joint_offsets, "Also estimate a constant offset per joint (encoder zero error)");
-  sub->add_option("--voxel-size", c.reconstruct.tsdf.voxel_size_m, "Voxel edge of the scans' reconstruction, metres")
-      ->check(kPositive)
-      ->capture_default_str();
-  sub->add_option("--threads", c.reconstruct.tsdf.threads, "Threads (0: one per core)")->check(kNonNegative);
+  AddSettings(sub, c.reconstruct, {"tsdf.voxel_size_m", "tsdf.threads"});
   sub->callback([flags] { RunCalibrate(*flags); });
 }
 
