@@ -323,23 +323,29 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   c.container_radii_m = {0.07, 0.08, 0.09};  // these synthetic mugs reach 60-96 mm from their axis
   const EvalResult r = Evaluate(c);
   std::printf("%s", r.Table().c_str());
-  ASSERT_EQ(r.methods.size(), 5u);
+  ASSERT_EQ(r.methods.size(), 5u);  // these scans have no truth/: no "labels" row
+  EXPECT_FALSE(r.against_truth);
   EXPECT_FALSE(r.template_instance.empty());
   for (size_t m = 0; m < 4; ++m) {
-    EXPECT_TRUE(std::isfinite(r.methods[m].iou) && std::isfinite(r.methods[m].fscore) &&
-                std::isfinite(r.methods[m].chamfer_mm)) << r.methods[m].method;
+    const Scores& s = r.methods[m].label;
+    EXPECT_TRUE(std::isfinite(s.iou) && std::isfinite(s.fscore) && std::isfinite(s.chamfer_mm)) << r.methods[m].method;
+    EXPECT_TRUE(std::isnan(r.methods[m].truth.fscore)) << r.methods[m].method;
     EXPECT_GT(r.methods[m].safety_cases, 0) << r.methods[m].method;
   }
   // visible only and the hull give no keypoints; keypoints only gives no geometry.
-  EXPECT_TRUE(std::isnan(r.methods[1].keypoint_mm[0]));
-  EXPECT_TRUE(std::isnan(r.methods[4].iou));
+  EXPECT_TRUE(std::isnan(r.methods[1].label.keypoint_mm[0]));
+  EXPECT_TRUE(std::isnan(r.methods[4].label.iou));
   EXPECT_GT(r.methods[4].safety_cases, 0);
   // The hull holds the observed voxels, so it is at least as complete as visible-only.
-  EXPECT_GE(r.methods[2].iou, r.methods[1].iou - 1e-9);
+  EXPECT_GE(r.methods[2].label.iou, r.methods[1].label.iou - 1e-9);
   // The completer beats visible-only on this easily learnt shape.
-  EXPECT_GT(r.methods[0].iou, r.methods[1].iou);
+  EXPECT_GT(r.methods[0].label.iou, r.methods[1].label.iou);
   const auto json = nlohmann::json::parse(r.Json());
   EXPECT_EQ(json["methods"].size(), 5u);
+  EXPECT_TRUE(json["methods"][0]["truth"].is_null());
+  EXPECT_EQ(json["safety_judged_by"], "label");
+  ASSERT_EQ(r.Tables().size(), 1u);  // against the labels only, and it says why
+  EXPECT_NE(r.Tables()[0].title.find("no truth/"), std::string::npos);
 }
 
 TEST(Package, ThePlannerLibraryNeedsOnlyWhatTheMapDraws) {

@@ -11,9 +11,11 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
+#include "datasets/Error.hpp"
 #include "datasets/Mesh.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
+#include "tools/eval/Eval.hpp"
 #include "tools/report/Demo.hpp"
 #include "tools/report/Inspect.hpp"
 #include "tools/sim/Simulate.hpp"
@@ -213,7 +215,19 @@ TEST(Demo, RunsEndToEndAndResumes) {
   ExpectPicture(c.out / "summary.png");
   ExpectPicture(c.out / "training.png", 5);
   const auto metrics = nlohmann::json::parse(ReadFileBytes(c.out / "metrics.json"));
-  EXPECT_EQ(metrics["methods"].size(), 5u);
+  // Simulated scans: every method is scored against the truth too, and a sixth row scores the training target (the
+  // labels) against it. The labels lie near the truth: a wrong pose, frame or grid in placing the truth would put it
+  // centimetres away (IoU near 0, keypoints off by tens of mm).
+  EXPECT_EQ(metrics["against_truth"], true);
+  EXPECT_EQ(metrics["safety_judged_by"], "truth");
+  ASSERT_EQ(metrics["methods"].size(), 6u);
+  const auto& labels = metrics["methods"][5];
+  EXPECT_EQ(labels["method"], "labels (the training target)");
+  EXPECT_TRUE(labels["label"]["iou"].is_null());
+  EXPECT_GT(labels["truth"]["iou"].get<double>(), 0.5) << labels.dump();
+  for (const auto& [name, mm] : labels["truth"]["keypoint_mm"].items()) EXPECT_LT(mm.get<double>(), 10.0) << name;
+  EXPECT_GT(metrics["methods"][0]["safety"]["cases"].get<int>(), 0);
+  EXPECT_NE(html.find("Against the simulator's truth"), std::string::npos);
   // Every never-seen instance of the dataset has its bundle (at 320 x 240 and 8 frames some handles are not
   // reconstructed well enough to label: those scans are recorded as failed and left out).
   const DatasetInfo info = ReadDatasetInfo(c.out / "dataset");
@@ -236,6 +250,21 @@ TEST(Demo, RunsEndToEndAndResumes) {
   for (const auto& s : first.steps) first_total += s.seconds;
   for (const auto& s : second.steps) second_total += s.seconds;
   EXPECT_LT(second_total, first_total / 2);
+  // Damaged truth: one line naming the file, and metrics.json as it was.
+  std::string test_scan;
+  for (const auto& f : info.files)
+    if (f.split == "test") test_scan = f.scan;
+  const fs::path keypoints = c.out / "scans" / test_scan / "truth" / "keypoints.json";
+  const std::string kept = ReadFileBytes(keypoints);
+  test::WriteText(keypoints, "{\"frame\": \"world\", \"keypoints\": [{\"name\": \"bottom_center\"}]}");
+  eval::EvalConfig broken{.model = c.out / "model.pt", .dataset = c.out / "dataset"};
+  try {
+    eval::Evaluate(broken);
+    ADD_FAILURE() << "damaged truth was read";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find(keypoints.string()), std::string::npos) << error.what();
+  }
+  test::WriteText(keypoints, kept);
   const fs::path scan = c.out / "scans" / info.files[0].scan;
   for (int frame = 4; frame < 8; ++frame) fs::remove(scan / "depth" / (std::string("00000") + char('0' + frame) + ".png"));
   const InspectResult damaged = Inspect(c.out / "dataset", {.check = true});

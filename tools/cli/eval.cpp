@@ -1,4 +1,4 @@
-// `keyshape eval --model model.pt --dataset DS [--split test] [--baselines] --out metrics.json`: flags -> EvalConfig ->
+// `keyshape eval --model model.pt --dataset DS [--scans DIR] [--split test] [--baselines] --out metrics.json`: flags -> EvalConfig ->
 // Evaluate; metrics.json and the table on stdout.
 #include <cstdio>
 #include <memory>
@@ -38,6 +38,9 @@ void AddEvalCommand(CLI::App& app) {
       "eval", "The completer against the baselines on a dataset split: F-score, Chamfer, IoU, keypoints, safety");
   sub->add_option("--model", c.model, "model.pt (keyshape export)")->required();
   sub->add_option("--dataset", c.dataset, "Dataset folder")->required();
+  sub->add_option("--scans", c.scans,
+                  "The scan folders the dataset was built from, for their truth/ (default: DATASET/../scans); when "
+                  "every scan has one, methods are also scored against the truth, and it judges the safety experiment");
   sub->add_option("--split", c.split, "train, val or test")->check(CLI::IsMember({"train", "val", "test"}))->capture_default_str();
   sub->add_flag("--baselines", c.baselines,
                 "Also visible-only, convex hull of the observed voxels, 6-DoF pose + template, keypoints only");

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -19,6 +20,7 @@
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "infer/Perceive.hpp"
+#include "tools/sim/Truth.hpp"
 #include "voxelize/Grid.hpp"
 #include "voxelize/Occupancy.hpp"
 
@@ -213,12 +215,33 @@ bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& action, 
 
 namespace {
 
-struct Accumulator {
+/// Sums of one method's Scores against one reference.
+struct ScoreSums {
   double fscore = 0, chamfer = 0, iou = 0;
   int geometry = 0, chamfer_count = 0;
   std::vector<double> keypoint_sum;
   std::vector<int> keypoint_count;
-  int cases = 0, predicted = 0, truth = 0, fn = 0, fp = 0;
+  void Add(const ScoreSums& p) {
+    fscore += p.fscore, chamfer += p.chamfer, iou += p.iou, geometry += p.geometry, chamfer_count += p.chamfer_count;
+    for (size_t q = 0; q < keypoint_sum.size(); ++q) keypoint_sum[q] += p.keypoint_sum[q], keypoint_count[q] += p.keypoint_count[q];
+  }
+  Scores Means() const {
+    Scores s;
+    s.fscore = geometry ? fscore / geometry : kNaN;
+    s.iou = geometry ? iou / geometry : kNaN;
+    s.chamfer_mm = chamfer_count ? 1e3 * chamfer / chamfer_count : kNaN;
+    for (size_t q = 0; q < keypoint_sum.size(); ++q) s.keypoint_mm.push_back(keypoint_count[q] ? 1e3 * keypoint_sum[q] / keypoint_count[q] : kNaN);
+    return s;
+  }
+};
+
+struct Accumulator {
+  ScoreSums label, truth;
+  int cases = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
+  void Add(const Accumulator& p) {
+    label.Add(p.label), truth.Add(p.truth);
+    cases += p.cases, predicted += p.predicted, collides += p.collides, fn += p.fn, fp += p.fp;
+  }
 };
 
 }  // namespace
@@ -243,6 +266,22 @@ double MethodResult::FalsePositiveRate() const {
 
 namespace {
 
+/// The methods compared. kLabels is the dataset's own target (label occupancy and keypoints), scored against the
+/// truth only: how far the training target itself is from the object.
+enum class Method { kCompleter, kVisible, kHull, kPoseTemplate, kKeypoints, kLabels };
+
+const char* MethodName(Method m) {
+  switch (m) {
+    case Method::kCompleter: return "shape completion (keyshape)";
+    case Method::kVisible: return "visible only";
+    case Method::kHull: return "convex hull of observed";
+    case Method::kPoseTemplate: return "6-DoF pose + template";
+    case Method::kKeypoints: return "keypoints only (kPAM)";
+    case Method::kLabels: return "labels (the training target)";
+  }
+  return "";
+}
+
 /// What every sample of the evaluation shares: the dataset and its grid, the methods, the pose template.
 struct Setup {
   DatasetInfo info;
@@ -253,10 +292,23 @@ struct Setup {
   voxelize::GridSpec spec;
   bool mug_keypoints = false;  ///< the safety experiment needs the mug's bottom, top and handle keypoints
   Template pose_template;
-  std::vector<std::string> methods;
+  fs::path scans;
+  bool truth = false;          ///< every evaluated scan has truth/
+  std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
 };
+
+/// The files whose samples are evaluated: the split's, up to `total` samples.
+std::vector<DatasetFile> EvaluatedFiles(const Setup& s, const std::string& split) {
+  std::vector<DatasetFile> out;
+  int samples = 0;
+  for (const DatasetFile& f : s.info.Split(split)) {
+    if (samples >= s.total) break;
+    out.push_back(f), samples += f.samples;
+  }
+  return out;
+}
 
 /// The dataset checked against the model, and the methods to compare.
 Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
@@ -277,137 +329,207 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
   s.mug_keypoints = s.K >= 3 && info.keypoint_names[0] == "bottom_center" && info.keypoint_names[1] == "top_center" &&
                     info.keypoint_names[2] == "handle_center";
   s.pose_template = config.baselines ? MakeTemplate(info) : Template{};
-  s.methods = {"shape completion (keyshape)"};
+  s.scans = config.scans.empty() ? config.dataset.parent_path() / "scans" : config.scans;
+  s.truth = true;
+  for (const DatasetFile& f : EvaluatedFiles(s, config.split)) s.truth = s.truth && sim::HasObjectTruth(s.scans / f.scan);
+  s.methods = {Method::kCompleter};
   if (config.baselines) {
-    s.methods.insert(s.methods.end(),
-                     {"visible only", "convex hull of observed", "6-DoF pose + template", "keypoints only (kPAM)"});
+    s.methods.insert(s.methods.end(), {Method::kVisible, Method::kHull, Method::kPoseTemplate, Method::kKeypoints});
   }
-  s.empty.keypoint_sum.assign(s.K, 0), s.empty.keypoint_count.assign(s.K, 0);
+  if (s.truth) s.methods.push_back(Method::kLabels);
+  for (ScoreSums* sums : {&s.empty.label, &s.empty.truth}) sums->keypoint_sum.assign(s.K, 0), sums->keypoint_count.assign(s.K, 0);
   s.threads = ThreadCount(config.threads);
   return s;
 }
 
-/// Sample `s` of a block as the truth it is scored against, and what its frame saw.
-struct SampleTruth {
-  std::vector<float> occupancy;
-  std::vector<uint8_t> occupancy_u8;
-  std::vector<Vec3> surface, points;  ///< the occupancy's surface and its occupied voxel centres
+/// What a method is scored against: an occupancy grid, points on its surface, the points that decide a collision,
+/// and keypoints (grid frame).
+struct Reference {
+  std::vector<uint8_t> occupancy;
+  std::vector<Vec3> surface;
+  std::vector<Vec3> solid;  ///< the label's occupied voxel centres; points spread densely over the true surface
   std::vector<Vec3> keypoints;
   std::vector<bool> valid;
+};
+
+/// A scan's truth, read once for its samples: the true surface densely sampled in the world frame.
+struct ScanTruth {
+  sim::ObjectTruth truth;
+  std::vector<Vec3> dense;     ///< kDensePoints over the true mesh, world frame
+  std::vector<int> keypoint;   ///< for each of the dataset's keypoints, its index in the truth's (-1: absent)
+};
+
+/// About one point per 1.5 mm² of a mug's surface: the safety check's stand-in for the true solid.
+constexpr int kDensePoints = 20000;
+
+ScanTruth ReadScanTruth(const Setup& setup, const DatasetFile& file) {
+  ScanTruth t{.truth = sim::ReadObjectTruth(setup.scans / file.scan)};
+  t.dense = SampleSurface(t.truth.object_world, kDensePoints, 2);
+  for (const auto& name : setup.info.keypoint_names) {
+    const auto it = std::find(t.truth.keypoint_names.begin(), t.truth.keypoint_names.end(), name);
+    t.keypoint.push_back(it == t.truth.keypoint_names.end() ? -1 : static_cast<int>(it - t.truth.keypoint_names.begin()));
+  }
+  return t;
+}
+
+/// Sample `s` of a block: the label it is scored against, the truth when the scan has it, and what its frame saw.
+struct SampleTruth {
+  Reference label;
+  std::optional<Reference> truth;
   std::vector<float> seen;            ///< 1 where the frame saw the object
   std::vector<Vec3> observed;         ///< the seen voxels' centres
 };
 
-SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s) {
+bool InGrid(const Vec3& p, float extent) { return (p.array() >= 0.f).all() && (p.array() <= extent).all(); }
+
+SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const ScanTruth* scan_truth) {
   const int64_t cells = setup.cells;
   SampleTruth t;
-  t.occupancy.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
-  t.occupancy_u8.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
-  t.surface = Surface(t.occupancy, setup.R, setup.voxel), t.points = Occupied(t.occupancy, setup.R, setup.voxel);
+  Reference& label = t.label;
+  label.occupancy.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
+  const std::vector<float> occupancy(label.occupancy.begin(), label.occupancy.end());
+  label.surface = Surface(occupancy, setup.R, setup.voxel), label.solid = Occupied(occupancy, setup.R, setup.voxel);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = block.keypoints_grid.data() + (int64_t(s) * setup.K + q) * 3;
-    t.keypoints.emplace_back(p[0], p[1], p[2]);
-    t.valid.push_back(block.keypoints_valid[int64_t(s) * setup.K + q] != 0);
+    label.keypoints.emplace_back(p[0], p[1], p[2]);
+    label.valid.push_back(block.keypoints_valid[int64_t(s) * setup.K + q] != 0);
   }
   t.seen.resize(cells);
   for (int64_t c = 0; c < cells; ++c) t.seen[c] = block.partial[s * cells + c] == 2;
   t.observed = Occupied(t.seen, setup.R, setup.voxel);
+  if (!scan_truth) return t;
+  Eigen::Matrix4f T_camera_grid;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T_camera_grid(r, c) = block.T_camera_grid[int64_t(s) * 16 + r * 4 + c];
+  const Eigen::Isometry3f T_grid_world =
+      (scan_truth->truth.T_world_camera[block.frames[s]].cast<float>() * Eigen::Isometry3f(T_camera_grid)).inverse();
+  Reference& truth = t.truth.emplace();
+  TriangleMesh mesh = scan_truth->truth.object_world;
+  mesh.Transform(T_grid_world);
+  truth.occupancy = voxelize::SolidOccupancy(mesh, setup.spec);
+  const float extent = static_cast<float>(setup.spec.extent_m);
+  for (size_t i = 0; i < scan_truth->dense.size(); ++i) {
+    const Vec3 p = T_grid_world * scan_truth->dense[i];
+    truth.solid.push_back(p);
+    // The first kGridSurfacePoints of the dense sample are themselves spread by area; scored inside the grid, what
+    // the completer can answer for.
+    if (i < static_cast<size_t>(kGridSurfacePoints) && InGrid(p, extent)) truth.surface.push_back(p);
+  }
+  for (int q = 0; q < setup.K; ++q) {
+    const int index = scan_truth->keypoint[q];
+    truth.keypoints.push_back(index >= 0 ? Vec3(T_grid_world * scan_truth->truth.keypoints_world[index].cast<float>()) : Vec3::Zero());
+    truth.valid.push_back(index >= 0 && InGrid(truth.keypoints.back(), extent));
+  }
   return t;
 }
 
-/// Each method's answer for grid `b` of `prediction`: the completer's, then the baselines'.
-std::vector<Answer> Answers(const Setup& setup, const EvalConfig& config, const infer::GridPrediction& prediction, int b,
-                            const SampleTruth& truth) {
+/// What one method says about one sample.
+struct MethodAnswer {
+  Method method;
+  bool available = true;  ///< false: the pose baseline without a template
+  Answer answer;
+};
+
+/// Each method's answer for grid `b` of `prediction`.
+std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPrediction& prediction, int b,
+                                  const SampleTruth& truth) {
   const int64_t cells = setup.cells;
-  std::vector<Answer> answers(setup.methods.size());
-  answers[0].has_geometry = true;
-  answers[0].grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
-  answers[0].has_keypoints = true;
+  Answer completer{.has_geometry = true, .has_keypoints = true};
+  completer.grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = prediction.keypoints.data() + (int64_t(b) * setup.K + q) * 3;
-    answers[0].keypoints.emplace_back(p[0], p[1], p[2]);
+    completer.keypoints.emplace_back(p[0], p[1], p[2]);
   }
-  if (!config.baselines) return answers;
-  answers[1] = {true, truth.seen, false, {}};
-  answers[2] = {true, HullOccupancy(truth.observed, setup.spec), false, {}};
-  if (setup.pose_template.ok) {
-    const Eigen::Isometry3f T = PoseTemplate(setup.pose_template, answers[0].keypoints, truth.observed);
-    TriangleMesh posed = setup.pose_template.mesh;
-    posed.Transform(T);
-    answers[3] = {true, ToFloat(voxelize::SolidOccupancy(posed, setup.spec)), true, {}};
-    for (const auto& k : setup.pose_template.keypoints) answers[3].keypoints.push_back(T * k);
+  std::vector<MethodAnswer> answers;
+  for (const Method m : setup.methods) {
+    MethodAnswer a{.method = m};
+    switch (m) {
+      case Method::kCompleter: a.answer = completer; break;
+      case Method::kVisible: a.answer = {true, truth.seen, false, {}}; break;
+      case Method::kHull: a.answer = {true, HullOccupancy(truth.observed, setup.spec), false, {}}; break;
+      case Method::kPoseTemplate: {
+        a.available = setup.pose_template.ok;
+        if (!a.available) break;
+        const Eigen::Isometry3f T = PoseTemplate(setup.pose_template, completer.keypoints, truth.observed);
+        TriangleMesh posed = setup.pose_template.mesh;
+        posed.Transform(T);
+        a.answer = {true, ToFloat(voxelize::SolidOccupancy(posed, setup.spec)), true, {}};
+        for (const auto& k : setup.pose_template.keypoints) a.answer.keypoints.push_back(T * k);
+        break;
+      }
+      case Method::kKeypoints: a.answer = {false, {}, true, completer.keypoints}; break;
+      case Method::kLabels: a.answer = {true, ToFloat(truth.label.occupancy), true, truth.label.keypoints}; break;
+    }
+    answers.push_back(std::move(a));
   }
-  answers[4] = {false, {}, true, answers[0].keypoints};
   return answers;
 }
 
-/// Method `m`'s answer scored into `a`: its geometry and keypoints against the truth, then the safety experiment.
-void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& truth, const std::vector<Answer>& answers,
-           size_t m, Accumulator& a) {
-  const Answer& answer = answers[m];
+/// `answer`, whose decoded surface is `surface`, against `ref`.
+void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Vec3>& surface, const Reference& ref,
+                  ScoreSums& sums) {
   if (answer.has_geometry) {
     std::vector<uint8_t> binary(setup.cells);
     for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > 0.5f;
-    a.iou += OccupancyIoU(binary.data(), truth.occupancy_u8.data(), setup.cells);
-    const SurfaceComparison compared =
-        CompareSurfaces(Surface(answer.grid, setup.R, setup.voxel), truth.surface, kFscoreThresholdM);
-    a.fscore += compared.fscore;
-    if (std::isfinite(compared.chamfer_m)) a.chamfer += compared.chamfer_m, ++a.chamfer_count;
-    ++a.geometry;
+    sums.iou += OccupancyIoU(binary.data(), ref.occupancy.data(), setup.cells);
+    const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, kFscoreThresholdM);
+    sums.fscore += compared.fscore;
+    if (std::isfinite(compared.chamfer_m)) sums.chamfer += compared.chamfer_m, ++sums.chamfer_count;
+    ++sums.geometry;
   }
   if (answer.has_keypoints) {
     for (int q = 0; q < setup.K; ++q) {
-      if (!truth.valid[q]) continue;
-      a.keypoint_sum[q] += (answer.keypoints[q] - truth.keypoints[q]).norm();
-      ++a.keypoint_count[q];
+      if (!ref.valid[q]) continue;
+      sums.keypoint_sum[q] += (answer.keypoints[q] - ref.keypoints[q]).norm();
+      ++sums.keypoint_count[q];
     }
   }
-  // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry
-  // (or keypoints as spheres) and the truth are checked under that placement.
-  if (!setup.mug_keypoints || !truth.valid[0] || !truth.valid[1] || !truth.valid[2]) return;
-  const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].keypoints;
-  if (m == 3 && !setup.pose_template.ok) return;
+}
+
+/// Answer `m` scored into `a`: against the labels and the truth, then the safety experiment.
+void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& truth, const std::vector<MethodAnswer>& answers,
+           size_t m, Accumulator& a) {
+  const MethodAnswer& method = answers[m];
+  if (!method.available) return;
+  const Answer& answer = method.answer;
+  const std::vector<Vec3> surface = answer.has_geometry ? Surface(answer.grid, setup.R, setup.voxel) : std::vector<Vec3>{};
+  if (method.method != Method::kLabels) ScoreAgainst(setup, answer, surface, truth.label, a.label);
+  if (truth.truth) ScoreAgainst(setup, answer, surface, *truth.truth, a.truth);
+  // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry (or
+  // keypoints as spheres) and the reference (the truth where there is one) are checked under that placement.
+  const Reference& ref = truth.truth ? *truth.truth : truth.label;
+  if (!setup.mug_keypoints || !ref.valid[0] || !ref.valid[1] || !ref.valid[2]) return;
+  const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].answer.keypoints;
   const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
   const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, config.safety.threshold)
                                                        : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
   for (const double radius : config.container_radii_m) {
     SafetyConfig container = config.safety;
     container.radius_m = radius;
-    const bool real = Collides(truth.points, action, 0.0, container);
+    SafetyConfig reference = container;
+    if (truth.truth) reference.min_points = 1;  // the true surface: any point of it in the wall
+    const bool real = Collides(ref.solid, action, 0.0, reference);
     if (!answer.has_geometry) container.min_points = 1;  // any keypoint's sphere
     const bool said = Collides(points, action, answer.has_geometry ? 0.0 : container.keypoint_radius_m, container);
     ++a.cases;
-    a.predicted += said, a.truth += real, a.fn += !said && real, a.fp += said && !real;
+    a.predicted += said, a.collides += real, a.fn += !said && real, a.fp += said && !real;
   }
-}
-
-void Add(Accumulator& a, const Accumulator& p) {
-  a.fscore += p.fscore, a.chamfer += p.chamfer, a.iou += p.iou, a.geometry += p.geometry;
-  a.chamfer_count += p.chamfer_count;
-  for (size_t q = 0; q < a.keypoint_sum.size(); ++q) {
-    a.keypoint_sum[q] += p.keypoint_sum[q], a.keypoint_count[q] += p.keypoint_count[q];
-  }
-  a.cases += p.cases, a.predicted += p.predicted, a.truth += p.truth, a.fn += p.fn, a.fp += p.fp;
 }
 
 EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::vector<Accumulator>& acc, int done) {
   EvalResult result;
   result.split = config.split;
   result.samples = done;
+  result.against_truth = setup.truth;
   result.keypoint_names = setup.info.keypoint_names;
   result.template_instance = setup.pose_template.instance;
   for (size_t m = 0; m < setup.methods.size(); ++m) {
     const Accumulator& a = acc[m];
     MethodResult r;
-    r.method = setup.methods[m];
+    r.method = MethodName(setup.methods[m]);
     r.samples = done;
-    r.fscore = a.geometry ? a.fscore / a.geometry : kNaN;
-    r.iou = a.geometry ? a.iou / a.geometry : kNaN;
-    r.chamfer_mm = a.chamfer_count ? 1e3 * a.chamfer / a.chamfer_count : kNaN;
-    for (int q = 0; q < setup.K; ++q) {
-      r.keypoint_mm.push_back(a.keypoint_count[q] ? 1e3 * a.keypoint_sum[q] / a.keypoint_count[q] : kNaN);
-    }
-    r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.truth;
+    r.label = a.label.Means(), r.truth = a.truth.Means();
+    r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.collides;
     r.false_negatives = a.fn, r.false_positives = a.fp;
     result.methods.push_back(r);
   }
@@ -422,9 +544,17 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
   const Setup setup = Prepare(config, perceiver.info());
   std::vector<Accumulator> acc(setup.methods.size(), setup.empty);
   int done = 0;
-  for (const DatasetFile& file : setup.info.Split(config.split)) {
-    if (done >= setup.total) break;
+  for (const DatasetFile& file : EvaluatedFiles(setup, config.split)) {
     const SampleBlock block = ReadSampleFile(setup.info, file);
+    std::optional<ScanTruth> scan_truth;
+    if (setup.truth) {
+      scan_truth = ReadScanTruth(setup, file);
+      for (const int frame : block.frames) {
+        if (frame < 0 || frame >= static_cast<int>(scan_truth->truth.T_world_camera.size())) {
+          throw InputError(setup.scans / file.scan / "truth" / "poses.txt", frame, "no true pose for this sample's frame");
+        }
+      }
+    }
     const int n = std::min(block.count, setup.total - done);
     for (int start = 0; start < n; start += 8) {
       const int count = std::min(8, n - start);
@@ -433,12 +563,12 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
       const infer::GridPrediction prediction = perceiver.Predict(partial, count);
       std::vector<std::vector<Accumulator>> per(count, std::vector<Accumulator>(setup.methods.size(), setup.empty));
       ParallelForEach(count, setup.threads, [&](int b) {
-        const SampleTruth truth = TruthOf(setup, block, start + b);
-        const std::vector<Answer> answers = Answers(setup, config, prediction, b, truth);
+        const SampleTruth truth = TruthOf(setup, block, start + b, scan_truth ? &*scan_truth : nullptr);
+        const std::vector<MethodAnswer> answers = Answers(setup, prediction, b, truth);
         for (size_t m = 0; m < setup.methods.size(); ++m) Score(setup, config, truth, answers, m, per[b][m]);
       });
       for (int b = 0; b < count; ++b) {
-        for (size_t m = 0; m < setup.methods.size(); ++m) Add(acc[m], per[b][m]);
+        for (size_t m = 0; m < setup.methods.size(); ++m) acc[m].Add(per[b][m]);
       }
       done += count;
       if (progress) progress(done, setup.total);
@@ -457,18 +587,28 @@ std::string Cell(double x, const char* format) {
 }
 }  // namespace
 
+namespace {
+nlohmann::json ScoresJson(const Scores& s, const std::vector<std::string>& names) {
+  nlohmann::json keypoints = nlohmann::json::object();
+  for (size_t q = 0; q < names.size(); ++q) keypoints[names[q]] = Number(s.keypoint_mm[q]);
+  return {{"fscore_5mm", Number(s.fscore)}, {"chamfer_mm", Number(s.chamfer_mm)}, {"iou", Number(s.iou)},
+          {"keypoint_mm", keypoints}};
+}
+}  // namespace
+
 std::string EvalResult::Json() const {
-  nlohmann::json out = {{"split", split}, {"samples", samples}, {"keypoint_names", keypoint_names},
-                        {"template_instance", template_instance}, {"fscore_threshold_mm", 1e3 * kFscoreThresholdM}};
+  nlohmann::json out = {{"split", split},
+                        {"samples", samples},
+                        {"keypoint_names", keypoint_names},
+                        {"template_instance", template_instance},
+                        {"fscore_threshold_mm", 1e3 * kFscoreThresholdM},
+                        {"against_truth", against_truth},
+                        {"safety_judged_by", against_truth ? "truth" : "label"}};
   nlohmann::json list = nlohmann::json::array();
   for (const auto& m : methods) {
-    nlohmann::json keypoints = nlohmann::json::object();
-    for (size_t q = 0; q < keypoint_names.size(); ++q) keypoints[keypoint_names[q]] = Number(m.keypoint_mm[q]);
     list.push_back({{"method", m.method},
-                    {"fscore_5mm", Number(m.fscore)},
-                    {"chamfer_mm", Number(m.chamfer_mm)},
-                    {"iou", Number(m.iou)},
-                    {"keypoint_mm", keypoints},
+                    {"label", ScoresJson(m.label, keypoint_names)},
+                    {"truth", against_truth ? ScoresJson(m.truth, keypoint_names) : nlohmann::json(nullptr)},
                     {"safety",
                      {{"cases", m.safety_cases},
                       {"predicted_collisions", m.predicted_collisions},
@@ -482,20 +622,57 @@ std::string EvalResult::Json() const {
   return out.dump(2) + "\n";
 }
 
+std::vector<ResultTable> EvalResult::Tables() const {
+  const auto table = [&](bool truth, bool safety) {
+    ResultTable t;
+    t.header = {"method", "F@5mm", "Chamfer mm", "IoU"};
+    for (const auto& k : keypoint_names) t.header.push_back(k + " mm");
+    if (safety) t.header.insert(t.header.end(), {"false negatives", "false positives"});
+    for (const auto& m : methods) {
+      const Scores& s = truth ? m.truth : m.label;
+      const auto finite = [](double x) { return std::isfinite(x); };
+      if (!finite(s.fscore) && std::none_of(s.keypoint_mm.begin(), s.keypoint_mm.end(), finite)) {
+        continue;  // not scored against this reference (the labels against themselves)
+      }
+      std::vector<std::string> row = {m.method, Cell(s.fscore, "%.3f"), Cell(s.chamfer_mm, "%.2f"), Cell(s.iou, "%.3f")};
+      for (const double k : s.keypoint_mm) row.push_back(Cell(k, "%.1f"));
+      if (safety) {
+        row.push_back(Cell(100 * m.FalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.false_negatives) + "/" +
+                      std::to_string(m.true_collisions) + ")");
+        row.push_back(Cell(100 * m.FalsePositiveRate(), "%.0f %%") + " (" + std::to_string(m.false_positives) + "/" +
+                      std::to_string(m.safety_cases - m.true_collisions) + ")");
+      }
+      t.rows.push_back(std::move(row));
+    }
+    return t;
+  };
+  std::vector<ResultTable> out;
+  if (against_truth) {
+    out.push_back(table(true, true));
+    out.back().title = "Against the simulator's truth (its mesh and keypoints placed by each frame's true pose); "
+                       "safety: the true mesh decides what really collides";
+  }
+  out.push_back(table(false, !against_truth));
+  out.back().title = against_truth ? "Against the labels (the dataset's own occupancy and keypoints, which have errors)"
+                                   : "Against the labels (the dataset's own occupancy and keypoints: the scans have no "
+                                     "truth/); safety: the label occupancy decides what really collides";
+  return out;
+}
+
 std::string EvalResult::Table() const {
   std::ostringstream s;
-  s << "| method | F@5mm | Chamfer mm | IoU |";
-  for (const auto& k : keypoint_names) s << " " << k << " mm |";
-  s << " false negatives | false positives |\n|---|---|---|---|";
-  for (size_t q = 0; q < keypoint_names.size(); ++q) s << "---|";
-  s << "---|---|\n";
-  for (const auto& m : methods) {
-    s << "| " << m.method << " | " << Cell(m.fscore, "%.3f") << " | " << Cell(m.chamfer_mm, "%.2f") << " | "
-      << Cell(m.iou, "%.3f") << " |";
-    for (const double k : m.keypoint_mm) s << " " << Cell(k, "%.1f") << " |";
-    s << " " << Cell(100 * m.FalseNegativeRate(), "%.0f %%") << " (" << m.false_negatives << "/" << m.true_collisions
-      << ") | " << Cell(100 * m.FalsePositiveRate(), "%.0f %%") << " (" << m.false_positives << "/"
-      << m.safety_cases - m.true_collisions << ") |\n";
+  for (const ResultTable& t : Tables()) {
+    s << t.title << "\n\n|";
+    for (const auto& h : t.header) s << " " << h << " |";
+    s << "\n|";
+    for (size_t c = 0; c < t.header.size(); ++c) s << "---|";
+    s << "\n";
+    for (const auto& row : t.rows) {
+      s << "|";
+      for (const auto& cell : row) s << " " << cell << " |";
+      s << "\n";
+    }
+    s << "\n";
   }
   return s.str();
 }

@@ -44,6 +44,10 @@ bool Collides(const std::vector<Eigen::Vector3f>& points, const Eigen::Isometry3
 
 struct EvalConfig {
   std::filesystem::path model, dataset;
+  /// The scans the dataset was built from (empty: DS/../scans, where `dataset build` and the demo put them). When
+  /// every evaluated scan has truth/ (simulated scans), each method is also scored against the true mesh and
+  /// keypoints, and the safety experiment's "really collides" is decided by the true mesh.
+  std::filesystem::path scans;
   std::string split = "test";
   bool baselines = false;  ///< also visible-only, convex hull and 6-DoF pose + template (and keypoints-only for safety)
   int max_samples = 0;     ///< > 0: the first this many samples of the split
@@ -55,29 +59,48 @@ struct EvalConfig {
   void Validate() const;
 };
 
+/// A method's geometry and keypoints against one reference (the labels, or the truth); NaN where it has none.
+struct Scores {
+  double fscore = 0, chamfer_mm = 0, iou = 0;  ///< means over samples
+  std::vector<double> keypoint_mm;             ///< per keypoint, mean over valid ones
+};
+
 struct MethodResult {
   std::string method;
   int samples = 0;
-  double fscore = 0, chamfer_mm = 0, iou = 0;  ///< means over samples (NaN where the method has no geometry)
-  std::vector<double> keypoint_mm;             ///< per keypoint, mean over valid ones (NaN: no keypoints)
+  /// Against the dataset's labels: the label occupancy and keypoints (a product of keyshape, with its errors).
+  Scores label;
+  /// Against the simulator's truth: its mesh and keypoints placed in each sample's grid by the frame's true pose.
+  /// NaN throughout when the scans have no truth.
+  Scores truth;
   int safety_cases = 0, predicted_collisions = 0, true_collisions = 0;
-  int false_negatives = 0;                     ///< says collision-free, the truth collides
-  int false_positives = 0;                     ///< says it collides, the truth is free
-  double FalseNegativeRate() const;            ///< of the cases where the truth collides
-  double FalsePositiveRate() const;            ///< of the cases where the truth is free
+  int false_negatives = 0;                     ///< says collision-free, the reference collides
+  int false_positives = 0;                     ///< says it collides, the reference is free
+  double FalseNegativeRate() const;            ///< of the cases where the reference collides
+  double FalsePositiveRate() const;            ///< of the cases where the reference is free
+};
+
+/// One table of results, as text cells (Markdown for the terminal and docs, HTML for the demo's report).
+struct ResultTable {
+  std::string title;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
 };
 
 struct EvalResult {
   std::string split;
   int samples = 0;
+  bool against_truth = false;  ///< every sample was also scored against the truth; safety was judged by it
   std::vector<std::string> keypoint_names;
   std::vector<MethodResult> methods;
   std::string template_instance;  ///< the pose baseline's template
   std::string Json() const;       ///< metrics.json
-  std::string Table() const;      ///< the Markdown table docs/evaluation.md shows
+  /// Against the truth (with the safety experiment) when there is truth, then against the labels.
+  std::vector<ResultTable> Tables() const;
+  std::string Table() const;      ///< Tables() in Markdown, as docs/evaluation.md shows them
 };
 
-/// Runs the evaluation. Throws InputError for a bad model or dataset, or a split without samples.
+/// Runs the evaluation. Throws InputError for a bad model or dataset, or a split without samples, or damaged truth.
 EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress = {});
 
 }  // namespace keyshape::eval

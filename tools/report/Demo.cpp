@@ -13,7 +13,6 @@
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
-#include "datasets/Pose.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "infer/Bundle.hpp"
@@ -22,6 +21,7 @@
 #include "tools/pipeline/Build.hpp"
 #include "tools/report/Figures.hpp"
 #include "tools/sim/Simulate.hpp"
+#include "tools/sim/Truth.hpp"
 #include "train/Train.hpp"
 
 namespace keyshape::report {
@@ -58,15 +58,6 @@ std::string Fixed(double x, int digits) {
   return text;
 }
 
-std::vector<Eigen::Vector3d> TruthKeypoints(const fs::path& scan) {
-  const fs::path path = scan / "truth" / "keypoints.json";
-  const auto json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
-  if (!json.is_object() || !json.contains("keypoints")) throw InputError(path, std::nullopt, "not a keypoints file");
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& k : json["keypoints"]) out.emplace_back(k["world"][0], k["world"][1], k["world"][2]);
-  return out;
-}
-
 /// The frame of `scan` that sees most of the object (its label's visible pixels).
 int ChooseFrame(const fs::path& scan, int frames) {
   const fs::path path = scan / "label" / "frames.json";
@@ -96,14 +87,16 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
   const cv::Mat mask = ReadMaskImage(mask_path, n.frame);
   // The true pose puts the result in the truth's frame (the reported one is 5 mm / 1 degree off): the completer
   // itself works in the camera's frame, so this changes only where the output is drawn.
-  const auto truth_poses = ReadTumTrajectory(scan_path / "truth" / "poses.txt");
-  if (n.frame >= static_cast<int>(truth_poses.size())) throw InputError(scan_path / "truth" / "poses.txt", n.frame, "no pose");
-  const Eigen::Isometry3d T_world_camera = truth_poses[n.frame].T_world_camera;
+  const sim::ObjectTruth object_truth = sim::ReadObjectTruth(scan_path);
+  if (n.frame >= static_cast<int>(object_truth.T_world_camera.size())) {
+    throw InputError(scan_path / "truth" / "poses.txt", n.frame, "no pose");
+  }
+  const Eigen::Isometry3d T_world_camera = object_truth.T_world_camera[n.frame];
   const infer::Perception p = perceiver.Perceive(frame.depth_m, mask, scan.info().camera, T_world_camera);
   infer::WriteBundle(bundle, p, perceiver.info(), scan_path.string() + " frame " + std::to_string(n.frame));
 
-  const TriangleMesh truth = ReadMesh(scan_path / "truth" / "object.ply");
-  const std::vector<Eigen::Vector3d> true_keypoints = TruthKeypoints(scan_path);
+  const TriangleMesh& truth = object_truth.object_world;
+  const std::vector<Eigen::Vector3d>& true_keypoints = object_truth.keypoints_world;
   const SurfaceComparison compared =
       CompareSurfaces(SampleSurface(p.mesh_world, kGridSurfacePoints, 1), SampleSurface(truth, kGridSurfacePoints, 2), kFscoreThresholdM);
   n.fscore = compared.fscore, n.chamfer_mm = 1e3 * compared.chamfer_m;
@@ -140,18 +133,17 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
 
 std::string MetricsHtml(const eval::EvalResult& eval) {
   std::ostringstream s;
-  s << "<table><tr><th>method</th><th>F@5mm</th><th>Chamfer mm</th><th>IoU</th>";
-  for (const auto& k : eval.keypoint_names) s << "<th>" << Escape(k) << " mm</th>";
-  s << "<th>false negatives</th><th>false positives</th></tr>\n";
-  for (const auto& m : eval.methods) {
-    s << "<tr><td>" << Escape(m.method) << "</td><td>" << Fixed(m.fscore, 3) << "</td><td>" << Fixed(m.chamfer_mm, 2)
-      << "</td><td>" << Fixed(m.iou, 3) << "</td>";
-    for (const double k : m.keypoint_mm) s << "<td>" << Fixed(k, 1) << "</td>";
-    s << "<td>" << Fixed(100 * m.FalseNegativeRate(), 0) << " % (" << m.false_negatives << "/" << m.true_collisions
-      << ")</td><td>" << Fixed(100 * m.FalsePositiveRate(), 0) << " % (" << m.false_positives << "/"
-      << m.safety_cases - m.true_collisions << ")</td></tr>\n";
+  for (const eval::ResultTable& t : eval.Tables()) {
+    s << "<h3>" << Escape(t.title) << "</h3>\n<table><tr>";
+    for (const auto& h : t.header) s << "<th>" << Escape(h) << "</th>";
+    s << "</tr>\n";
+    for (const auto& row : t.rows) {
+      s << "<tr>";
+      for (const auto& cell : row) s << "<td>" << Escape(cell) << "</td>";
+      s << "</tr>\n";
+    }
+    s << "</table>\n";
   }
-  s << "</table>\n";
   return s.str();
 }
 
@@ -235,6 +227,7 @@ eval::EvalResult EvaluateTestSplit(const DemoConfig& config, Steps& steps) {
   const std::string o = out.string();
   eval::EvalConfig eval;
   eval.model = out / "model.pt", eval.dataset = out / "dataset", eval.split = "test", eval.baselines = true;
+  eval.scans = out / "scans";
   eval.threads = config.threads;
   eval::EvalResult evaluated;
   steps.Run("eval", "keyshape eval --model " + o + "/model.pt --dataset " + o + "/dataset --split test --baselines --out " +
@@ -310,8 +303,10 @@ std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const 
          << Escape(s.command) << "</code></td></tr>\n";
   }
   html << "</table>\n<h2>Test split against the baselines</h2>\n<p>" << evaluated.samples
-       << " frames of never-seen instances (<code>metrics.json</code>). False negatives and positives: the safety "
-          "experiment (placing each mug upright in cylindrical holders of 70-95 mm radius; see docs/evaluation.md).</p>\n"
+       << " frames of never-seen instances (<code>metrics.json</code>), scored against the simulator's truth and, "
+          "beside it, against the dataset's labels. False negatives and positives: the safety experiment (placing each "
+          "mug upright in cylindrical holders of 70-95 mm radius, what really collides decided by the true mesh; see "
+          "docs/evaluation.md).</p>\n"
        << MetricsHtml(evaluated) << "<h2>Never-seen instances</h2>\n<p>One frame each, with the label stage's mask; "
        << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
        << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Training</h2>\n<img src=\"training.png\" alt=\"training "

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
 #include "tools/sim/Simulate.hpp"
@@ -80,6 +81,32 @@ FrameLabel RecordFrameTruth(const fs::path& truth, int index, const RenderedView
 
 void WriteFramesTruth(const fs::path& truth, const std::vector<FrameLabel>& frames) {
   WriteFrameLabels(truth / "frames.json", frames);
+}
+
+bool HasObjectTruth(const fs::path& scan) { return fs::exists(scan / "truth" / "object.ply"); }
+
+ObjectTruth ReadObjectTruth(const fs::path& scan) {
+  ObjectTruth t;
+  const fs::path truth = scan / "truth";
+  t.object_world = ReadMesh(truth / "object.ply");
+  if (t.object_world.triangles.empty()) throw InputError(truth / "object.ply", "no triangles");
+  const fs::path keypoints = truth / "keypoints.json";
+  const auto json = nlohmann::json::parse(ReadFileBytes(keypoints), nullptr, false);
+  if (!json.is_object() || !json.contains("keypoints") || !json["keypoints"].is_array()) {
+    throw InputError(keypoints, "not a truth keypoints file (no \"keypoints\" list)");
+  }
+  for (const auto& k : json["keypoints"]) {
+    const auto& world = k.contains("world") ? k["world"] : nlohmann::json();
+    if (!k.contains("name") || !k["name"].is_string() || !world.is_array() || world.size() != 3 ||
+        !world[0].is_number() || !world[1].is_number() || !world[2].is_number()) {
+      throw InputError(keypoints, "a keypoint needs a \"name\" and a \"world\" position of 3 numbers");
+    }
+    t.keypoint_names.push_back(k["name"]);
+    t.keypoints_world.emplace_back(world[0].get<double>(), world[1].get<double>(), world[2].get<double>());
+    if (!t.keypoints_world.back().allFinite()) throw InputError(keypoints, "keypoint " + t.keypoint_names.back() + " is not finite");
+  }
+  for (const auto& pose : ReadTumTrajectory(truth / "poses.txt")) t.T_world_camera.push_back(pose.T_world_camera);
+  return t;
 }
 
 }  // namespace keyshape::sim

@@ -36,4 +36,20 @@ FrameLabel RecordFrameTruth(const std::filesystem::path& truth, int index, const
 /// Writes truth/frames.json.
 void WriteFramesTruth(const std::filesystem::path& truth, const std::vector<FrameLabel>& frames);
 
+/// What SCAN/truth/ says about the object, for scoring against it (`keyshape eval`, the demo): the true mesh and
+/// keypoints in the world frame, and the true camera pose of each frame.
+struct ObjectTruth {
+  TriangleMesh object_world;
+  std::vector<std::string> keypoint_names;
+  std::vector<Eigen::Vector3d> keypoints_world;   ///< in keypoint_names' order
+  std::vector<Eigen::Isometry3d> T_world_camera;  ///< per frame
+};
+
+/// Whether `scan` has an object's truth (a simulated scan of a scene with the object).
+bool HasObjectTruth(const std::filesystem::path& scan);
+
+/// Reads SCAN/truth/object.ply, keypoints.json and poses.txt. Throws InputError naming the file on a missing or
+/// malformed one.
+ObjectTruth ReadObjectTruth(const std::filesystem::path& scan);
+
 }  // namespace keyshape::sim
