@@ -34,6 +34,17 @@ std::string DatasetInfo::Checksum() const {
   return Crc32Hex(all);
 }
 
+std::string DatasetVersionProblem(int version) {
+  if (version == kDatasetVersion) return "";
+  if (version == 1) {
+    return "dataset version 1 predates the distance target (a distance array in each sample file): build it again "
+           "into a new folder, `keyshape dataset build --scans SCANS --out NEW_DS`, or run `keyshape voxelize SCAN "
+           "--dataset NEW_DS` on each labelled scan, which keeps their reconstruction and labels";
+  }
+  return "unsupported dataset version " + std::to_string(version) + " (this keyshape reads version " +
+         std::to_string(kDatasetVersion) + ")";
+}
+
 DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   const fs::path index = dataset / "dataset.json";
   if (!fs::exists(index)) throw InputError(index, std::nullopt, "missing: not a dataset folder");
@@ -41,8 +52,8 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
     throw InputError(index, std::nullopt, "not a keyshape dataset.json");
   }
-  if (json.value("version", 0) != kDatasetVersion) {
-    throw InputError(index, std::nullopt, "unsupported dataset version " + std::to_string(json.value("version", 0)));
+  if (const std::string problem = DatasetVersionProblem(json.value("version", 0)); !problem.empty()) {
+    throw InputError(index, std::nullopt, problem);
   }
   DatasetInfo info;
   info.root = dataset;
@@ -51,6 +62,8 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
     info.resolution = grid.at("resolution").get<int>();
     info.extent_m = grid.at("extent_m").get<double>();
     info.front_margin = grid.at("front_margin").get<double>();
+    info.distance_band_m = grid.at("distance_band_m").get<double>();
+    info.distance_truncation_m = grid.at("distance_truncation_m").get<double>();
     info.category = json.value("category", "");
     info.keypoint_names = json.value("keypoint_names", std::vector<std::string>{});
     for (const auto& entry : json.at("files")) {
@@ -113,6 +126,18 @@ SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
   block.count = file.samples;
   block.partial = Take<uint8_t>(path, arrays, "partial", "|u1", {n, R, R, R});
   block.occupancy = Take<uint8_t>(path, arrays, "occupancy", "|u1", {n, R, R, R});
+  {
+    const auto found = arrays.find("distance");
+    if (found == arrays.end()) throw InputError(path, std::nullopt, "no array distance");
+    if (found->second.dtype != "<f2" || found->second.shape != std::vector<int64_t>{n, R, R, R}) {
+      throw InputError(path, std::nullopt, "distance is not float16 [" + std::to_string(n) + ", R, R, R]");
+    }
+    block.distance = found->second.Float16Values();
+    const float limit = static_cast<float>(info.distance_truncation_m) * 1.001f;
+    for (const float d : block.distance) {
+      if (!(std::abs(d) <= limit)) throw InputError(path, std::nullopt, "distance holds a value beyond the truncation");
+    }
+  }
   block.T_camera_grid = Take<float>(path, arrays, "T_camera_grid", "<f4", {n, 4, 4});
   block.keypoints_grid = Take<float>(path, arrays, "keypoints_grid", "<f4", {n, K, 3});
   block.keypoints_valid = Take<uint8_t>(path, arrays, "keypoints_valid", "|u1", {n, K});

@@ -3,11 +3,12 @@
 /// here alone; the per-scan sample files are checked as they are read, for the stages that consume datasets (train,
 /// eval, inspect). voxelize encodes the sample files and adds them through AddSampleFile.
 ///
-/// DS/dataset.json   {"format": "keyshape-dataset", "version": 1, "grid": {"resolution", "extent_m", "front_margin",
-///                    "encoding", "axes"}, "category", "keypoint_names", "splits": {"train": [instances], "val",
-///                    "test"}, "samples", "files": [{"path", "scan", "instance", "split", "samples", "crc32"}],
-///                    "failed": [{"scan", "reason"}]}
+/// DS/dataset.json   {"format": "keyshape-dataset", "version": 2, "grid": {"resolution", "extent_m", "front_margin",
+///                    "distance_band_m", "distance_truncation_m", "encoding", "axes"}, "category", "keypoint_names",
+///                    "splits": {"train": [instances], "val", "test"}, "samples", "files": [{"path", "scan",
+///                    "instance", "split", "samples", "crc32"}], "failed": [{"scan", "reason"}]}
 /// DS/samples/NAME.npz  one file per scan, leading frame axis N: partial uint8 [N,R,R,R], occupancy uint8 [N,R,R,R],
+///                    distance float16 [N,R,R,R] (metres: the hybrid distance target of voxelize/Occupancy.hpp),
 ///                    T_camera_grid float32 [N,4,4], keypoints_grid float32 [N,K,3], keypoints_valid uint8 [N,K],
 ///                    frame int32 [N]
 
@@ -21,7 +22,11 @@
 namespace keyshape {
 
 inline constexpr const char* kDatasetFormat = "keyshape-dataset";
-inline constexpr int kDatasetVersion = 1;
+/// 2: the distance array and the grid's distance_band_m and distance_truncation_m.
+inline constexpr int kDatasetVersion = 2;
+
+/// Why a dataset.json of `version` cannot be read (how to rebuild it), or empty when it can.
+std::string DatasetVersionProblem(int version);
 
 /// One sample file of dataset.json's "files": a scan's frames.
 struct DatasetFile {
@@ -34,6 +39,7 @@ struct DatasetInfo {
   std::filesystem::path root;
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
+  double distance_band_m = 0, distance_truncation_m = 0;  ///< the distance target's (voxelize/Occupancy.hpp)
   std::string category;
   std::vector<std::string> keypoint_names;
   std::vector<DatasetFile> files;
@@ -53,10 +59,12 @@ struct DatasetInfo {
 /// or version, or a file entry without its fields.
 DatasetInfo ReadDatasetInfo(const std::filesystem::path& dataset);
 
-/// The grid as dataset.json records it: R voxels a side, the cube's edge, the share of it in front of the object.
+/// The grid as dataset.json records it: R voxels a side, the cube's edge, the share of it in front of the object,
+/// and the distance target's thin-wall band and truncation.
 struct DatasetGrid {
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
+  double distance_band_m = 0, distance_truncation_m = 0;
 };
 
 /// A scan's sample file, as its entry in dataset.json names it.
@@ -92,6 +100,7 @@ struct SampleBlock {
   int count = 0;
   std::vector<uint8_t> partial;          ///< [n, R, R, R]: 0 unknown, 1 free, 2 occupied
   std::vector<uint8_t> occupancy;        ///< [n, R, R, R]: 0 empty, 1 occupied
+  std::vector<float> distance;           ///< [n, R, R, R]: metres, within +-distance_truncation_m
   std::vector<float> T_camera_grid;      ///< [n, 4, 4]
   std::vector<float> keypoints_grid;     ///< [n, K, 3], metres in the grid frame
   std::vector<uint8_t> keypoints_valid;  ///< [n, K]: 1 where the keypoint lies inside the grid

@@ -16,7 +16,10 @@ namespace {
 
 nlohmann::json GridJson(const DatasetGrid& grid) {
   return {{"resolution", grid.resolution}, {"extent_m", grid.extent_m}, {"front_margin", grid.front_margin},
-          {"encoding", "partial: 0 unknown, 1 free, 2 occupied; occupancy: 0 empty, 1 occupied"},
+          {"distance_band_m", grid.distance_band_m}, {"distance_truncation_m", grid.distance_truncation_m},
+          {"encoding", "partial: 0 unknown, 1 free, 2 occupied; occupancy: 0 empty, 1 occupied; distance: metres, "
+                       "max(signed distance (positive inside), distance_band_m - unsigned distance), clamped to "
+                       "+-distance_truncation_m"},
           {"axes", "camera axes (x right, y down, z forward); arrays [i, j, k] along x, y, z from the grid's corner"}};
 }
 
@@ -31,8 +34,8 @@ nlohmann::json OpenIndex(const fs::path& dataset, const DatasetGrid& grid) {
   if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
     throw InputError(index, std::nullopt, "not a keyshape dataset.json");
   }
-  if (json.value("version", 0) != kDatasetVersion) {
-    throw InputError(index, std::nullopt, "unsupported dataset version " + std::to_string(json.value("version", 0)));
+  if (const std::string problem = DatasetVersionProblem(json.value("version", 0)); !problem.empty()) {
+    throw InputError(index, std::nullopt, problem);
   }
   const auto& g = json["grid"];
   if (!g.is_object() || g.value("resolution", 0) != grid.resolution || g.value("extent_m", 0.0) != grid.extent_m ||
@@ -125,7 +128,8 @@ void MergeDatasets(const std::vector<fs::path>& datasets, const fs::path& out) {
     const nlohmann::json raw = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
     if (!raw.is_object() || !raw.contains("grid")) throw InputError(index, std::nullopt, "not a keyshape dataset.json");
     const DatasetGrid grid{raw["grid"].value("resolution", 0), raw["grid"].value("extent_m", 0.0),
-                        raw["grid"].value("front_margin", 0.0)};
+                           raw["grid"].value("front_margin", 0.0), raw["grid"].value("distance_band_m", 0.0),
+                           raw["grid"].value("distance_truncation_m", 0.0)};
     const nlohmann::json json = OpenIndex(dataset, grid);
     if (merged.is_null()) {
       merged = json;

@@ -7,6 +7,7 @@
 #include <regex>
 #include <stdexcept>
 
+#include <Eigen/Core>
 #include <zlib.h>
 
 #include "datasets/AtomicFile.hpp"
@@ -102,6 +103,7 @@ NpyArray DecodeNpy(const std::filesystem::path& path, const std::string& name, c
   }
   int item = 0;
   if (array.dtype == "|u1" || array.dtype == "<u1" || array.dtype == "|b1") item = 1;
+  if (array.dtype == "<f2") item = 2;
   if (array.dtype == "<f4" || array.dtype == "<i4" || array.dtype == "<u4") item = 4;
   if (array.dtype == "<f8" || array.dtype == "<i8") item = 8;
   if (item == 0) throw bad("dtype " + array.dtype + " is not read");
@@ -140,6 +142,27 @@ NpyArray NpyArray::Float32(std::vector<int64_t> shape, const float* data) {
   NpyArray a{"<f4", std::move(shape), {}};
   a.bytes.assign(reinterpret_cast<const char*>(data), static_cast<size_t>(a.Count()) * 4);
   return a;
+}
+
+NpyArray NpyArray::Float16(std::vector<int64_t> shape, const float* data) {
+  static_assert(std::endian::native == std::endian::little);
+  NpyArray a{"<f2", std::move(shape), {}};
+  a.bytes.resize(static_cast<size_t>(a.Count()) * 2);
+  for (int64_t i = 0; i < a.Count(); ++i) {
+    const uint16_t bits = Eigen::numext::bit_cast<uint16_t>(Eigen::half(data[i]));
+    std::memcpy(&a.bytes[2 * i], &bits, 2);
+  }
+  return a;
+}
+
+std::vector<float> NpyArray::Float16Values() const {
+  std::vector<float> out(bytes.size() / 2);
+  for (size_t i = 0; i < out.size(); ++i) {
+    uint16_t bits;
+    std::memcpy(&bits, &bytes[2 * i], 2);
+    out[i] = static_cast<float>(Eigen::numext::bit_cast<Eigen::half>(bits));
+  }
+  return out;
 }
 
 NpyArray NpyArray::Int32(std::vector<int64_t> shape, const int32_t* data) {

@@ -11,7 +11,7 @@
 
 namespace keyshape {
 
-/// One array: its dtype in NumPy's notation ("|u1", "<f4", "<i4"), shape and raw bytes.
+/// One array: its dtype in NumPy's notation ("|u1", "<f2", "<f4", "<i4"), shape and raw bytes.
 struct NpyArray {
   std::string dtype;
   std::vector<int64_t> shape;
@@ -20,6 +20,10 @@ struct NpyArray {
   int64_t Count() const;
   static NpyArray Uint8(std::vector<int64_t> shape, const uint8_t* data);
   static NpyArray Float32(std::vector<int64_t> shape, const float* data);
+  /// float16 ("<f2"), rounded to nearest from `data`.
+  static NpyArray Float16(std::vector<int64_t> shape, const float* data);
+  /// A "<f2" array's values as float.
+  std::vector<float> Float16Values() const;
   static NpyArray Int32(std::vector<int64_t> shape, const int32_t* data);
 };
 

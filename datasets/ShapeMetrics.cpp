@@ -45,9 +45,9 @@ std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, 
   return out;
 }
 
-std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float voxel_m) {
+std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float voxel_m, float level, float outside) {
   const std::vector<float> grid(values, values + int64_t(R) * R * R);
-  return SampleSurface(MarchingCubesGrid(grid, {R, R, R}, voxel_m, 0.5f), kGridSurfacePoints, 0);
+  return SampleSurface(MarchingCubesGrid(grid, {R, R, R}, voxel_m, level, outside), kGridSurfacePoints, 0);
 }
 
 namespace {

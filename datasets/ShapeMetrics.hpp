@@ -19,11 +19,12 @@ double OccupancyIoU(const uint8_t* a, const uint8_t* b, int64_t n);
 std::vector<Eigen::Vector3f> SampleSurface(const TriangleMesh& mesh, int count, uint64_t seed = 0);
 
 /// The surface the completion metrics compare (training's validation and eval alike): marching cubes of an [R, R, R]
-/// grid of occupancy (probabilities or 0/1, C order) at 0.5, voxels of `voxel_m`, as kGridSurfacePoints points
+/// grid of occupancy (probabilities or 0/1, C order) at 0.5 (or of another field at `level`), voxels of `voxel_m`, as kGridSurfacePoints points
 /// spread by area (seed 0), in the grid frame.
 inline constexpr int kGridSurfacePoints = 2000;
 inline constexpr double kFscoreThresholdM = 0.005;  ///< the F-score's distance threshold
-std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float voxel_m);
+std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float voxel_m, float level = 0.5f,
+                                               float outside = 0.f);
 
 /// For each of `queries`, the distance to the nearest of `points` (infinity when `points` is empty).
 std::vector<float> NearestDistances(const std::vector<Eigen::Vector3f>& queries,

@@ -1,5 +1,6 @@
 #include "infer/ModelInfo.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <nlohmann/json.hpp>
@@ -7,6 +8,18 @@
 #include "datasets/Error.hpp"
 
 namespace keyshape::infer {
+
+SurfaceField DecodeField(const ModelInfo& info, const std::vector<float>& probabilities, float threshold) {
+  if (info.target != "distance") return {probabilities, threshold, 0.f};
+  const auto logit = [](float p) {
+    p = std::clamp(p, 1e-7f, 1.f - 1e-7f);
+    return std::log(p / (1.f - p));
+  };
+  // Beyond the grid: two truncations outside (logit -12), so an object touching a face closes within half a voxel.
+  SurfaceField field{std::vector<float>(probabilities.size()), logit(threshold), -12.f};
+  for (size_t i = 0; i < probabilities.size(); ++i) field.values[i] = logit(probabilities[i]);
+  return field;
+}
 
 ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::path& path) {
   const nlohmann::json json = nlohmann::json::parse(text, nullptr, false);
@@ -20,6 +33,17 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
     info.resolution = json.at("grid").at("resolution").get<int>();
     info.extent_m = json.at("grid").at("extent_m").get<double>();
     info.front_margin = json.at("grid").at("front_margin").get<double>();
+    if (json.contains("target")) {
+      const auto& target = json.at("target");
+      info.target = target.at("kind").get<std::string>();
+      if (info.target != "occupancy" && info.target != "distance") throw std::runtime_error("unknown target " + info.target);
+      if (info.target == "distance") {
+        info.distance_per_logit_m = target.at("distance_truncation_m").get<double>() / target.at("logit_scale").get<double>();
+        if (!(info.distance_per_logit_m > 0) || !std::isfinite(info.distance_per_logit_m)) {
+          throw std::runtime_error("bad distance target scale");
+        }
+      }
+    }
   } catch (const std::exception& error) {
     throw InputError(path, std::string("malformed keyshape metadata: ") + error.what());
   }

@@ -14,9 +14,23 @@ struct ModelInfo {
   std::vector<std::string> keypoint_names;
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
+  /// What the shape output learnt: "occupancy" or "distance" (models before the distance target: occupancy). Either
+  /// way sigmoid(logit) is 0.5 on the decoded surface; a distance model's logit is distance_per_logit_m metres a unit.
+  std::string target = "occupancy";
+  double distance_per_logit_m = 0;
   std::string metadata;  ///< the whole JSON text
   double Voxel() const { return extent_m / resolution; }
 };
+
+/// The field whose crossing of `level` is the model's surface at probability `threshold`, as its target
+/// interpolates: the probabilities themselves for occupancy; for the distance target the logits, linear in the
+/// distance, so marching cubes places the surface where the distance crosses its level.
+struct SurfaceField {
+  std::vector<float> values;
+  float level = 0.5f;
+  float outside = 0.f;  ///< the value beyond the grid, for MarchingCubesGrid: surfaces close at the grid's faces
+};
+SurfaceField DecodeField(const ModelInfo& info, const std::vector<float>& probabilities, float threshold = 0.5f);
 
 /// The grid sizes a model may declare: a grid of kMaxModelResolution^3 voxels is already 64 MB of input.
 inline constexpr int kMaxModelResolution = 256;

@@ -75,6 +75,11 @@ GridPrediction Perceiver::Predict(const std::vector<uint8_t>& partial, int count
   const torch::Tensor valid = torch::sigmoid(out->elements()[2].toTensor()).contiguous();
   GridPrediction p;
   p.probabilities.assign(probabilities.data_ptr<float>(), probabilities.data_ptr<float>() + probabilities.numel());
+  if (impl_->config.keep_observed) {
+    for (size_t c = 0; c < p.probabilities.size(); ++c) {
+      if (partial[c] == 2) p.probabilities[c] = std::max(p.probabilities[c], kObservedProbability);
+    }
+  }
   p.keypoints.assign(keypoints.data_ptr<float>(), keypoints.data_ptr<float>() + keypoints.numel());
   p.valid.assign(valid.data_ptr<float>(), valid.data_ptr<float>() + valid.numel());
   return p;
@@ -147,7 +152,8 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
 
   t = Clock::now();
   const int R = info.resolution;
-  out.mesh_world = MarchingCubesGrid(out.probabilities, {R, R, R}, static_cast<float>(out.voxel_m), config.threshold);
+  const SurfaceField field = DecodeField(info, out.probabilities, config.threshold);
+  out.mesh_world = MarchingCubesGrid(field.values, {R, R, R}, static_cast<float>(out.voxel_m), field.level, field.outside);
   out.mesh_world.Transform(out.T_world_grid.cast<float>());
   const Eigen::Isometry3f T = out.T_world_grid.cast<float>();
   const float voxel = static_cast<float>(out.voxel_m);

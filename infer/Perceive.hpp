@@ -26,7 +26,15 @@ struct PerceiveConfig {
   int min_visible_px = 200;   ///< fewer object pixels with depth: the frame is refused
   int ray_stride_px = 2;      ///< free-space rays from every n-th pixel (as voxelize, so as the model was trained)
   double max_depth_m = 2.0;   ///< automatic segmentation: readings beyond are ignored
+  /// A union at decode time: a voxel the frame saw occupied is decoded as the object's, whatever the network says
+  /// (its probability raised to at least kObservedProbability). Off by default: it fattens the seen side by up to a
+  /// voxel, and on the demo's test split it cost F@5mm 0.69 -> 0.56 against the truth (docs/evaluation.md).
+  bool keep_observed = false;
 };
+
+/// The probability keep_observed gives a voxel seen occupied: above every threshold in use (0.5 and below), and for
+/// a distance model (logits 6 a truncation) a surface about a millimetre outside its centre at R=32, 0.24 m.
+inline constexpr float kObservedProbability = 0.6f;
 
 struct Keypoint {
   std::string name;
@@ -79,7 +87,7 @@ class Perceiver {
   Perception Perceive(const cv::Mat& depth_m, const cv::Mat& mask, const CameraIntrinsics& camera,
                       const Eigen::Isometry3d& T_world_camera) const;
 
-  /// The network on `count` partial grids (C order, [count, R, R, R]).
+  /// The network on `count` partial grids (C order, [count, R, R, R]), with keep_observed applied.
   GridPrediction Predict(const std::vector<uint8_t>& partial, int count) const;
 
  private:

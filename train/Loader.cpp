@@ -62,10 +62,13 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
   Batch batch;
   batch.partial = torch::zeros({B, R, R, R}, torch::kUInt8);
   batch.occupancy = torch::zeros({B, R, R, R}, torch::kFloat32);
+  batch.distance = torch::full({B, R, R, R}, -1.f, torch::kFloat32);  // cells shifted in from outside: far outside
   batch.keypoints = torch::zeros({B, K, 3}, torch::kFloat32);
   batch.valid = torch::zeros({B, K}, torch::kFloat32);
   uint8_t* partial = batch.partial.data_ptr<uint8_t>();
   float* occupancy = batch.occupancy.data_ptr<float>();
+  float* distance = batch.distance.data_ptr<float>();
+  const float per_truncation = 1.f / static_cast<float>(info_.distance_truncation_m);
   float* keypoints = batch.keypoints.data_ptr<float>();
   float* valid = batch.valid.data_ptr<float>();
   for (int n = 0; n < B; ++n) {
@@ -81,6 +84,7 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
     }
     const uint8_t* in_partial = block.partial.data() + s * count;
     const uint8_t* in_occupancy = block.occupancy.data() + s * count;
+    const float* in_distance = block.distance.data() + s * count;
     // out[i, j, k] = in[flip(i - shift_i), j - shift_j, k - shift_k]; cells shifted in from outside are unknown/empty.
     for (int i = 0; i < R; ++i) {
       const int si = i - shift[0];
@@ -94,6 +98,7 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
         for (int k = k0; k < k1; ++k) {
           partial[out_row + k] = in_partial[in_row + k - shift[2]];
           occupancy[out_row + k] = in_occupancy[in_row + k - shift[2]];
+          distance[out_row + k] = std::clamp(in_distance[in_row + k - shift[2]] * per_truncation, -1.f, 1.f);
         }
       }
     }

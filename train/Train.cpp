@@ -85,8 +85,17 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
     pos_weight = ((n.voxels - occupied) / occupied).sqrt().reshape({1}).detach();
   }
   // Means over this rank's share, weighted by the share: the ranks' terms add up to the global batch's means.
-  torch::Tensor occupancy =
-      n.share * torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
+  torch::Tensor occupancy;
+  if (c.target == "distance") {
+    // DeepSDF's clamped L1, the band within the truncation weighted up (most voxels lie far outside it). The head
+    // learns the distance over the truncation itself; export scales it by kDistanceLogitScale into logits. (The
+    // band's edge sits a little inside 1: the truncation rounds down in float16.)
+    const torch::Tensor predicted = out.occupancy_logits.clamp(-1, 1);
+    const torch::Tensor weight = 1 + c.distance_band_weight * (batch.distance.abs() < 0.999).to(predicted.dtype());
+    occupancy = n.share * ((predicted - batch.distance).abs() * weight).mean();
+  } else {
+    occupancy = n.share * torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
+  }
   if (c.soft_iou_weight > 0) {
     const torch::Tensor p = torch::sigmoid(out.occupancy_logits);
     const torch::Tensor both = (p * target).sum({1, 2, 3}), either = (p + target - p * target).sum({1, 2, 3});
@@ -100,7 +109,8 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
 
 Batch ToDevice(Batch batch, const torch::Device& device) {
   if (device.is_cpu()) return batch;
-  return {batch.partial.to(device), batch.occupancy.to(device), batch.keypoints.to(device), batch.valid.to(device)};
+  return {batch.partial.to(device), batch.occupancy.to(device), batch.distance.to(device), batch.keypoints.to(device),
+          batch.valid.to(device)};
 }
 
 /// --mixed-precision: CUDA autocast to bfloat16 for the network's forward pass (no loss scaling needed).
@@ -169,14 +179,23 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
     }();
     const int B = static_cast<int>(refs.size());
     loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
-    const torch::Tensor probability = torch::sigmoid(out.occupancy_logits).contiguous();
+    const torch::Tensor probability =
+        torch::sigmoid(c.target == "distance" ? kDistanceLogitScale * out.occupancy_logits : out.occupancy_logits)
+            .contiguous();
     const torch::Tensor predicted = (probability > 0.5).to(torch::kUInt8).contiguous();
-    const torch::Tensor truth = batch.occupancy.to(torch::kUInt8).contiguous();
+    const bool distance = c.target == "distance";
+    const torch::Tensor raw = out.occupancy_logits.contiguous();
+    // The target as a field that is 0.5 on its surface: the occupancy, or the distance mapped linearly.
+    const torch::Tensor reference = (c.target == "distance" ? 0.5 + 0.5 * batch.distance : batch.occupancy).contiguous();
+    const torch::Tensor truth = (reference > 0.5).to(torch::kUInt8).contiguous();
     const torch::Tensor seen = (batch.partial == 2).to(torch::kUInt8).contiguous();
     std::vector<SurfaceComparison> compared(B);
     ParallelForEach(B, threads, [&](int n) {
-      const std::vector<Eigen::Vector3f> a = GridSurfacePoints(probability.data_ptr<float>() + n * count, R, voxel);
-      const std::vector<Eigen::Vector3f> b = GridSurfacePoints(batch.occupancy.data_ptr<float>() + n * count, R, voxel);
+      // A distance model's surface where its (linear) distance crosses 0, as inference decodes it.
+      const std::vector<Eigen::Vector3f> a =
+          distance ? GridSurfacePoints(raw.data_ptr<float>() + n * count, R, voxel, 0.f, -2.f)
+                   : GridSurfacePoints(probability.data_ptr<float>() + n * count, R, voxel);
+      const std::vector<Eigen::Vector3f> b = GridSurfacePoints(reference.data_ptr<float>() + n * count, R, voxel);
       compared[n] = CompareSurfaces(a, b, kFscoreThresholdM);
     });
     for (int n = 0; n < B; ++n) {
@@ -330,6 +349,8 @@ void TrainConfig::Validate() const {
                                 "among the WORLD_SIZE=" + std::to_string(distributed.world_size) + " ranks");
   }
   KS_THROW_UNLESS(upsample == "transposed" || upsample == "nearest", "upsample: transposed or nearest", upsample);
+  KS_THROW_UNLESS(target == "distance" || target == "occupancy", "target: distance or occupancy", target);
+  KS_THROW_UNLESS(distance_band_weight >= 0, distance_band_weight);
   NetworkConfig{.width = width, .levels = levels}.Validate();
 }
 
@@ -434,6 +455,11 @@ bool StartOrResume(RankRun& r, const nlohmann::json& settings) {
                           .levels = r.config.levels,
                           .seed = r.config.seed,
                           .transposed = r.config.upsample == "transposed"});
+  if (r.config.target == "distance") {
+    // Most voxels lie a truncation or more outside the object: the head starts there, as a prior.
+    torch::NoGradGuard no_grad;
+    r.module.attr("occ_b").toTensor().fill_(-1.0);
+  }
   r.module.to(r.device);
   return false;
 }
@@ -446,11 +472,14 @@ void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
                                              {"keyshape_version", KEYSHAPE_VERSION},
                                              {"dataset", fs::absolute(r.config.dataset).string()},
                                              {"category", r.info.category},
+                                             {"target", r.config.target},
                                              {"keypoint_names", r.info.keypoint_names},
                                              {"grid",
                                               {{"resolution", r.info.resolution},
                                                {"extent_m", r.info.extent_m},
-                                               {"front_margin", r.info.front_margin}}},
+                                               {"front_margin", r.info.front_margin},
+                                               {"distance_band_m", r.info.distance_band_m},
+                                               {"distance_truncation_m", r.info.distance_truncation_m}}},
                                              {"settings", settings}}
                                       .dump(2) + "\n");
 }
@@ -611,6 +640,15 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
   if (!fs::exists(model_path)) throw InputError(run, std::nullopt, "holds no trained model yet");
   torch::jit::Module module = torch::jit::load(model_path.string(), torch::Device(torch::kCPU));
   module.eval();
+  const nlohmann::json settings = saved.value("settings", nlohmann::json::object());
+  // The target as run.json names it (runs before the distance target: occupancy).
+  const std::string target = saved.value("target", settings.value("target", "occupancy"));
+  if (target == "distance") {
+    // The head learnt the distance over the truncation: scaled into logits whose sigmoid is 0.5 on the surface.
+    torch::NoGradGuard no_grad;
+    module.attr("occ_w").toTensor().mul_(kDistanceLogitScale);
+    module.attr("occ_b").toTensor().mul_(kDistanceLogitScale);
+  }
   nlohmann::json metrics = nlohmann::json::object();
   if (epoch.contains("metrics")) {
     const EpochMetrics m = RowFrom(epoch["metrics"]);
@@ -618,21 +656,28 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
                {"val_visible_iou", m.val_visible_iou}, {"val_fscore_5mm", m.val_fscore},
                {"val_chamfer_mm", m.val_chamfer_mm},   {"val_keypoint_mm", m.val_keypoint_mm}};
   }
+  const nlohmann::json grid = saved.value("grid", nlohmann::json::object());
   const nlohmann::json meta = {
       {"format", "keyshape-model"},
       {"version", 1},
       {"keyshape_version", KEYSHAPE_VERSION},
       {"category", saved.value("category", "")},
       {"keypoint_names", saved.value("keypoint_names", nlohmann::json::array())},
-      {"grid", saved.value("grid", nlohmann::json::object())},
+      {"grid", grid},
       {"input", "partial: uint8 [B, R, R, R] in the viewer-centred grid (camera axes, arrays [i, j, k] along x, y, z "
                 "from the grid's corner), 0 unknown, 1 free, 2 occupied"},
       {"outputs",
-       {"occupancy logits float [B, R, R, R] (sigmoid > 0.5: occupied)",
+       {"shape logits float [B, R, R, R] (sigmoid > 0.5: the object; for the distance target, logit / "
+        "target.logit_scale * target.distance_truncation_m is the distance to the surface, positive inside)",
         "keypoints float [B, K, 3], grid frame, metres", "keypoint validity logits float [B, K]"}},
-      {"dataset", {{"path", saved.value("dataset", "")},
-                   {"checksum", saved.value("settings", nlohmann::json::object()).value("dataset_checksum", "")}}},
-      {"settings", saved.value("settings", nlohmann::json::object())},
+      {"target", {{"kind", target},
+                  {"distance_band_m", grid.value("distance_band_m", 0.0)},
+                  {"distance_truncation_m", grid.value("distance_truncation_m", 0.0)},
+                  {"logit_scale", kDistanceLogitScale}}},
+      // The dataset by its checksum, and by its path relative to the run folder: nothing of the training machine.
+      {"dataset", {{"path_from_run", fs::path(saved.value("dataset", "")).lexically_relative(fs::absolute(run)).string()},
+                   {"checksum", settings.value("dataset_checksum", "")}}},
+      {"settings", settings},
       {"parameters", ParameterCount(module)},
       {"metrics", metrics}};
   const std::string text = meta.dump(2);

@@ -55,6 +55,10 @@ struct TrainConfig {
   int width = 8;                  ///< network channels at full resolution
   int levels = 4;                 ///< network resolutions
   std::string upsample = "transposed";  ///< up a level: "transposed" (2x2x2 stride 2) or "nearest" (+ 3x3x3 conv)
+  /// What the shape head learns: "distance", the dataset's hybrid distance target (a weighted L1 on its value over
+  /// the truncation, clamped to [-1, 1]), or "occupancy" (weighted BCE on the occupancy).
+  std::string target = "distance";
+  double distance_band_weight = 4.0;  ///< distance target: extra weight of voxels within the truncation
   double soft_iou_weight = 0;     ///< > 0: add a soft-IoU term (weight 1 collapsed to "all occupied" on a small
                                   ///< analytic dataset: off by default)
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
@@ -109,6 +113,14 @@ struct TrainConfig {
               .help = "Up a level: transposed (2x2x2 stride-2 convolution) or nearest (+ 3x3x3)",
               .choices = {"transposed", "nearest"}},
       c.upsample);
+    v(Setting{.key = "target", .flag = "--target",
+              .help = "Shape target: distance (the dataset's truncated hybrid distance) or occupancy",
+              .choices = {"distance", "occupancy"}},
+      c.target);
+    v(Setting{.key = "distance_band_weight", .flag = "--distance-band-weight",
+              .help = "Distance target: extra L1 weight of voxels within the truncation band", .check = kNonNegative,
+              .added_later = true},
+      c.distance_band_weight);
     v(Setting{.key = "soft_iou_weight", .flag = "--soft-iou",
               .help = "Weight of the soft-IoU loss term (0: weighted BCE alone)", .check = kNonNegative},
       c.soft_iou_weight);
@@ -154,6 +166,11 @@ struct TrainConfig {
       c.distributed.timeout_s);
   }
 };
+
+/// The distance target's logits: the shape head learns the distance over its truncation, and export multiplies it
+/// by this, so that sigmoid(logit) is 0.5 on the surface and under 0.0025 (above 0.9975) a truncation outside
+/// (inside) it.
+inline constexpr double kDistanceLogitScale = 6.0;
 
 /// run.json's "settings", what a resumed run must share with the run it continues and what the exported model's
 /// metadata records: the dataset's checksum and the fingerprinted settings of TrainConfig::Visit, as JSON text.

@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 
+#include "datasets/Error.hpp"
+
 namespace keyshape::voxelize {
 namespace {
 
@@ -30,6 +32,27 @@ bool TriangleOverlapsBox(const Vec& a, const Vec& b, const Vec& c, double h) {
     }
   }
   return true;
+}
+
+/// The squared distance from `p` to the triangle (a, b, c): Ericson's closest point by Voronoi regions.
+double SquaredDistanceToTriangle(const Vec& p, const Vec& a, const Vec& b, const Vec& c) {
+  const Vec ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.squaredNorm();
+  const Vec bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.squaredNorm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (ap - (d1 / (d1 - d3)) * ab).squaredNorm();
+  const Vec cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.squaredNorm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (ap - (d2 / (d2 - d6)) * ac).squaredNorm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return (bp - ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b)).squaredNorm();
+  const double denominator = 1 / (va + vb + vc);
+  return (ap - ab * (vb * denominator) - ac * (vc * denominator)).squaredNorm();
 }
 
 /// Edge function of (p - a) against edge a->b in the xy plane.
@@ -112,6 +135,49 @@ std::vector<uint8_t> SolidOccupancy(const TriangleMesh& mesh_grid, const GridSpe
     }
   }
   return occupied;
+}
+
+}  // namespace keyshape::voxelize
+
+namespace keyshape::voxelize {
+
+std::vector<float> HybridDistance(const TriangleMesh& mesh_grid, const GridSpec& spec, double band_m, double truncation_m) {
+  KS_THROW_UNLESS(band_m >= 0 && truncation_m > band_m, band_m, truncation_m);
+  const int R = spec.resolution;
+  const double voxel = spec.Voxel(), reach = truncation_m + band_m;
+  // The nearest triangle's distance at every voxel centre within reach of one; beyond, reach. A triangle whose
+  // bounding sphere lies farther than the nearest so far is skipped without the exact test: most are.
+  std::vector<double> nearest(spec.Count(), reach);
+  for (const auto& t : mesh_grid.triangles) {
+    const Vec a = mesh_grid.vertices[t[0]].cast<double>(), b = mesh_grid.vertices[t[1]].cast<double>(),
+              c = mesh_grid.vertices[t[2]].cast<double>();
+    const Vec centre = (a + b + c) / 3;
+    const double radius = std::sqrt(std::max({(a - centre).squaredNorm(), (b - centre).squaredNorm(), (c - centre).squaredNorm()}));
+    int lo[3], hi[3];
+    for (int axis = 0; axis < 3; ++axis) {
+      const double min = std::min({a[axis], b[axis], c[axis]}) - reach, max = std::max({a[axis], b[axis], c[axis]}) + reach;
+      lo[axis] = std::max(0, static_cast<int>(std::ceil(min / voxel - 0.5)));
+      hi[axis] = std::min(R - 1, static_cast<int>(std::floor(max / voxel - 0.5)));
+    }
+    for (int i = lo[0]; i <= hi[0]; ++i)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int k = lo[2]; k <= hi[2]; ++k) {
+          const Vec p = (Vec(i, j, k) + Vec::Constant(0.5)) * voxel;
+          double& best = nearest[spec.Index(i, j, k)];
+          const double bound = best + radius;
+          if ((p - centre).squaredNorm() >= bound * bound) continue;
+          const double d2 = SquaredDistanceToTriangle(p, a, b, c);
+          if (d2 < best * best) best = std::sqrt(d2);
+        }
+  }
+  const std::vector<uint8_t> inside = InsideCentres(mesh_grid, spec);
+  std::vector<float> out(spec.Count());
+  for (int64_t v = 0; v < spec.Count(); ++v) {
+    const double unsigned_m = nearest[v];
+    const double signed_m = inside[v] ? unsigned_m : -unsigned_m;
+    out[v] = static_cast<float>(std::clamp(std::max(signed_m, band_m - unsigned_m), -truncation_m, truncation_m));
+  }
+  return out;
 }
 
 }  // namespace keyshape::voxelize

@@ -17,4 +17,15 @@ std::vector<uint8_t> SolidOccupancy(const TriangleMesh& mesh_grid, const GridSpe
 /// Voxel centres inside the mesh only (parity scan), for tests and for meshes known to be thick.
 std::vector<uint8_t> InsideCentres(const TriangleMesh& mesh_grid, const GridSpec& spec);
 
+/// The distance target's constants, in voxels: the thin-wall band's half-thickness and the truncation.
+inline constexpr double kDistanceBandVoxels = 0.25;
+inline constexpr double kDistanceTruncationVoxels = 2.0;
+
+/// The hybrid distance target of a closed mesh at every voxel centre, metres: max(signed, band_m - unsigned), with the
+/// signed distance positive inside (the parity scan of InsideCentres) and the unsigned one exact (point to triangle).
+/// Its zero level is the surface of a solid, and a shell band_m either side of a wall too thin for any voxel centre to
+/// lie in it, so thin walls and handles survive decoding. Clamped to [-truncation_m, truncation_m]: distances are
+/// computed only within truncation_m + band_m of a triangle. R^3 values in GridSpec::Index order.
+std::vector<float> HybridDistance(const TriangleMesh& mesh_grid, const GridSpec& spec, double band_m, double truncation_m);
+
 }  // namespace keyshape::voxelize

@@ -21,6 +21,7 @@ namespace {
 
 struct Frame {
   std::vector<uint8_t> partial, occupancy;
+  std::vector<float> distance;
   Eigen::Isometry3d T_camera_grid;
   std::vector<float> keypoints;
   std::vector<uint8_t> valid;
@@ -62,6 +63,8 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   TriangleMesh object_grid = object_world;
   object_grid.Transform((out.T_camera_grid.inverse() * T_world_camera.inverse()).cast<float>());
   out.occupancy = SolidOccupancy(object_grid, spec);
+  const DatasetGrid target = DatasetGridOf(spec);
+  out.distance = HybridDistance(object_grid, spec, target.distance_band_m, target.distance_truncation_m);
   const Eigen::Isometry3d T_grid_camera = out.T_camera_grid.inverse();
   for (const KeypointView& keypoint : label.keypoints) {
     const Eigen::Vector3d p = T_grid_camera * keypoint.camera;
@@ -73,6 +76,11 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
 }
 
 }  // namespace
+
+DatasetGrid DatasetGridOf(const GridSpec& grid) {
+  return {grid.resolution, grid.extent_m, grid.front_margin, kDistanceBandVoxels * grid.Voxel(),
+          kDistanceTruncationVoxels * grid.Voxel()};
+}
 
 void VoxelizeConfig::Validate() const {
   grid.Validate();
@@ -114,6 +122,7 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
     samples.frames.push_back(i);
     samples.partial.insert(samples.partial.end(), f.partial.begin(), f.partial.end());
     samples.occupancy.insert(samples.occupancy.end(), f.occupancy.begin(), f.occupancy.end());
+    samples.distance.insert(samples.distance.end(), f.distance.begin(), f.distance.end());
     const Eigen::Matrix4f T = f.T_camera_grid.matrix().cast<float>();
     for (int r = 0; r < 4; ++r) {
       for (int c = 0; c < 4; ++c) samples.T_camera_grid.push_back(T(r, c));
@@ -130,6 +139,7 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
   const std::vector<int32_t> frames(s.frames.begin(), s.frames.end());
   return EncodeNpz({{"partial", NpyArray::Uint8({n, r, r, r}, s.partial.data())},
                     {"occupancy", NpyArray::Uint8({n, r, r, r}, s.occupancy.data())},
+                    {"distance", NpyArray::Float16({n, r, r, r}, s.distance.data())},
                     {"T_camera_grid", NpyArray::Float32({n, 4, 4}, s.T_camera_grid.data())},
                     {"keypoints_grid", NpyArray::Float32({n, k, 3}, s.keypoints_grid.data())},
                     {"keypoints_valid", NpyArray::Uint8({n, k}, s.keypoints_valid.data())},
@@ -137,7 +147,7 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
 }
 
 void AddToDataset(const fs::path& dataset, const ScanSamples& samples, const GridSpec& grid) {
-  AddSampleFile(dataset, {grid.resolution, grid.extent_m, grid.front_margin},
+  AddSampleFile(dataset, DatasetGridOf(grid),
                 {samples.scan, samples.category, samples.keypoint_names, samples.Count()},
                 [&] { return EncodeSamples(samples, grid); });
 }

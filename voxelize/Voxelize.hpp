@@ -54,6 +54,7 @@ struct ScanSamples {
   std::vector<std::string> keypoint_names;
   std::vector<int> frames;               ///< the frames that became samples
   std::vector<uint8_t> partial, occupancy;
+  std::vector<float> distance;           ///< the hybrid distance target, metres (voxelize/Occupancy.hpp)
   std::vector<float> T_camera_grid, keypoints_grid;
   std::vector<uint8_t> keypoints_valid;
   int Count() const { return static_cast<int>(frames.size()); }
@@ -63,6 +64,9 @@ struct ScanSamples {
 /// (no label/, a missing mask, a frame count that differs).
 ScanSamples VoxelizeScan(const std::filesystem::path& scan, const VoxelizeConfig& config,
                          const ProgressCallback& progress = {});
+
+/// The grid as dataset.json records it, with the distance target's band and truncation for this grid's voxels.
+DatasetGrid DatasetGridOf(const GridSpec& grid);
 
 /// The .npz bytes of `samples`.
 std::string EncodeSamples(const ScanSamples& samples, const GridSpec& grid);

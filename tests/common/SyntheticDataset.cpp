@@ -1,5 +1,7 @@
 #include "tests/common/SyntheticDataset.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <string>
 
@@ -35,6 +37,10 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
       const size_t base = s.occupancy.size();
       s.occupancy.resize(base + grid.Count(), 0);
       s.partial.resize(base + grid.Count(), 0);
+      s.distance.resize(base + grid.Count(), 0.f);
+      const DatasetGrid target = voxelize::DatasetGridOf(grid);
+      const float band = static_cast<float>(target.distance_band_m), truncation = static_cast<float>(target.distance_truncation_m);
+      const float box_x = side * (2 * radius - voxel + reach) / 2, box_half = (reach + voxel) / 2;
       for (int i = 0; i < R; ++i)
         for (int j = 0; j < R; ++j) {
           bool seen = false;
@@ -45,6 +51,13 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
             const bool inside = (x * x + z * z <= radius * radius && std::abs(y) <= half) || handle;
             const size_t at = base + grid.Index(i, j, k);
             s.occupancy[at] = inside;
+            // The signed distance (positive inside) of the cylinder and the handle's box, exact near their faces,
+            // their union the larger; then the hybrid target as voxelize computes it from a mesh.
+            float sd = std::min(radius - std::hypot(x, z), half - std::abs(y));
+            if (c.handles) {
+              sd = std::max(sd, std::min({box_half - std::abs(x - box_x), 0.5f * half - std::abs(y), 0.04f * extent - std::abs(z)}));
+            }
+            s.distance[at] = std::clamp(std::max(sd, band - std::abs(sd)), -truncation, truncation);
             s.partial[at] = seen ? 0 : inside ? 2 : 1;
             seen |= inside;
           }

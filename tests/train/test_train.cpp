@@ -120,7 +120,9 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
 
 TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
   // run.json's "settings" of the demo's run (12 epochs, the rest default), as the code before TrainConfig::Visit
-  // wrote it: existing runs must resume, and their models' metadata must read the same.
+  // wrote it: existing runs must resume, and their models' metadata must read the same. One change since: the
+  // shape target ("target", distance by default) enters every run's settings, so a run from before it (on a dataset
+  // of version 1, which is refused anyway) cannot be resumed as a distance run.
   TrainConfig c;
   c.epochs = 12;
   c.threads = 2;  // not a run setting: it does not enter
@@ -128,8 +130,8 @@ TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
   EXPECT_EQ(RunSettingsJson(c, "761bc606"),
             R"({"batch_size":8,"dataset_checksum":"761bc606","epochs":12,"final_lr_share":0.05,"flip":true,)"
             R"("keypoint_weight":10.0,"learning_rate":0.001,"levels":4,"max_batches":0,"pos_weight":0.0,"seed":0,)"
-            R"("shift":2,"shuffle_files":16,"soft_iou_weight":0.0,"upsample":"transposed","validity_weight":0.1,)"
-            R"("width":8})");
+            R"("shift":2,"shuffle_files":16,"soft_iou_weight":0.0,"target":"distance","upsample":"transposed",)"
+            R"("validity_weight":0.1,"width":8})");
 }
 
 TEST(Settings, EveryVisitedSettingReachesTheFingerprintUnlessMarkedOut) {
@@ -163,13 +165,20 @@ TEST(Settings, ANewFieldReachesTheFingerprintWithoutAnotherEdit) {
 
 TEST(Settings, TrainsHelpListsEveryFlaggedSetting) { test::ExpectHelpListsEveryFlag("train", TrainConfig{}); }
 
-TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
-  const fs::path dir = test::TempDir();
+/// Six epochs of the tiny network on `target` over a synthetic dataset of KEYSHAPE_TEST_SEED (default 0) in `dir`.
+TrainConfig SeededRun(const fs::path& dir, const std::string& target) {
   const unsigned seed = static_cast<unsigned>(test::TestSeed(0));
   testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .seed = seed});
   TrainConfig c = Tiny(dir / "ds", dir / "run");
   c.epochs = 6;
   c.seed = seed;
+  c.target = target;
+  return c;
+}
+
+TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
+  const fs::path dir = test::TempDir();
+  TrainConfig c = SeededRun(dir, "occupancy");  // the distance target (the default) has its own test below
   const TrainResult result = Train(c);
   ASSERT_EQ(result.epochs.size(), 6u);
   const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
@@ -187,6 +196,17 @@ TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
   EXPECT_EQ(Train(c).epochs.size(), 6u);
   c.learning_rate = 1e-2;
   EXPECT_THROW(Train(c), InputError);  // other settings
+}
+
+TEST(Train, TheDistanceTargetLearnsTheShape) {
+  const fs::path dir = test::TempDir();
+  const TrainResult result = Train(SeededRun(dir, "distance"));
+  const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
+  std::printf("distance target: train loss %.3f -> %.3f; val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.1f mm\n",
+              first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_fscore, last.val_chamfer_mm);
+  EXPECT_LT(last.train_loss, 0.8 * first.train_loss);
+  EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);  // against the target decoded at 0
+  EXPECT_EQ(nlohmann::json::parse(ReadFileBytes(dir / "run" / "run.json"))["target"], "distance");
 }
 
 TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {
@@ -235,9 +255,14 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   testing::WriteSyntheticDataset(dir / "ds", {.files = 4, .samples_per_file = 8});
   TrainConfig c = Tiny(dir / "ds", dir / "run");
   c.epochs = 1;
+  c.target = "distance";  // the export that changes the module: its head scaled into logits
   Train(c);
   const std::string metadata = ExportModel(dir / "run", dir / "model.pt");
-  EXPECT_EQ(nlohmann::json::parse(metadata)["keypoint_names"], (std::vector<std::string>{"bottom_center", "top_center"}));
+  const auto meta = nlohmann::json::parse(metadata);
+  EXPECT_EQ(meta["keypoint_names"], (std::vector<std::string>{"bottom_center", "top_center"}));
+  EXPECT_EQ(meta["target"]["kind"], "distance");
+  EXPECT_EQ(meta["dataset"]["path_from_run"], "../ds");  // nothing of this machine's absolute paths
+  EXPECT_EQ(metadata.find(dir.string()), std::string::npos);
   // C++ outputs of the exported archive on two real samples.
   const DatasetInfo info = ReadDatasetInfo(dir / "ds");
   SampleReader reader(info, info.files, 1);
@@ -245,6 +270,12 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   torch::jit::Module model = torch::jit::load((dir / "model.pt").string());
   torch::NoGradGuard no_grad;
   const NetworkOutput out = RunNetwork(model, batch.partial);
+  // The exported logits are the trained head's distance (over the truncation) times kDistanceLogitScale.
+  torch::jit::Module trained = torch::jit::load((dir / "run" / "best" / "model.pt").string());
+  trained.eval();
+  const NetworkOutput raw = RunNetwork(trained, batch.partial);
+  EXPECT_LT((out.occupancy_logits - kDistanceLogitScale * raw.occupancy_logits).abs().max().item<float>(), 1e-4f);
+  EXPECT_LT((out.keypoints - raw.keypoints).abs().max().item<float>(), 1e-6f);
   const auto array = [](const torch::Tensor& t) {
     const torch::Tensor f = t.contiguous().to(torch::kFloat32);
     return NpyArray::Float32(std::vector<int64_t>(f.sizes().begin(), f.sizes().end()), f.data_ptr<float>());
@@ -262,6 +293,7 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
                   "assert not m.training\n"
                   "meta = json.loads(m.keyshape_metadata)\n"
                   "assert meta['grid']['resolution'] == 16, meta\n"
+                  "assert meta['target']['kind'] == 'distance', meta\n"
                   "io = numpy.load(sys.argv[2])\n"
                   "with torch.no_grad():\n"
                   "    out = m(torch.from_numpy(io['partial']))\n"

@@ -2,6 +2,7 @@
 // self-supervised samples (reconstruct, label, voxelize) against the simulator's truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -94,6 +95,29 @@ TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
   const auto wall = SolidOccupancy(thin, spec);
   EXPECT_EQ(InsideCentres(thin, spec)[spec.Index(13, 16, 16)], 0);
   EXPECT_EQ(wall[spec.Index(13, 16, 16)], 1);
+
+  // The hybrid distance target: exact against the analytic distances (the tessellation errs by microns) at every
+  // voxel centre, clamped beyond the truncation; the thin wall keeps a positive band on both faces.
+  const double band = kDistanceBandVoxels * voxel, truncation = kDistanceTruncationVoxels * voxel;
+  for (const Analytic& shape : shapes) {
+    const std::vector<float> h = HybridDistance(shape.mesh, spec, band, truncation);
+    double worst = 0;
+    int near = 0;
+    for (int i = 0; i < 32; ++i)
+      for (int j = 0; j < 32; ++j)
+        for (int k = 0; k < 32; ++k) {
+          const double inside = -shape.signed_distance(Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5) * voxel);
+          const double expected = std::clamp(std::max(inside, band - std::abs(inside)), -truncation, truncation);
+          worst = std::max(worst, std::abs(h[spec.Index(i, j, k)] - expected));
+          near += std::abs(expected) < truncation;
+        }
+    EXPECT_LT(worst, 2e-5) << shape.name;
+    EXPECT_GT(near, 2000) << shape.name;  // the band is really exercised
+  }
+  const std::vector<float> wall_distance = HybridDistance(thin, spec, band, truncation);
+  EXPECT_NEAR(wall_distance[spec.Index(13, 16, 16)], band - 0.00075, 1e-6);  // 0.75 mm from the face at x = 0.102
+  EXPECT_NEAR(wall_distance[spec.Index(14, 16, 16)], band - 0.00475, 1e-6);  // 4.75 mm beyond the face at 0.104: outside
+  EXPECT_THROW(HybridDistance(thin, spec, truncation, band), std::invalid_argument);
 }
 
 TEST(Voxelize, NpzRoundTripAndDamage) {
@@ -198,6 +222,8 @@ TEST(Voxelize, SimulatedMugSamplesMatchTheTruth) {
   const auto arrays = ReadNpz(dataset / "samples" / (scan.filename().string() + ".npz"));
   EXPECT_EQ(arrays.at("partial").shape, (std::vector<int64_t>{samples.Count(), 32, 32, 32}));
   EXPECT_EQ(arrays.at("keypoints_grid").shape, (std::vector<int64_t>{samples.Count(), 3, 3}));
+  EXPECT_EQ(arrays.at("distance").dtype, "<f2");
+  EXPECT_EQ(arrays.at("distance").shape, (std::vector<int64_t>{samples.Count(), 32, 32, 32}));
   const std::string index = ReadFileBytes(dataset / "dataset.json");
   EXPECT_NE(index.find("\"samples\": " + std::to_string(samples.Count())), std::string::npos) << index;
   VoxelizeConfig other = config;

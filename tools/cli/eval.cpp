@@ -60,6 +60,8 @@ void AddEvalCommand(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0).description("in (0, 1)"))
       ->capture_default_str();
   sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(kNonNegative);
+  sub->add_flag("--keep-observed", c.keep_observed,
+                "Decode every voxel the frame saw occupied as the object's, whatever the network says");
   sub->add_option("--out", flags->out, "metrics.json to write")->required();
   sub->callback([flags] { RunEval(*flags); });
 }

@@ -47,6 +47,8 @@ void AddInferCommand(CLI::App& app) {
       ->check(CLI::Range(0.01, 0.99))
       ->capture_default_str();
   sub->add_option("--threads", flags->config.threads, "LibTorch threads (0: one per core)")->check(kNonNegative);
+  sub->add_flag("--keep-observed", flags->config.keep_observed,
+                "Decode every voxel the frame saw occupied as the object's, whatever the network says");
   sub->callback([flags] { RunInfer(*flags); });
 }
 

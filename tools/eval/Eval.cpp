@@ -39,11 +39,8 @@ struct Answer {
   std::vector<float> grid;
   bool has_keypoints = false;
   std::vector<Vec3> keypoints;
+  bool distance = false;  ///< grid holds a distance model's probabilities: decoded on its logits (DecodeField)
 };
-
-std::vector<Vec3> Surface(const std::vector<float>& grid, int R, float voxel) {
-  return GridSurfacePoints(grid.data(), R, voxel);
-}
 
 /// Centres of the cells above `threshold`.
 std::vector<Vec3> Occupied(const std::vector<float>& grid, int R, float voxel, float threshold = 0.5f) {
@@ -237,9 +234,11 @@ struct ScoreSums {
 
 struct Accumulator {
   ScoreSums label, truth;
+  int64_t seen = 0, lost = 0;  ///< voxels seen occupied, and of them decoded free
   int cases = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
   void Add(const Accumulator& p) {
     label.Add(p.label), truth.Add(p.truth);
+    seen += p.seen, lost += p.lost;
     cases += p.cases, predicted += p.predicted, collides += p.collides, fn += p.fn, fp += p.fp;
   }
 };
@@ -294,6 +293,9 @@ struct Setup {
   Template pose_template;
   fs::path scans;
   bool truth = false;          ///< every evaluated scan has truth/
+  /// A distance model's metres per logit (0: an occupancy model): the labels are scored as its target.
+  float distance_per_logit_m = 0;
+  infer::ModelInfo model;
   std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
@@ -329,6 +331,8 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
   s.mug_keypoints = s.K >= 3 && info.keypoint_names[0] == "bottom_center" && info.keypoint_names[1] == "top_center" &&
                     info.keypoint_names[2] == "handle_center";
   s.pose_template = config.baselines ? MakeTemplate(info) : Template{};
+  s.model = model;
+  s.distance_per_logit_m = model.target == "distance" ? static_cast<float>(model.distance_per_logit_m) : 0.f;
   s.scans = config.scans.empty() ? config.dataset.parent_path() / "scans" : config.scans;
   s.truth = true;
   for (const DatasetFile& f : EvaluatedFiles(s, config.split)) s.truth = s.truth && sim::HasObjectTruth(s.scans / f.scan);
@@ -375,6 +379,7 @@ ScanTruth ReadScanTruth(const Setup& setup, const DatasetFile& file) {
 /// Sample `s` of a block: the label it is scored against, the truth when the scan has it, and what its frame saw.
 struct SampleTruth {
   Reference label;
+  std::vector<float> target;          ///< the model's training target, 0.5 on its surface
   std::optional<Reference> truth;
   std::vector<float> seen;            ///< 1 where the frame saw the object
   std::vector<Vec3> observed;         ///< the seen voxels' centres
@@ -386,9 +391,20 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   const int64_t cells = setup.cells;
   SampleTruth t;
   Reference& label = t.label;
-  label.occupancy.assign(block.occupancy.begin() + s * cells, block.occupancy.begin() + (s + 1) * cells);
-  const std::vector<float> occupancy(label.occupancy.begin(), label.occupancy.end());
-  label.surface = Surface(occupancy, setup.R, setup.voxel), label.solid = Occupied(occupancy, setup.R, setup.voxel);
+  // The model's training target as the model's own output reads: the occupancy, or the distance as the logits of a
+  // distance model (sigmoid 0.5 on the surface), so that --collision-threshold means the same margin for both.
+  t.target.resize(cells);
+  for (int64_t c = 0; c < cells; ++c) {
+    t.target[c] = setup.distance_per_logit_m > 0
+                      ? 1.f / (1.f + std::exp(-block.distance[s * cells + c] / setup.distance_per_logit_m))
+                      : static_cast<float>(block.occupancy[s * cells + c]);
+  }
+  label.occupancy.resize(cells);
+  for (int64_t c = 0; c < cells; ++c) label.occupancy[c] = t.target[c] > 0.5f;
+  const infer::SurfaceField field = setup.distance_per_logit_m > 0 ? infer::DecodeField(setup.model, t.target)
+                                                                   : infer::SurfaceField{t.target, 0.5f, 0.f};
+  label.surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
+  label.solid = Occupied(t.target, setup.R, setup.voxel);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = block.keypoints_grid.data() + (int64_t(s) * setup.K + q) * 3;
     label.keypoints.emplace_back(p[0], p[1], p[2]);
@@ -444,7 +460,7 @@ std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPredictio
   for (const Method m : setup.methods) {
     MethodAnswer a{.method = m};
     switch (m) {
-      case Method::kCompleter: a.answer = completer; break;
+      case Method::kCompleter: a.answer = completer, a.answer.distance = setup.distance_per_logit_m > 0; break;
       case Method::kVisible: a.answer = {true, truth.seen, false, {}}; break;
       case Method::kHull: a.answer = {true, HullOccupancy(truth.observed, setup.spec), false, {}}; break;
       case Method::kPoseTemplate: {
@@ -458,7 +474,9 @@ std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPredictio
         break;
       }
       case Method::kKeypoints: a.answer = {false, {}, true, completer.keypoints}; break;
-      case Method::kLabels: a.answer = {true, ToFloat(truth.label.occupancy), true, truth.label.keypoints}; break;
+      case Method::kLabels:
+        a.answer = {true, truth.target, true, truth.label.keypoints, setup.distance_per_logit_m > 0};
+        break;
     }
     answers.push_back(std::move(a));
   }
@@ -492,8 +510,18 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   const MethodAnswer& method = answers[m];
   if (!method.available) return;
   const Answer& answer = method.answer;
-  const std::vector<Vec3> surface = answer.has_geometry ? Surface(answer.grid, setup.R, setup.voxel) : std::vector<Vec3>{};
+  std::vector<Vec3> surface;
+  if (answer.has_geometry) {
+    const infer::SurfaceField field = answer.distance ? infer::DecodeField(setup.model, answer.grid)
+                                                      : infer::SurfaceField{answer.grid, 0.5f, 0.f};
+    surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
+  }
   if (method.method != Method::kLabels) ScoreAgainst(setup, answer, surface, truth.label, a.label);
+  if (answer.has_geometry) {
+    for (int64_t c = 0; c < setup.cells; ++c) {
+      if (truth.seen[c] > 0.5f) ++a.seen, a.lost += answer.grid[c] < 0.5f;
+    }
+  }
   if (truth.truth) ScoreAgainst(setup, answer, surface, *truth.truth, a.truth);
   // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry (or
   // keypoints as spheres) and the reference (the truth where there is one) are checked under that placement.
@@ -529,6 +557,7 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
     r.method = MethodName(setup.methods[m]);
     r.samples = done;
     r.label = a.label.Means(), r.truth = a.truth.Means();
+    r.observed_lost = a.seen ? static_cast<double>(a.lost) / a.seen : kNaN;
     r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.collides;
     r.false_negatives = a.fn, r.false_positives = a.fp;
     result.methods.push_back(r);
@@ -540,7 +569,7 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
 
 EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) {
   config.Validate();
-  const infer::Perceiver perceiver(config.model, {.threads = config.threads});
+  const infer::Perceiver perceiver(config.model, {.threads = config.threads, .keep_observed = config.keep_observed});
   const Setup setup = Prepare(config, perceiver.info());
   std::vector<Accumulator> acc(setup.methods.size(), setup.empty);
   int done = 0;
@@ -609,6 +638,7 @@ std::string EvalResult::Json() const {
     list.push_back({{"method", m.method},
                     {"label", ScoresJson(m.label, keypoint_names)},
                     {"truth", against_truth ? ScoresJson(m.truth, keypoint_names) : nlohmann::json(nullptr)},
+                    {"observed_lost", Number(m.observed_lost)},
                     {"safety",
                      {{"cases", m.safety_cases},
                       {"predicted_collisions", m.predicted_collisions},
@@ -627,7 +657,7 @@ std::vector<ResultTable> EvalResult::Tables() const {
     ResultTable t;
     t.header = {"method", "F@5mm", "Chamfer mm", "IoU"};
     for (const auto& k : keypoint_names) t.header.push_back(k + " mm");
-    if (safety) t.header.insert(t.header.end(), {"false negatives", "false positives"});
+    if (safety) t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives"});
     for (const auto& m : methods) {
       const Scores& s = truth ? m.truth : m.label;
       const auto finite = [](double x) { return std::isfinite(x); };
@@ -637,6 +667,7 @@ std::vector<ResultTable> EvalResult::Tables() const {
       std::vector<std::string> row = {m.method, Cell(s.fscore, "%.3f"), Cell(s.chamfer_mm, "%.2f"), Cell(s.iou, "%.3f")};
       for (const double k : s.keypoint_mm) row.push_back(Cell(k, "%.1f"));
       if (safety) {
+        row.push_back(Cell(100 * m.observed_lost, "%.1f %%"));
         row.push_back(Cell(100 * m.FalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.false_negatives) + "/" +
                       std::to_string(m.true_collisions) + ")");
         row.push_back(Cell(100 * m.FalsePositiveRate(), "%.0f %%") + " (" + std::to_string(m.false_positives) + "/" +
@@ -653,7 +684,8 @@ std::vector<ResultTable> EvalResult::Tables() const {
                        "safety: the true mesh decides what really collides";
   }
   out.push_back(table(false, !against_truth));
-  out.back().title = against_truth ? "Against the labels (the dataset's own occupancy and keypoints, which have errors)"
+  out.back().title = against_truth ? "Against the labels (the dataset's own target, as the model learnt it: occupancy, or the "
+                                     "distance target decoded at 0; and keypoints, which have errors)"
                                    : "Against the labels (the dataset's own occupancy and keypoints: the scans have no "
                                      "truth/); safety: the label occupancy decides what really collides";
   return out;

@@ -52,6 +52,7 @@ struct EvalConfig {
   bool baselines = false;  ///< also visible-only, convex hull and 6-DoF pose + template (and keypoints-only for safety)
   int max_samples = 0;     ///< > 0: the first this many samples of the split
   int threads = 0;
+  bool keep_observed = false;  ///< infer::PerceiveConfig::keep_observed for the completer
   SafetyConfig safety;  ///< its radius_m is replaced by each of container_radii_m in turn
   /// The safety experiment places every sample in each of these holders (a case per sample and holder): the mugs'
   /// reach from their axis (body radius plus handle) is 65-100 mm, so no one size tells the methods apart.
@@ -73,6 +74,10 @@ struct MethodResult {
   /// Against the simulator's truth: its mesh and keypoints placed in each sample's grid by the frame's true pose.
   /// NaN throughout when the scans have no truth.
   Scores truth;
+  /// The share of the voxels the frame saw occupied whose centre the method decodes as free (below 0.5). For
+  /// occupancy, what it lost of what was seen; for the distance target a seen voxel's centre may lie up to 0.87
+  /// voxel off the surface that crosses it, so the target itself has such centres. NaN without geometry.
+  double observed_lost = 0;
   int safety_cases = 0, predicted_collisions = 0, true_collisions = 0;
   int false_negatives = 0;                     ///< says collision-free, the reference collides
   int false_positives = 0;                     ///< says it collides, the reference is free

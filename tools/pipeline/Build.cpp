@@ -44,6 +44,7 @@ std::vector<fs::path> ListScans(const fs::path& folder) {
 BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const BuildConfig& config,
                          const ProgressCallback& progress) {
   config.Validate();
+  if (fs::exists(out / "dataset.json")) ReadDatasetInfo(out);  // an older dataset is refused before any work
   const std::vector<fs::path> all = ListScans(folder);
   std::vector<fs::path> mine;
   for (size_t i = 0; i < all.size(); ++i) {
@@ -91,7 +92,7 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
         } catch (const std::exception& error) {
           const std::lock_guard lock(index);
           const voxelize::GridSpec& grid = config.voxelize.grid;
-          RecordFailure(out, name, error.what(), {grid.resolution, grid.extent_m, grid.front_margin});
+          RecordFailure(out, name, error.what(), voxelize::DatasetGridOf(grid));
           ++failed;
         }
       },

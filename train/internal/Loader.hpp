@@ -33,6 +33,7 @@ struct Augment {
 struct Batch {
   torch::Tensor partial;    ///< uint8 [B, R, R, R]
   torch::Tensor occupancy;  ///< float [B, R, R, R]
+  torch::Tensor distance;   ///< float [B, R, R, R]: the distance target over its truncation, in [-1, 1]
   torch::Tensor keypoints;  ///< float [B, K, 3], grid frame, metres
   torch::Tensor valid;      ///< float [B, K]
 };
