@@ -80,6 +80,12 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   if (info.resolution < 2 || info.resolution > 512 || !(info.extent_m > 0)) {
     throw InputError(index, std::nullopt, "bad grid: resolution " + std::to_string(info.resolution));
   }
+  if (!(info.distance_band_m >= 0) || !(info.distance_truncation_m > info.distance_band_m) ||
+      !std::isfinite(info.distance_truncation_m)) {
+    throw InputError(index, std::nullopt, "bad grid: the distance target's band " + std::to_string(info.distance_band_m) +
+                                              " m and truncation " + std::to_string(info.distance_truncation_m) +
+                                              " m (the truncation must exceed the band)");
+  }
   for (const auto& f : info.files) {
     if (f.samples < 0 || (f.split != "train" && f.split != "val" && f.split != "test")) {
       throw InputError(index, std::nullopt, "bad entry for " + f.path);

@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Npz.hpp"
 #include "datasets/Pose.hpp"
@@ -118,6 +119,23 @@ TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
   EXPECT_NEAR(wall_distance[spec.Index(13, 16, 16)], band - 0.00075, 1e-6);  // 0.75 mm from the face at x = 0.102
   EXPECT_NEAR(wall_distance[spec.Index(14, 16, 16)], band - 0.00475, 1e-6);  // 4.75 mm beyond the face at 0.104: outside
   EXPECT_THROW(HybridDistance(thin, spec, truncation, band), std::invalid_argument);
+}
+
+TEST(Voxelize, ADatasetWithoutAUsableDistanceTargetIsRefused) {
+  const fs::path dir = test::TempDir();
+  const auto refused = [&](const std::string& json, const std::string& says) {
+    test::WriteText(dir / "dataset.json", json);
+    try {
+      ReadDatasetInfo(dir);
+      ADD_FAILURE() << json << " was read";
+    } catch (const InputError& error) {
+      EXPECT_NE(std::string(error.what()).find(says), std::string::npos) << error.what();
+    }
+  };
+  refused(R"({"format": "keyshape-dataset", "version": 1, "files": []})", "keyshape dataset build --scans SCANS --out NEW_DS");
+  refused(R"({"format": "keyshape-dataset", "version": 2, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
+             "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.0}})",
+          "the truncation must exceed the band");
 }
 
 TEST(Voxelize, NpzRoundTripAndDamage) {
