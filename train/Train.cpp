@@ -179,14 +179,12 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
     }();
     const int B = static_cast<int>(refs.size());
     loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
-    const torch::Tensor probability =
-        torch::sigmoid(c.target == "distance" ? kDistanceLogitScale * out.occupancy_logits : out.occupancy_logits)
-            .contiguous();
-    const torch::Tensor predicted = (probability > 0.5).to(torch::kUInt8).contiguous();
     const bool distance = c.target == "distance";
     const torch::Tensor raw = out.occupancy_logits.contiguous();
+    const torch::Tensor probability = torch::sigmoid(distance ? kDistanceLogitScale * raw : raw).contiguous();
+    const torch::Tensor predicted = (probability > 0.5).to(torch::kUInt8).contiguous();
     // The target as a field that is 0.5 on its surface: the occupancy, or the distance mapped linearly.
-    const torch::Tensor reference = (c.target == "distance" ? 0.5 + 0.5 * batch.distance : batch.occupancy).contiguous();
+    const torch::Tensor reference = (distance ? 0.5 + 0.5 * batch.distance : batch.occupancy).contiguous();
     const torch::Tensor truth = (reference > 0.5).to(torch::kUInt8).contiguous();
     const torch::Tensor seen = (batch.partial == 2).to(torch::kUInt8).contiguous();
     std::vector<SurfaceComparison> compared(B);
@@ -472,7 +470,6 @@ void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
                                              {"keyshape_version", KEYSHAPE_VERSION},
                                              {"dataset", fs::absolute(r.config.dataset).string()},
                                              {"category", r.info.category},
-                                             {"target", r.config.target},
                                              {"keypoint_names", r.info.keypoint_names},
                                              {"grid",
                                               {{"resolution", r.info.resolution},
@@ -641,8 +638,8 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
   torch::jit::Module module = torch::jit::load(model_path.string(), torch::Device(torch::kCPU));
   module.eval();
   const nlohmann::json settings = saved.value("settings", nlohmann::json::object());
-  // The target as run.json names it (runs before the distance target: occupancy).
-  const std::string target = saved.value("target", settings.value("target", "occupancy"));
+  // The target as the run's settings name it (runs before the distance target: occupancy).
+  const std::string target = settings.value("target", "occupancy");
   if (target == "distance") {
     // The head learnt the distance over the truncation: scaled into logits whose sigmoid is 0.5 on the surface.
     torch::NoGradGuard no_grad;

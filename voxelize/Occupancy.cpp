@@ -173,9 +173,7 @@ std::vector<float> HybridDistance(const TriangleMesh& mesh_grid, const GridSpec&
   const std::vector<uint8_t> inside = InsideCentres(mesh_grid, spec);
   std::vector<float> out(spec.Count());
   for (int64_t v = 0; v < spec.Count(); ++v) {
-    const double unsigned_m = nearest[v];
-    const double signed_m = inside[v] ? unsigned_m : -unsigned_m;
-    out[v] = static_cast<float>(std::clamp(std::max(signed_m, band_m - unsigned_m), -truncation_m, truncation_m));
+    out[v] = HybridValue(inside[v] ? nearest[v] : -nearest[v], band_m, truncation_m);
   }
   return out;
 }

@@ -3,6 +3,8 @@
 /// along the grid's z) plus every voxel a triangle crosses (triangle-box overlap, separating axes), so that walls
 /// and handles thinner than a voxel survive.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -20,6 +22,12 @@ std::vector<uint8_t> InsideCentres(const TriangleMesh& mesh_grid, const GridSpec
 /// The distance target's constants, in voxels: the thin-wall band's half-thickness and the truncation.
 inline constexpr double kDistanceBandVoxels = 0.25;
 inline constexpr double kDistanceTruncationVoxels = 2.0;
+
+/// The hybrid target's value at a point `signed_m` from the surface (positive inside): max(signed, band_m -
+/// unsigned), clamped to [-truncation_m, truncation_m].
+inline float HybridValue(double signed_m, double band_m, double truncation_m) {
+  return static_cast<float>(std::clamp(std::max(signed_m, band_m - std::abs(signed_m)), -truncation_m, truncation_m));
+}
 
 /// The hybrid distance target of a closed mesh at every voxel centre, metres: max(signed, band_m - unsigned), with the
 /// signed distance positive inside (the parity scan of InsideCentres) and the unsigned one exact (point to triangle).

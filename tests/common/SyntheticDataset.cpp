@@ -5,6 +5,7 @@
 #include <random>
 #include <string>
 
+#include "voxelize/Occupancy.hpp"
 #include "voxelize/Voxelize.hpp"
 
 namespace keyshape::testing {
@@ -57,7 +58,7 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
             if (c.handles) {
               sd = std::max(sd, std::min({box_half - std::abs(x - box_x), 0.5f * half - std::abs(y), 0.04f * extent - std::abs(z)}));
             }
-            s.distance[at] = std::clamp(std::max(sd, band - std::abs(sd)), -truncation, truncation);
+            s.distance[at] = voxelize::HybridValue(sd, band, truncation);
             s.partial[at] = seen ? 0 : inside ? 2 : 1;
             seen |= inside;
           }

@@ -206,7 +206,7 @@ TEST(Train, TheDistanceTargetLearnsTheShape) {
               first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_fscore, last.val_chamfer_mm);
   EXPECT_LT(last.train_loss, 0.8 * first.train_loss);
   EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);  // against the target decoded at 0
-  EXPECT_EQ(nlohmann::json::parse(ReadFileBytes(dir / "run" / "run.json"))["target"], "distance");
+  EXPECT_EQ(nlohmann::json::parse(ReadFileBytes(dir / "run" / "run.json"))["settings"]["target"], "distance");
 }
 
 TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {

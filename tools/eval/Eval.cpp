@@ -293,9 +293,8 @@ struct Setup {
   Template pose_template;
   fs::path scans;
   bool truth = false;          ///< every evaluated scan has truth/
-  /// A distance model's metres per logit (0: an occupancy model): the labels are scored as its target.
-  float distance_per_logit_m = 0;
-  infer::ModelInfo model;
+  infer::ModelInfo model;     ///< its target decides how the labels are scored and the completer decoded
+  bool distance = false;      ///< the model learnt the distance target
   std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
@@ -332,7 +331,7 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
                     info.keypoint_names[2] == "handle_center";
   s.pose_template = config.baselines ? MakeTemplate(info) : Template{};
   s.model = model;
-  s.distance_per_logit_m = model.target == "distance" ? static_cast<float>(model.distance_per_logit_m) : 0.f;
+  s.distance = model.target == "distance";
   s.scans = config.scans.empty() ? config.dataset.parent_path() / "scans" : config.scans;
   s.truth = true;
   for (const DatasetFile& f : EvaluatedFiles(s, config.split)) s.truth = s.truth && sim::HasObjectTruth(s.scans / f.scan);
@@ -395,14 +394,13 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   // distance model (sigmoid 0.5 on the surface), so that --collision-threshold means the same margin for both.
   t.target.resize(cells);
   for (int64_t c = 0; c < cells; ++c) {
-    t.target[c] = setup.distance_per_logit_m > 0
-                      ? 1.f / (1.f + std::exp(-block.distance[s * cells + c] / setup.distance_per_logit_m))
+    t.target[c] = setup.distance
+                      ? 1.f / (1.f + std::exp(-block.distance[s * cells + c] / static_cast<float>(setup.model.distance_per_logit_m)))
                       : static_cast<float>(block.occupancy[s * cells + c]);
   }
   label.occupancy.resize(cells);
   for (int64_t c = 0; c < cells; ++c) label.occupancy[c] = t.target[c] > 0.5f;
-  const infer::SurfaceField field = setup.distance_per_logit_m > 0 ? infer::DecodeField(setup.model, t.target)
-                                                                   : infer::SurfaceField{t.target, 0.5f, 0.f};
+  const infer::SurfaceField field = infer::DecodeField(setup.model, t.target);
   label.surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
   label.solid = Occupied(t.target, setup.R, setup.voxel);
   for (int q = 0; q < setup.K; ++q) {
@@ -460,7 +458,7 @@ std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPredictio
   for (const Method m : setup.methods) {
     MethodAnswer a{.method = m};
     switch (m) {
-      case Method::kCompleter: a.answer = completer, a.answer.distance = setup.distance_per_logit_m > 0; break;
+      case Method::kCompleter: a.answer = completer, a.answer.distance = setup.distance; break;
       case Method::kVisible: a.answer = {true, truth.seen, false, {}}; break;
       case Method::kHull: a.answer = {true, HullOccupancy(truth.observed, setup.spec), false, {}}; break;
       case Method::kPoseTemplate: {
@@ -475,7 +473,7 @@ std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPredictio
       }
       case Method::kKeypoints: a.answer = {false, {}, true, completer.keypoints}; break;
       case Method::kLabels:
-        a.answer = {true, truth.target, true, truth.label.keypoints, setup.distance_per_logit_m > 0};
+        a.answer = {true, truth.target, true, truth.label.keypoints, setup.distance};
         break;
     }
     answers.push_back(std::move(a));
