@@ -39,7 +39,7 @@ std::string DatasetVersionProblem(int version) {
   if (version == 1) {
     return "dataset version 1 predates the distance target (a distance array in each sample file): build it again "
            "into a new folder, `keyshape dataset build --scans SCANS --out NEW_DS`, or run `keyshape voxelize SCAN "
-           "--dataset NEW_DS` on each labelled scan, which keeps their reconstruction and labels";
+           "--dataset NEW_DS` on each scan after `keyshape label SCAN`, which keeps their reconstruction";
   }
   return "unsupported dataset version " + std::to_string(version) + " (this keyshape reads version " +
          std::to_string(kDatasetVersion) + ")";

@@ -19,6 +19,11 @@
 
 namespace keyshape {
 
+/// label/report.json's "version". 2: the visible masks leave out readings that lie behind the object's surface (the
+/// background seen past its edge), and voxelize encodes frames from the masks as they are; labels of version 1 need
+/// `keyshape label` again.
+inline constexpr int kLabelVersion = 2;
+
 /// A keypoint seen from one frame.
 struct KeypointView {
   std::string name;

@@ -66,6 +66,7 @@ void ClipSpan(const Edge& edge, double y, double scale, int& first, int& last) {
   else last = std::min(last, static_cast<int>(std::min(1e9, std::ceil(x))) + 1);
 }
 
+template <bool kFarthest>
 void RasterizeTriangle(const ScreenVertex& v0, const ScreenVertex& v1, const ScreenVertex& v2, int32_t triangle,
                        uint16_t item, VisibilityBuffer& buffer) {
   const Edge e0(v1, v2), e1(v2, v0), e2(v0, v1);
@@ -92,7 +93,7 @@ void RasterizeTriangle(const ScreenVertex& v0, const ScreenVertex& v1, const Scr
       const double sum = l0 + l1 + l2;
       const double inv_z = (l0 * v0.inv_z + l1 * v1.inv_z + l2 * v2.inv_z) / sum;
       const size_t i = row + x;
-      if (inv_z <= buffer.inv_z[i]) continue;
+      if (kFarthest ? buffer.triangle[i] >= 0 && inv_z >= buffer.inv_z[i] : inv_z <= buffer.inv_z[i]) continue;
       buffer.inv_z[i] = static_cast<float>(inv_z);
       buffer.triangle[i] = triangle;
       buffer.item[i] = item;
@@ -126,6 +127,7 @@ ScreenVertex ToScreen(const CameraIntrinsics& camera, const Eigen::Vector3d& p, 
   return {camera.fx_px * p.x() * inv_z + camera.cx_px, camera.fy_px * p.y() * inv_z + camera.cy_px, inv_z, weights};
 }
 
+template <bool kFarthest>
 void RasterizeItem(const RenderItem& item, uint16_t item_index, const CameraIntrinsics& camera,
                    const Eigen::Isometry3d& T_camera_world, double near, VisibilityBuffer& buffer) {
   const TriangleMesh& mesh = *item.mesh_world;
@@ -137,7 +139,7 @@ void RasterizeItem(const RenderItem& item, uint16_t item_index, const CameraIntr
     const std::array<Eigen::Vector3d, 3> p{points_camera[tri[0]], points_camera[tri[1]], points_camera[tri[2]]};
     const int tri_index = static_cast<int32_t>(t);
     if (p[0].z() >= near && p[1].z() >= near && p[2].z() >= near) {
-      RasterizeTriangle(ToScreen(camera, p[0], Eigen::Vector3d::UnitX()), ToScreen(camera, p[1], Eigen::Vector3d::UnitY()),
+      RasterizeTriangle<kFarthest>(ToScreen(camera, p[0], Eigen::Vector3d::UnitX()), ToScreen(camera, p[1], Eigen::Vector3d::UnitY()),
                         ToScreen(camera, p[2], Eigen::Vector3d::UnitZ()), tri_index, item_index, buffer);
       continue;
     }
@@ -145,7 +147,7 @@ void RasterizeItem(const RenderItem& item, uint16_t item_index, const CameraIntr
     if (n < 3) continue;
     const ScreenVertex first = ToScreen(camera, clipped_p[0], clipped_w[0]);
     for (int k = 1; k + 1 < n; ++k) {
-      RasterizeTriangle(first, ToScreen(camera, clipped_p[k], clipped_w[k]),
+      RasterizeTriangle<kFarthest>(first, ToScreen(camera, clipped_p[k], clipped_w[k]),
                         ToScreen(camera, clipped_p[k + 1], clipped_w[k + 1]), tri_index, item_index, buffer);
     }
   }
@@ -271,7 +273,8 @@ RenderedView Render(const std::vector<RenderItem>& items, const CameraIntrinsics
   for (size_t k = 0; k < items.size(); ++k) {
     KS_THROW_UNLESS(items[k].mesh_world != nullptr, k);
     items[k].mesh_world->Validate();
-    RasterizeItem(items[k], static_cast<uint16_t>(k), camera, T_camera_world, config.near_m, buffer);
+    const auto rasterize = config.farthest ? RasterizeItem<true> : RasterizeItem<false>;
+    rasterize(items[k], static_cast<uint16_t>(k), camera, T_camera_world, config.near_m, buffer);
   }
   return Shade(items, camera, T_world_camera, config, buffer);
 }

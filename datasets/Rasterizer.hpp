@@ -29,6 +29,8 @@ struct RenderConfig {
   Eigen::Vector3d light_direction_world{0.3, 0.2, 1.0};  ///< towards the light
   double ambient = 0.35;                                  ///< share of light that reaches every surface
   double near_m = 0.01;                                   ///< triangles are clipped at this depth
+  /// Keep each pixel's farthest surface instead of its nearest: a closed mesh's back, where a ray leaves it.
+  bool farthest = false;
   std::array<uint8_t, 3> background_rgb{0, 0, 0};
 
   void Validate() const;

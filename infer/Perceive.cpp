@@ -41,9 +41,8 @@ struct Perceiver::Impl {
 };
 
 Perceiver::Perceiver(const fs::path& model, const PerceiveConfig& config) : impl_(std::make_unique<Impl>()) {
-  KS_THROW_UNLESS(config.threshold > 0 && config.threshold < 1 && config.min_visible_px >= 1 &&
-                      config.ray_stride_px >= 1 && config.threads >= 0,
-                  config.threshold, config.min_visible_px, config.ray_stride_px, config.threads);
+  KS_THROW_UNLESS(config.threshold > 0 && config.threshold < 1 && config.min_visible_px >= 1 && config.threads >= 0,
+                  config.threshold, config.min_visible_px, config.threads);
   impl_->config = config;
   if (!fs::exists(model)) throw InputError(model, std::nullopt, "missing");
   try {
@@ -125,24 +124,17 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
   out.timings.segment_ms = Ms(t);
 
   t = Clock::now();
-  std::vector<Eigen::Vector3f> visible;
-  for (int v = 0; v < depth_m.rows; ++v) {
-    const float* d = depth_m.ptr<float>(v);
-    const uint8_t* m = out.mask.ptr<uint8_t>(v);
-    for (int u = 0; u < depth_m.cols; ++u) {
-      if (m[u] && d[u] > 0) visible.push_back(camera.Unproject({u, v}, d[u]).cast<float>());
-    }
-  }
-  out.visible_px = static_cast<int>(visible.size());
-  if (out.visible_px < config.min_visible_px) {
+  // voxelize's encoder with its settings: the frame reaches the network as the training samples did.
+  const voxelize::GridSpec spec{info.resolution, info.extent_m, info.front_margin};
+  voxelize::EncodedView view = voxelize::EncodeView(depth_m, out.mask, camera, spec, config.min_visible_px);
+  out.visible_px = view.visible_px;
+  if (view.partial.empty()) {
     throw std::runtime_error("the object is seen in " + std::to_string(out.visible_px) + " pixels with depth, fewer than " +
                              std::to_string(config.min_visible_px));
   }
-  const voxelize::GridSpec spec{info.resolution, info.extent_m, info.front_margin};
-  out.T_camera_grid = voxelize::ViewerGrid(visible, spec);
+  out.T_camera_grid = view.T_camera_grid;
   out.T_world_grid = T_world_camera * out.T_camera_grid;
-  out.partial = voxelize::PartialObservation(depth_m, out.mask, camera, out.T_camera_grid, spec,
-                                             voxelize::PartialConfig{config.ray_stride_px});
+  out.partial = std::move(view.partial);
   out.timings.grid_ms = Ms(t);
 
   t = Clock::now();

@@ -23,8 +23,7 @@ namespace keyshape::infer {
 struct PerceiveConfig {
   int threads = 0;            ///< LibTorch's threads (0: one per core); set when the model is loaded
   float threshold = 0.5f;     ///< occupancy probability above which a voxel is the object's
-  int min_visible_px = 200;   ///< fewer object pixels with depth: the frame is refused
-  int ray_stride_px = 2;      ///< free-space rays from every n-th pixel (as voxelize, so as the model was trained)
+  int min_visible_px = 200;   ///< fewer object pixels with depth: the frame is refused (voxelize leaves it out)
   double max_depth_m = 2.0;   ///< automatic segmentation: readings beyond are ignored
   /// A union at decode time: a voxel the frame saw occupied is decoded as the object's, whatever the network says
   /// (its probability raised to at least kObservedProbability). Off by default: it fattens the seen side by up to a

@@ -271,7 +271,7 @@ nlohmann::json LabelReport(const Labels& labels, const LabelConfig& config, cons
   const MeshStats stats = ComputeMeshStats(object);
   return {
       {"format", "keyshape-label-report"},
-      {"version", 1},
+      {"version", kLabelVersion},
       {"category", category},
       {"mode", config.background.empty() ? "table plane + clusters" : "background scan " + config.background.string()},
       {"workspace", {Vector(labels.workspace.min()), Vector(labels.workspace.max())}},

@@ -1,7 +1,5 @@
 #include "label/Masks.hpp"
 
-#include <cmath>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -29,10 +27,12 @@ cv::Mat IntoScanImage(const cv::Mat& pinhole_image, const CameraIntrinsics& came
   return warped;
 }
 
-/// The object's rendered depth over the whole image (0 where it is not), in the scan's own image.
+/// The object's rendered depth over the whole image (0 where it is not), in the scan's own image: its nearest
+/// surface, or with `back` its farthest.
 cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
-                    const Eigen::Isometry3d& T_world_camera) {
-  const CroppedView alone = RenderCropped(object_world, camera.Undistorted(), T_world_camera);
+                    const Eigen::Isometry3d& T_world_camera, bool back = false) {
+  const CroppedView alone =
+      RenderCropped(object_world, camera.Undistorted(), T_world_camera, {.color = false, .farthest = back});
   cv::Mat depth(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
   if (!alone.roi.empty()) alone.view.depth_m.copyTo(depth(alone.roi));
   return IntoScanImage(depth, camera);
@@ -54,6 +54,7 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
   KS_THROW_UNLESS(observed_depth_m.type() == CV_32FC1 && observed_depth_m.cols == camera.width &&
                       observed_depth_m.rows == camera.height, observed_depth_m.cols, observed_depth_m.rows);
   const cv::Mat rendered = ObjectDepth(object_world, camera, T_world_camera);
+  const cv::Mat back = ObjectDepth(object_world, camera, T_world_camera, true);
   const float tolerance = static_cast<float>(config.visible_tolerance_m);
   FrameMasks out;
   out.full = cv::Mat(camera.height, camera.width, CV_8UC1, cv::Scalar(0));
@@ -61,12 +62,15 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
   for (int v = 0; v < camera.height; ++v) {
     const float* object = rendered.ptr<float>(v);
     const float* seen = observed_depth_m.ptr<float>(v);
+    const float* leaves = back.ptr<float>(v);
     uint8_t* full = out.full.ptr<uint8_t>(v);
     uint8_t* visible = out.visible.ptr<uint8_t>(v);
     for (int u = 0; u < camera.width; ++u) {
       if (!(object[u] > 0)) continue;
       full[u] = 255;
-      if (Visible(object[u], seen[u], tolerance)) visible[u] = 255;
+      // Visible, and the reading not beyond the object's back: a reading farther than where the ray leaves the mesh
+      // saw past the object's edge (where the mesh is a little wider than the object, or its pose a little off).
+      if (Visible(object[u], seen[u], tolerance) && !(seen[u] > leaves[u] + tolerance)) visible[u] = 255;
     }
   }
   out.label.index = index;

@@ -1,7 +1,7 @@
 #pragma once
 /// Masks and keypoints of one frame from the object's mesh: rendered with the frame's refined pose (the shared
 /// rasterizer), the visible part found by a depth test against the frame's observed depth, as BOP's calc_gt_info
-/// (bop19 mode) does.
+/// (bop19 mode) does, and a reading beyond the object's back saw past it.
 
 #include <string>
 #include <vector>
@@ -19,7 +19,9 @@ namespace keyshape::label {
 
 struct MaskConfig {
   /// A rendered object pixel is visible unless the observed depth is nearer by more than this (BOP's delta), or
-  /// observed depth is missing there. A keypoint is visible when nothing is nearer than it by more than this.
+  /// lies farther than the object's back (its farthest surface there) by more than this: that reading saw past the
+  /// object's edge, the background. Missing depth: visible. A keypoint is visible when nothing is nearer than it by
+  /// more than this.
   double visible_tolerance_m = 0.015;
 
   /// Every setting once (datasets/Settings.hpp).
@@ -35,7 +37,7 @@ struct MaskConfig {
   static void VisitFields(Self& c, Visitor& v) {
     v(Setting{.key = "masks.visible_tolerance_m",
               .flag = "--visible-tolerance",
-              .help = "Observed depth nearer than the object's by more than this (m) hides it",
+              .help = "Observed depth nearer than the object's by more than this (m) hides it; beyond its back, saw past it",
               .check = SettingCheck::kPositive},
       c.visible_tolerance_m);
   }

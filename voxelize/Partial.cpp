@@ -97,6 +97,26 @@ std::vector<uint8_t> PartialObservation(const cv::Mat& depth_m, const cv::Mat& m
   return grid;
 }
 
+EncodedView EncodeView(const cv::Mat& depth_m, const cv::Mat& mask, const CameraIntrinsics& camera, const GridSpec& spec,
+                       int min_visible_px, const PartialConfig& config) {
+  KS_THROW_UNLESS(depth_m.type() == CV_32FC1 && mask.type() == CV_8UC1 && depth_m.size() == mask.size(), depth_m.cols,
+                  depth_m.rows, mask.cols, mask.rows);
+  std::vector<Eigen::Vector3f> visible;
+  for (int v = 0; v < depth_m.rows; ++v) {
+    const float* d = depth_m.ptr<float>(v);
+    const uint8_t* m = mask.ptr<uint8_t>(v);
+    for (int u = 0; u < depth_m.cols; ++u) {
+      if (m[u] && d[u] > 0) visible.push_back(camera.Unproject(Eigen::Vector2d(u, v), d[u]).cast<float>());
+    }
+  }
+  EncodedView out;
+  out.visible_px = static_cast<int>(visible.size());
+  if (out.visible_px < min_visible_px || visible.empty()) return out;
+  out.T_camera_grid = ViewerGrid(visible, spec);
+  out.partial = PartialObservation(depth_m, mask, camera, out.T_camera_grid, spec, config);
+  return out;
+}
+
 void WriteOctomap(const std::filesystem::path& path, const std::vector<uint8_t>& grid, const GridSpec& spec,
                   bool partial_encoding) {
   KS_THROW_UNLESS(static_cast<int64_t>(grid.size()) == spec.Count(), grid.size(), spec.Count());

@@ -43,6 +43,19 @@ std::vector<uint8_t> PartialObservation(const cv::Mat& depth_m, const cv::Mat& m
                                         const Eigen::Isometry3d& T_camera_grid, const GridSpec& spec,
                                         const PartialConfig& config = {});
 
+/// One frame as the network sees it, made the same way for training (voxelize) and inference (infer): the object's
+/// readings (mask pixels with depth, unprojected), the viewer-centred grid on them, and the partial observation.
+struct EncodedView {
+  int visible_px = 0;                  ///< mask pixels with depth: the object's readings
+  Eigen::Isometry3d T_camera_grid = Eigen::Isometry3d::Identity();
+  std::vector<uint8_t> partial;        ///< [R, R, R]; empty when visible_px < min_visible_px
+};
+
+/// The frame encoder: `depth_m` and `mask` as PartialObservation takes them. A frame with fewer than
+/// `min_visible_px` readings on the object gets no grid (an empty `partial`): the caller skips or refuses it.
+EncodedView EncodeView(const cv::Mat& depth_m, const cv::Mat& mask, const CameraIntrinsics& camera, const GridSpec& spec,
+                       int min_visible_px, const PartialConfig& config = {});
+
 /// Writes a grid (partial: 1 free, 2 occupied; occupancy: 1 occupied) as an OctoMap .bt in the grid frame.
 void WriteOctomap(const std::filesystem::path& path, const std::vector<uint8_t>& grid, const GridSpec& spec,
                   bool partial_encoding);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <nlohmann/json.hpp>
+
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"
@@ -10,7 +12,6 @@
 #include "datasets/Npz.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/Pose.hpp"
-#include "datasets/Rasterizer.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/Text.hpp"
 #include "voxelize/Occupancy.hpp"
@@ -33,33 +34,16 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   Frame out;
   const fs::path mask_path = scan.path() / "label" / "masks" / MaskFileName(index);
   if (!fs::exists(mask_path)) throw InputError(mask_path, index, "mask missing: rerun `keyshape label`");
-  cv::Mat mask = ReadMaskImage(mask_path, index);
+  const cv::Mat mask = ReadMaskImage(mask_path, index);
   const cv::Mat depth = scan.ReadDepth(index);
   if (mask.size() != depth.size()) throw InputError(mask_path, index, "mask and depth sizes differ");
-  // A mask pixel is the object's surface only where the reading agrees with the object's mesh there: where the mesh
-  // is a little wider than the object, the mask reaches pixels that saw the background behind it.
-  const CameraIntrinsics& camera = scan.info().camera;
-  const CroppedView rendered = RenderCropped(object_world, camera.Undistorted(), T_world_camera);
-  for (int v = 0; v < mask.rows; ++v) {
-    for (int u = 0; u < mask.cols; ++u) {
-      if (!mask.at<uint8_t>(v, u) || !(depth.at<float>(v, u) > 0)) continue;
-      const cv::Point at(u - rendered.roi.x, v - rendered.roi.y);
-      const float surface = rendered.roi.contains(cv::Point(u, v)) && !camera.HasDistortion()
-                                ? rendered.view.depth_m.at<float>(at) : depth.at<float>(v, u);
-      if (!(surface > 0) || depth.at<float>(v, u) > surface + config.surface_tolerance_m) mask.at<uint8_t>(v, u) = 0;
-    }
-  }
-  std::vector<Eigen::Vector3f> visible;
-  for (int v = 0; v < depth.rows; ++v) {
-    for (int u = 0; u < depth.cols; ++u) {
-      const float d = depth.at<float>(v, u);
-      if (mask.at<uint8_t>(v, u) && d > 0) visible.push_back(scan.info().camera.Unproject({u, v}, d).cast<float>());
-    }
-  }
-  if (static_cast<int>(visible.size()) < config.min_visible_px) return out;
+  // The label's visible mask holds only pixels whose reading agrees with the object's mesh (label/Masks.hpp), so the
+  // frame is encoded from the mask as it is, exactly as `keyshape infer --mask` encodes it.
   const GridSpec& spec = config.grid;
-  out.T_camera_grid = ViewerGrid(visible, spec);
-  out.partial = PartialObservation(depth, mask, scan.info().camera, out.T_camera_grid, spec, config.partial);
+  EncodedView view = EncodeView(depth, mask, scan.info().camera, spec, config.min_visible_px, config.partial);
+  if (view.partial.empty()) return out;
+  out.T_camera_grid = view.T_camera_grid;
+  out.partial = std::move(view.partial);
   TriangleMesh object_grid = object_world;
   object_grid.Transform((out.T_camera_grid.inverse() * T_world_camera.inverse()).cast<float>());
   out.occupancy = SolidOccupancy(object_grid, spec);
@@ -85,8 +69,7 @@ DatasetGrid DatasetGridOf(const GridSpec& grid) {
 void VoxelizeConfig::Validate() const {
   grid.Validate();
   partial.Validate();
-  KS_THROW_UNLESS(min_visible_px >= 1 && threads >= 0 && surface_tolerance_m > 0, min_visible_px, threads,
-                  surface_tolerance_m);
+  KS_THROW_UNLESS(min_visible_px >= 1 && threads >= 0, min_visible_px, threads);
 }
 
 ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config, const ProgressCallback& progress) {
@@ -95,6 +78,17 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
   const fs::path label = scan_path / "label";
   if (!fs::exists(label / "frames.json")) {
     throw InputError(label / "frames.json", std::nullopt, "missing: run `keyshape label` on the scan first");
+  }
+  const fs::path report = label / "report.json";
+  const nlohmann::json report_json =
+      fs::exists(report) ? nlohmann::json::parse(ReadFileBytes(report), nullptr, false) : nlohmann::json();
+  const int version = report_json.is_object() ? report_json.value("version", 0) : 0;
+  if (version < kLabelVersion) {
+    throw InputError(report, std::nullopt,
+                     (version > 0 ? "labels of version " + std::to_string(version) + " keep readings from behind the "
+                                    "object's edge in their masks"
+                                  : std::string("missing or unreadable")) +
+                         ": run `keyshape label` on the scan again");
   }
   const std::vector<FrameLabel> labels = ReadFrameLabels(label / "frames.json");
   const auto poses = ReadTumTrajectory(scan_path / "recon" / "poses_refined.txt");

@@ -20,8 +20,6 @@ struct VoxelizeConfig {
   GridSpec grid;
   PartialConfig partial;
   int min_visible_px = 200;  ///< frames that see less of the object are left out
-  /// A masked reading farther than this behind the object mesh's surface saw the background: not object surface.
-  double surface_tolerance_m = 0.01;
   int threads = 0;           ///< frames at once; 0: one per core
 
   /// Every setting once (datasets/Settings.hpp).
@@ -41,7 +39,6 @@ struct VoxelizeConfig {
               .help = "Frames seeing fewer object pixels with depth are left out",
               .check = SettingCheck::kPositive},
       c.min_visible_px);
-    v(Setting{.key = "surface_tolerance_m"}, c.surface_tolerance_m);
     c.partial.Visit(v);
     v(ThreadsSetting("voxelize.threads"), c.threads);
   }

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <functional>
 #include <regex>
@@ -18,15 +19,19 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/FrameLabels.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Scan.hpp"
 #include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
+#include "label/Label.hpp"
+#include "reconstruct/Reconstruct.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
 #include "tools/eval/Eval.hpp"
 #include "tools/sim/Simulate.hpp"
 #include "train/Train.hpp"
+#include "voxelize/Voxelize.hpp"
 
 namespace keyshape::infer {
 namespace {
@@ -255,6 +260,43 @@ TEST(Perceive, SegmentsTheObjectItselfAndIsSafeFromTwoThreads) {
   const Perception serial = perceiver.Perceive(depth, truth, scan.info().camera, scan.poses()[1]);
   EXPECT_EQ(a.probabilities, serial.probabilities);
   EXPECT_EQ(b.probabilities, serial.probabilities);
+}
+
+TEST(Perceive, ADatasetFrameWithItsMaskIsEncodedAsItsSample) {
+  // A simulated scan through reconstruct, label and voxelize in the model's grid; then `keyshape infer --mask` on
+  // each frame with its label mask. The network must see what training saw: the same grid, byte for byte.
+  sim::SimulateConfig simulate;
+  simulate.scenes = 1;
+  simulate.frames = 6;
+  simulate.width = 320;
+  simulate.height = 240;
+  simulate.seed = 4;
+  simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
+  const fs::path dir = test::TempDir();
+  const fs::path scan = sim::Simulate(simulate, dir / "scans").scans.front();
+  reconstruct::ReconstructConfig recon;
+  reconstruct::WriteReconstruction(scan, reconstruct::Reconstruct(ScanReader(scan), recon), recon);
+  label::LabelScan(scan, {});
+  const Perceiver perceiver(SmallModel());
+  voxelize::VoxelizeConfig config;
+  config.grid = {perceiver.info().resolution, perceiver.info().extent_m, perceiver.info().front_margin};
+  const voxelize::ScanSamples samples = voxelize::VoxelizeScan(scan, config);
+  ASSERT_GE(samples.Count(), 4);
+  const int64_t count = config.grid.Count();
+  int64_t occupied = 0;
+  for (int n = 0; n < samples.Count(); ++n) {
+    const int frame = samples.frames[n];
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    const Perception p = PerceiveScanFrame(perceiver, scan, frame, scan / "label" / "masks" / MaskFileName(frame));
+    const std::vector<uint8_t> sample(samples.partial.begin() + n * count, samples.partial.begin() + (n + 1) * count);
+    EXPECT_TRUE(p.partial == sample);
+    occupied += std::count(sample.begin(), sample.end(), voxelize::kOccupied);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) {
+        EXPECT_EQ(static_cast<float>(p.T_camera_grid(r, c)), samples.T_camera_grid[16 * n + 4 * r + c]) << r << c;
+      }
+  }
+  EXPECT_GT(occupied, 20 * samples.Count());  // the grids hold the object, not an empty frame's
 }
 
 TEST(Perceive, BadModelsAndFramesGiveClearErrors) {

@@ -80,22 +80,24 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
 }
 
 TEST(DatasetBuildSettings, TodaysStampsStaySoBuiltScansStayDone) {
-  // out/build/SCAN.done as the code before BuildConfig::Visit wrote it: existing datasets must resume.
-  EXPECT_EQ(ScanStamp(BuildConfig{}), "059c608612febd08");
+  // out/build/SCAN.done as today's code writes it: existing datasets must resume. The stamps last changed with label
+  // version 2 (kLabelVersion: masks without the readings behind the object, and voxelize's own test of them gone),
+  // whose scans must be labelled and voxelized again.
+  EXPECT_EQ(ScanStamp(BuildConfig{}), "2f50149ed429af53");
   BuildConfig wide;
   wide.voxelize.grid = {.resolution = 64, .extent_m = 0.4};
   wide.jobs = 3;  // how the work is spread: not a setting of the samples
   wide.label.threads = 2;
-  EXPECT_EQ(ScanStamp(wide), "e0016e35e414aba3");
+  EXPECT_EQ(ScanStamp(wide), "ff3865d7235e766a");
   BuildConfig shoe;
   shoe.reconstruct.tsdf.voxel_size_m = 0.004f;
   shoe.label.category = "shoe";
-  EXPECT_EQ(ScanStamp(shoe), "2820cc8630293f32");
+  EXPECT_EQ(ScanStamp(shoe), "3100f0eded1920af");
   BuildConfig full;
   full.reconstruct.refine = "full";
   full.reconstruct.icp.photometric_sigma = 0;
   full.label.keypoints_file = "/x/k.json";
-  EXPECT_EQ(ScanStamp(full), "209195771f795cb5");
+  EXPECT_EQ(ScanStamp(full), "681c0a634d243174");
 }
 
 TEST(DatasetBuildSettings, EveryStageSettingReachesTheStampUnlessMarkedOut) {

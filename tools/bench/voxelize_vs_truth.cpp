@@ -1,7 +1,9 @@
 // Self-supervised samples against the simulator's truth on simulated scans (after reconstruct and label): per frame,
 // the pipeline's occupancy (label mesh at refined poses) against the true mesh at the true poses in the same grid
 // (IoU), and the partial observation's free voxels inside the true object (eroded by a voxel) and occupied voxels
-// outside it (dilated by a voxel).
+// outside it (dilated by a voxel); and the label masks' readings (what the encoder makes the occupied voxels from)
+// against the true surface at the true pose: how many lie more than 15 mm from it (the background seen past the
+// object's edge), and how many within 3 mm.
 //   build/bench/voxelize_vs_truth SCAN... [--resolution R]
 #include <algorithm>
 #include <cstdio>
@@ -9,8 +11,12 @@
 #include <string>
 #include <vector>
 
+#include "datasets/FrameLabels.hpp"
+#include "datasets/Image.hpp"
 #include "datasets/Mesh.hpp"
 #include "datasets/Pose.hpp"
+#include "datasets/Scan.hpp"
+#include "datasets/ShapeMetrics.hpp"
 #include "voxelize/Occupancy.hpp"
 #include "voxelize/Partial.hpp"
 #include "voxelize/Voxelize.hpp"
@@ -58,11 +64,28 @@ int main(int argc, char** argv) {
   const GridSpec& spec = config.grid;
   const int64_t count = spec.Count();
   std::vector<double> all_ious;
-  long free_voxels = 0, free_inside = 0, occupied = 0, occupied_outside = 0;
+  long free_voxels = 0, free_inside = 0, occupied = 0, occupied_outside = 0, readings = 0, readings_far = 0,
+       readings_near = 0;
   for (const std::string& scan : scans) {
     const auto samples = keyshape::voxelize::VoxelizeScan(scan, config);
     const keyshape::TriangleMesh truth = keyshape::ReadMesh(scan + "/truth/object.ply");
     const auto true_poses = keyshape::ReadTumTrajectory(scan + "/truth/poses.txt");
+    const keyshape::ScanReader reader(scan);
+    const std::vector<Eigen::Vector3f> true_points = keyshape::SampleSurface(truth, 200000);
+    for (const int frame : samples.frames) {
+      const cv::Mat depth = reader.ReadDepth(frame);
+      const cv::Mat mask = keyshape::ReadMaskImage(scan + "/label/masks/" + keyshape::MaskFileName(frame), frame);
+      std::vector<Eigen::Vector3f> seen;
+      for (int v = 0; v < depth.rows; ++v)
+        for (int u = 0; u < depth.cols; ++u) {
+          const float d = depth.at<float>(v, u);
+          if (!mask.at<uint8_t>(v, u) || !(d > 0)) continue;
+          seen.push_back((true_poses[frame].T_world_camera * reader.info().camera.Unproject({u, v}, d)).cast<float>());
+        }
+      for (const float d : keyshape::NearestDistances(seen, true_points)) {
+        ++readings, readings_far += d > 0.015f, readings_near += d < 0.003f;
+      }
+    }
     std::vector<double> ious;
     long extra = 0, extra_far = 0, missed = 0, real_total = 0;
     for (int n = 0; n < samples.Count(); ++n) {
@@ -95,8 +118,9 @@ int main(int argc, char** argv) {
   }
   std::sort(all_ious.begin(), all_ious.end());
   std::printf("{\"resolution\": %d, \"samples\": %zu, \"iou_median\": %.3f, \"free_inside\": %ld, \"free\": %ld, "
-              "\"occupied_outside\": %ld, \"occupied\": %ld}\n",
+              "\"occupied_outside\": %ld, \"occupied\": %ld, \"readings\": %ld, \"readings_beyond_15mm\": %ld, "
+              "\"readings_within_3mm\": %ld}\n",
               spec.resolution, all_ious.size(), all_ious.empty() ? 0.0 : all_ious[all_ious.size() / 2], free_inside,
-              free_voxels, occupied_outside, occupied);
+              free_voxels, occupied_outside, occupied, readings, readings_far, readings_near);
   return 0;
 }
