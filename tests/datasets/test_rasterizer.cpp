@@ -51,23 +51,28 @@ TEST(Rasterizer, SphereDepthMatchesRaySphereIntersection) {
   const Eigen::Vector3d centre(0.02, 0.01, 1.0);
   const double radius = 0.2;
   const TriangleMesh sphere = test::UvSphere(centre, radius, 512, 256);
-  const RenderedView view = Render({{&sphere, 1}}, camera, Eigen::Isometry3d::Identity(), {.color = false});
-  double worst = 0;
-  int compared = 0;
-  for (int v = 0; v < camera.height; ++v) {
-    for (int u = 0; u < camera.width; ++u) {
-      const Eigen::Vector3d d = Ray(camera, u, v).normalized();
-      const double along = d.dot(centre), discriminant = along * along - (centre.squaredNorm() - radius * radius);
-      const float rendered = view.depth_m.at<float>(v, u);
-      if (discriminant < 0.05 * radius * radius) continue;  // grazing rays magnify the tessellation error
-      ASSERT_GT(rendered, 0) << u << "," << v;
-      const double analytic = (along - std::sqrt(discriminant)) * d.z();
-      worst = std::max(worst, std::abs(rendered - analytic));
-      ++compared;
+  // The nearest surface, and with `farthest` the back, where each ray leaves the sphere.
+  for (const bool farthest : {false, true}) {
+    SCOPED_TRACE(farthest ? "farthest" : "nearest");
+    const RenderedView view =
+        Render({{&sphere, 1}}, camera, Eigen::Isometry3d::Identity(), {.color = false, .farthest = farthest});
+    double worst = 0;
+    int compared = 0;
+    for (int v = 0; v < camera.height; ++v) {
+      for (int u = 0; u < camera.width; ++u) {
+        const Eigen::Vector3d d = Ray(camera, u, v).normalized();
+        const double along = d.dot(centre), discriminant = along * along - (centre.squaredNorm() - radius * radius);
+        const float rendered = view.depth_m.at<float>(v, u);
+        if (discriminant < 0.05 * radius * radius) continue;  // grazing rays magnify the tessellation error
+        ASSERT_GT(rendered, 0) << u << "," << v;
+        const double analytic = (along + (farthest ? 1 : -1) * std::sqrt(discriminant)) * d.z();
+        worst = std::max(worst, std::abs(rendered - analytic));
+        ++compared;
+      }
     }
+    EXPECT_GT(compared, 20000);
+    EXPECT_LT(worst, 1e-4);
   }
-  EXPECT_GT(compared, 20000);
-  EXPECT_LT(worst, 1e-4);
 }
 
 TEST(Rasterizer, ClipsTrianglesBehindTheCamera) {
