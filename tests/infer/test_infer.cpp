@@ -367,6 +367,14 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   std::printf("%s", r.Table().c_str());
   ASSERT_EQ(r.methods.size(), 5u);  // these scans have no truth/: no "labels" row
   EXPECT_FALSE(r.against_truth);
+  // Per scan: the split's samples, each scan's scores, whose sample-weighted mean is the completer's.
+  ASSERT_FALSE(r.scans.empty());
+  int per_scan_samples = 0;
+  double weighted_iou = 0;
+  for (const ScanResult& s : r.scans) per_scan_samples += s.samples, weighted_iou += s.samples * s.label.iou;
+  EXPECT_EQ(per_scan_samples, r.samples);
+  EXPECT_NEAR(weighted_iou / r.samples, r.methods[0].label.iou, 1e-9);
+  EXPECT_EQ(nlohmann::json::parse(r.Json())["per_scan"].size(), r.scans.size());
   EXPECT_FALSE(r.template_instance.empty());
   for (size_t m = 0; m < 4; ++m) {
     const Scores& s = r.methods[m].label;

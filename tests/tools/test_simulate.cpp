@@ -2,6 +2,7 @@
 // resume after an interruption, background scans, mesh files, trajectories and pose noise of the stated size.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <numbers>
@@ -13,6 +14,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/Mesh.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
 #include "datasets/Scan.hpp"
@@ -247,6 +249,74 @@ TEST(Simulate, TrajectoryStaysOnTheHemisphereCapAndLooksAtTheObject) {
                                                 2 * std::numbers::pi));
   }
   EXPECT_NEAR(sweep * 180 / std::numbers::pi, config.azimuth_span_deg, 1.0);
+}
+
+TEST(Simulate, VariedViewpointsDrawEachScenesPathWithinTheDocumentedRanges) {
+  SimulateConfig config;
+  config.viewpoints = "varied";
+  config.frames = 60;
+  const ViewpointRanges& r = kVariedViewpoints;
+  double lowest = 90, highest = 0, nearest = 1, farthest = 0, narrowest = 360, widest = 0;
+  int fewest = 1000, most = 0;
+  for (int index = 0; index < 200; ++index) {
+    const SimulateConfig scene = DrawViewpoints(config, index);
+    const TrajectoryConfig& t = scene.trajectory;
+    EXPECT_GE(t.min_elevation_deg, r.min_elevation_deg);
+    EXPECT_LE(t.max_elevation_deg, r.max_elevation_deg);
+    EXPECT_GE(t.max_elevation_deg - t.min_elevation_deg, r.min_elevation_span_deg - 1e-9);
+    EXPECT_GE(t.min_distance_m, r.min_distance_m);
+    EXPECT_LE(t.max_distance_m, r.max_distance_m);
+    EXPECT_GE(t.max_distance_m - t.min_distance_m, r.min_distance_span_m - 1e-9);
+    EXPECT_NO_THROW(scene.Validate());
+    lowest = std::min(lowest, t.min_elevation_deg), highest = std::max(highest, t.max_elevation_deg);
+    nearest = std::min(nearest, t.min_distance_m), farthest = std::max(farthest, t.max_distance_m);
+    narrowest = std::min(narrowest, t.azimuth_span_deg), widest = std::max(widest, t.azimuth_span_deg);
+    fewest = std::min(fewest, scene.frames), most = std::max(most, scene.frames);
+    // The same seed and index, the same scene, whatever the other scenes.
+    EXPECT_EQ(DrawViewpoints(config, index).frames, scene.frames);
+  }
+  // 200 scenes reach near every end of the ranges.
+  EXPECT_LT(lowest, 12);
+  EXPECT_GT(highest, 78);
+  EXPECT_LT(nearest, 0.46);
+  EXPECT_GT(farthest, 0.89);
+  EXPECT_LT(narrowest, 130);
+  EXPECT_GT(widest, 350);
+  EXPECT_GE(fewest, 20);
+  EXPECT_LE(fewest, 22);
+  EXPECT_GE(most, 118);
+  EXPECT_LE(most, 120);
+  // Fixed viewpoints: the config itself.
+  config.viewpoints = "fixed";
+  EXPECT_EQ(DrawViewpoints(config, 3).trajectory.min_elevation_deg, config.trajectory.min_elevation_deg);
+  EXPECT_EQ(DrawViewpoints(config, 3).frames, 60);
+
+  // Two scans: each with its drawn frame count, its path inside its drawn bands, recorded in truth/scene.json.
+  config.viewpoints = "varied";
+  config.frames = 6;
+  config.scenes = 2;
+  config.width = 64;
+  config.height = 48;
+  const fs::path dir = test::TempDir();
+  const SimulateResult result = Simulate(config, dir);
+  for (int index = 0; index < 2; ++index) {
+    const SimulateConfig scene = DrawViewpoints(config, index);
+    const ScanReader scan(result.scans[index]);
+    EXPECT_EQ(scan.size(), scene.frames);
+    const auto json = nlohmann::json::parse(ReadFileBytes(result.scans[index] / "truth" / "scene.json"));
+    EXPECT_EQ(json["trajectory"]["frames"].get<int>(), scene.frames);
+    EXPECT_EQ(json["trajectory"]["sweep_deg"].get<double>(), scene.trajectory.azimuth_span_deg);
+    const Eigen::Vector3d target = ReadMesh(result.scans[index] / "truth" / "object.ply").Bounds().center().cast<double>();
+    for (const auto& pose : ReadTumTrajectory(result.scans[index] / "truth" / "poses.txt")) {
+      const Eigen::Vector3d offset = pose.T_world_camera.translation() - target;
+      const double elevation = std::asin(offset.z() / offset.norm()) * 180 / std::numbers::pi;
+      // The path looks at the object's centre; the bands hold for the point it aims at, within the look jitter.
+      EXPECT_GE(elevation, scene.trajectory.min_elevation_deg - 2);
+      EXPECT_LE(elevation, scene.trajectory.max_elevation_deg + 2);
+      EXPECT_GE(offset.norm(), scene.trajectory.min_distance_m - 0.02);
+      EXPECT_LE(offset.norm(), scene.trajectory.max_distance_m + 0.02);
+    }
+  }
 }
 
 TEST(Simulate, SceneObjectsRestOnTheTableApart) {

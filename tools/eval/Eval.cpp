@@ -542,8 +542,10 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   }
 }
 
-EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::vector<Accumulator>& acc, int done) {
+EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::vector<Accumulator>& acc, int done,
+                     std::vector<ScanResult> scans) {
   EvalResult result;
+  result.scans = std::move(scans);
   result.split = config.split;
   result.samples = done;
   result.against_truth = setup.truth;
@@ -570,9 +572,13 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
   const infer::Perceiver perceiver(config.model, {.threads = config.threads, .keep_observed = config.keep_observed});
   const Setup setup = Prepare(config, perceiver.info());
   std::vector<Accumulator> acc(setup.methods.size(), setup.empty);
+  std::vector<ScanResult> scans;
   int done = 0;
   for (const DatasetFile& file : EvaluatedFiles(setup, config.split)) {
+    if (done >= setup.total) break;
     const SampleBlock block = ReadSampleFile(setup.info, file);
+    Accumulator completer = setup.empty;  // this scan's, for its ScanResult
+    const int first = done;
     std::optional<ScanTruth> scan_truth;
     if (setup.truth) {
       scan_truth = ReadScanTruth(setup, file);
@@ -596,12 +602,14 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
       });
       for (int b = 0; b < count; ++b) {
         for (size_t m = 0; m < setup.methods.size(); ++m) acc[m].Add(per[b][m]);
+        completer.Add(per[b][0]);
       }
       done += count;
       if (progress) progress(done, setup.total);
     }
+    scans.push_back({file.scan, done - first, completer.label.Means(), completer.truth.Means()});
   }
-  return Summarise(setup, config, acc, done);
+  return Summarise(setup, config, acc, done, std::move(scans));
 }
 
 namespace {
@@ -631,6 +639,14 @@ std::string EvalResult::Json() const {
                         {"fscore_threshold_mm", 1e3 * kFscoreThresholdM},
                         {"against_truth", against_truth},
                         {"safety_judged_by", against_truth ? "truth" : "label"}};
+  nlohmann::json per_scan = nlohmann::json::array();
+  for (const ScanResult& r : scans) {
+    per_scan.push_back({{"scan", r.scan},
+                        {"samples", r.samples},
+                        {"label", ScoresJson(r.label, keypoint_names)},
+                        {"truth", against_truth ? ScoresJson(r.truth, keypoint_names) : nlohmann::json(nullptr)}});
+  }
+  out["per_scan"] = per_scan;
   nlohmann::json list = nlohmann::json::array();
   for (const auto& m : methods) {
     list.push_back({{"method", m.method},

@@ -85,6 +85,13 @@ struct MethodResult {
   double FalsePositiveRate() const;            ///< of the cases where the reference is free
 };
 
+/// The completer's scores on one scan's samples (its instance): how they spread over the split.
+struct ScanResult {
+  std::string scan;
+  int samples = 0;
+  Scores label, truth;  ///< truth: NaN throughout without truth
+};
+
 /// One table of results, as text cells (Markdown for the terminal and docs, HTML for the demo's report).
 struct ResultTable {
   std::string title;
@@ -98,6 +105,7 @@ struct EvalResult {
   bool against_truth = false;  ///< every sample was also scored against the truth; safety was judged by it
   std::vector<std::string> keypoint_names;
   std::vector<MethodResult> methods;
+  std::vector<ScanResult> scans;  ///< the completer per scan, in the dataset's order
   std::string template_instance;  ///< the pose baseline's template
   std::string Json() const;       ///< metrics.json
   /// Against the truth (with the safety experiment) when there is truth, then against the labels.

@@ -37,6 +37,9 @@ namespace {
 
 constexpr const char* kMeshPrefix = "mesh:";
 constexpr uint64_t kHandEyeStream = 1ull << 40;  ///< an Rng stream no scene index reaches
+/// A scene's stream of its drawn viewpoints (--viewpoints varied), beside its object (1), scene (2), path (3), poses
+/// (4, 5) and frames (10, 11).
+constexpr uint64_t kViewpointStream = 6;
 
 bool IsMesh(const std::string& category) { return category.rfind(kMeshPrefix, 0) == 0; }
 
@@ -147,6 +150,7 @@ void SimulateConfig::Validate() const {
   arm.Validate();
   scene.Validate();
   trajectory.Validate();
+  KS_THROW_UNLESS(viewpoints == "fixed" || viewpoints == "varied", viewpoints);
 }
 
 SimulateConfig WithArm(SimulateConfig config, const std::string& robot) {
@@ -179,6 +183,23 @@ ObjectModel MakeObject(const SimulateConfig& config, Rng& rng) {
   return LoadMeshObject(MeshConfig(config));
 }
 
+SimulateConfig DrawViewpoints(const SimulateConfig& config, int index) {
+  if (config.viewpoints == "fixed") return config;
+  KS_THROW_UNLESS(config.viewpoints == "varied", config.viewpoints);
+  const ViewpointRanges& r = kVariedViewpoints;
+  Rng rng = Rng(config.seed).Fork(static_cast<uint64_t>(index)).Fork(kViewpointStream);
+  SimulateConfig scene = config;
+  TrajectoryConfig& t = scene.trajectory;
+  t.min_elevation_deg = rng.Uniform(r.min_elevation_deg, r.max_elevation_deg - r.min_elevation_span_deg);
+  t.max_elevation_deg = rng.Uniform(t.min_elevation_deg + r.min_elevation_span_deg, r.max_elevation_deg);
+  t.min_distance_m = rng.Uniform(r.min_distance_m, r.max_distance_m - r.min_distance_span_m);
+  t.max_distance_m = rng.Uniform(t.min_distance_m + r.min_distance_span_m, r.max_distance_m);
+  t.azimuth_span_deg = rng.Uniform(r.min_sweep_deg, r.max_sweep_deg);
+  const int fewest = std::max(1, (config.frames + 2) / 3), most = std::max(fewest, 2 * config.frames);
+  scene.frames = std::min(most, fewest + static_cast<int>(rng.Uniform(0, most - fewest + 1)));
+  return scene;
+}
+
 SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool overwrite,
                         const ProgressCallback& progress) {
   config.Validate();
@@ -187,7 +208,12 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
   if (IsMesh(config.category)) mesh_object = LoadMeshObject(MeshConfig(config));
   fs::create_directories(out);
   SimulateResult result;
-  const int per_scene = config.frames * (config.background_scan ? 2 : 1), total = config.scenes * per_scene;
+  std::vector<SimulateConfig> scenes;
+  int total = 0;
+  for (int index = 0; index < config.scenes; ++index) {
+    scenes.push_back(DrawViewpoints(config, index));
+    total += scenes.back().frames * (config.background_scan ? 2 : 1);
+  }
   int done = 0;
   auto frame_done = [&] {
     ++done;
@@ -198,10 +224,12 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
   Rng hand_eye_rng = root.Fork(kHandEyeStream);
   const HandEye recorded_hand_eye = config.arm.enabled() ? RecordedHandEye(config.arm, hand_eye_rng) : HandEye{};
   for (int index = 0; index < config.scenes; ++index) {
+    const SimulateConfig& scene_config = scenes[index];
+    const int per_scene = scene_config.frames * (config.background_scan ? 2 : 1);
     const fs::path path = out / SceneName(config, index), background = path.string() + "_background";
     const std::string category = IsMesh(config.category) ? config.mesh.category : config.category;
-    const ScanInfo info = MakeScanInfo(config, category, index, false);
-    const ScanInfo background_info = MakeScanInfo(config, category, index, true);
+    const ScanInfo info = MakeScanInfo(scene_config, category, index, false);
+    const ScanInfo background_info = MakeScanInfo(scene_config, category, index, true);
     const bool object_done = !overwrite && ScanIsUpToDate(path, info);
     for (const auto& [scan, scan_info] : {std::pair{path, info}, std::pair{background, background_info}}) {
       std::error_code error;
@@ -222,12 +250,12 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     Rng object_rng = rng.Fork(1), scene_rng = rng.Fork(2), path_rng = rng.Fork(3);
     const Scene scene = MakeScene(mesh_object ? *mesh_object : MakeObject(config, object_rng), config.scene, scene_rng);
     const Eigen::Vector3d target = scene.object_world.Bounds().center().cast<double>();
-    const auto truth = ScanTrajectory(target, config.frames, config.trajectory, path_rng);
+    const auto truth = ScanTrajectory(target, scene_config.frames, scene_config.trajectory, path_rng);
     for (const bool with_object : {true, false}) {
       if (!with_object && !config.background_scan) break;
       if (with_object ? object_done : background_done) {
         ++result.scans_up_to_date;
-        done += config.frames;
+        done += scene_config.frames;
         continue;
       }
       Rng pose_rng = rng.Fork(with_object ? 4 : 5);
@@ -239,7 +267,7 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
           throw InputError(path, std::string(error.what()) + ": bring the views closer (--min/--max-elevation)");
         }
       }
-      const ScanJob job{config, scene, with_object, arm ? arm->truth_poses : truth,
+      const ScanJob job{scene_config, scene, with_object, arm ? arm->truth_poses : truth,
                         arm ? arm->reported_poses : KinematicPoses(truth, config.pose_noise, pose_rng),
                         rng.Fork(with_object ? 10 : 11), arm ? &*arm : nullptr, &recorded_hand_eye};
       result.frames_resumed +=

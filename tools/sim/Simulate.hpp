@@ -36,6 +36,9 @@ struct SimulateConfig {
   bool background_scan = false;  ///< also scan each scene without its object, into "<scan>_background"
   SceneConfig scene;
   TrajectoryConfig trajectory;
+  /// "fixed": every scene follows `trajectory` with `frames` frames. "varied": each scene draws its own path within
+  /// kVariedViewpoints and from a third to twice `frames` frames (DrawViewpoints), the same for the same seed.
+  std::string viewpoints = "fixed";
   ArmConfig arm;                 ///< a robot: the camera rides on its wrist, the scans log joints (pose_noise unused)
   int threads = 0;               ///< frames rendered at once; 0: one per core
 
@@ -85,6 +88,11 @@ struct SimulateConfig {
     v(Setting{.key = "look_jitter_m", .group = trajectory}, c.trajectory.look_jitter_m);
     v(Setting{.key = "roll_jitter_deg", .group = trajectory}, c.trajectory.roll_jitter_deg);
     v(Setting{.key = "azimuth_center_deg", .added_later = kLater}, c.trajectory.azimuth_center_deg);
+    v(Setting{.key = "viewpoints", .flag = "--viewpoints",
+              .help = "fixed: every scene's path from the trajectory settings; varied: each scene draws its elevations "
+                      "(10-80 deg), distances (0.45-0.9 m), sweep (120-360 deg) and frames (a third to twice --frames)",
+              .choices = {"fixed", "varied"}, .added_later = kLater},
+      c.viewpoints);
     // The arm's settings count when there is an arm: its robot switches the group on.
     const char* arm = "arm";
     v(Setting{.key = "robot", .flag = "--robot",
@@ -133,6 +141,20 @@ struct SimulateConfig {
   }
 };
 
+
+/// The bounds of --viewpoints varied: a scene's elevation band lies in [10, 80] degrees and spans at least 10, its
+/// distance band in [0.45, 0.9] m (Kinect-like sensors read nothing nearer than about 0.4 m) and spans at least
+/// 0.05, its sweep in [120, 360] degrees.
+struct ViewpointRanges {
+  double min_elevation_deg = 10, max_elevation_deg = 80, min_elevation_span_deg = 10;
+  double min_distance_m = 0.45, max_distance_m = 0.9, min_distance_span_m = 0.05;
+  double min_sweep_deg = 120, max_sweep_deg = 360;
+};
+inline constexpr ViewpointRanges kVariedViewpoints{};
+
+/// Scene `index`'s own settings: `config` itself for fixed viewpoints; for varied ones its trajectory and frames
+/// drawn within kVariedViewpoints from the seed and the index alone (so a scene keeps its path when scenes are added).
+SimulateConfig DrawViewpoints(const SimulateConfig& config, int index);
 
 /// Everything that changes scene `index`'s bytes (the fingerprinted settings of SimulateConfig::Visit), as JSON text:
 /// its hash goes into scan.json's source, so that a rerun with other settings is never mistaken for an up-to-date

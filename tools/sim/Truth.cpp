@@ -58,6 +58,11 @@ void WriteSceneTruth(const fs::path& truth, const Scene& scene, bool with_object
       {"parameters", scene.object.parameters},
       {"T_world_object", RowMajor(scene.T_world_object)},
       {"distractors", scene.distractors_world.size()},
+      {"trajectory", {{"viewpoints", config.viewpoints},
+                      {"frames", config.frames},
+                      {"elevation_deg", {config.trajectory.min_elevation_deg, config.trajectory.max_elevation_deg}},
+                      {"distance_m", {config.trajectory.min_distance_m, config.trajectory.max_distance_m}},
+                      {"sweep_deg", config.trajectory.azimuth_span_deg}}},
       {"camera", {{"fx", SimulatedCamera(config.width, config.height).fx_px}, {"width", config.width}, {"height", config.height}}}};
   WriteFileAtomic(truth / "scene.json", description.dump(2) + "\n");
   if (!with_object) return;
