@@ -33,6 +33,18 @@ KeypointView ProjectKeypoint(const std::string& name, const Eigen::Vector3d& wor
   return view;
 }
 
+void RequireLabelVersion(const std::filesystem::path& report) {
+  const nlohmann::json json =
+      std::filesystem::exists(report) ? nlohmann::json::parse(ReadFileBytes(report), nullptr, false) : nlohmann::json();
+  const int version = json.is_object() ? json.value("version", 0) : 0;
+  if (version >= kLabelVersion) return;
+  throw InputError(report, std::nullopt,
+                   (version > 0 ? "labels of version " + std::to_string(version) +
+                                      " keep readings from behind the object's edge in their masks"
+                                : std::string("missing or unreadable")) +
+                       ": run `keyshape label` on the scan again");
+}
+
 std::string MaskFileName(int index) {
   char name[32];
   std::snprintf(name, sizeof(name), "%06d.png", index);

@@ -24,6 +24,10 @@ namespace keyshape {
 /// `keyshape label` again.
 inline constexpr int kLabelVersion = 2;
 
+/// Throws InputError naming `report` (a scan's label/report.json) when it is missing, unreadable, or of a label
+/// version before kLabelVersion, saying to run `keyshape label` again.
+void RequireLabelVersion(const std::filesystem::path& report);
+
 /// A keypoint seen from one frame.
 struct KeypointView {
   std::string name;

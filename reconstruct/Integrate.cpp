@@ -28,8 +28,26 @@ struct BlockGeometry {
   }
 };
 
+/// A reading's weight share at a voxel `sdf` in front of its surface (negative behind it), for a reading of noise
+/// `sigma`: max(floor, min(1, (sdf + start + span) / span)), start = max(kDropoffStartVoxels voxels,
+/// kDropoffSigmas sigma), floor kMinBehindShare. Without TsdfConfig::weight_dropoff the floor is 1: every reading
+/// weighs its NoiseWeight across the band.
+struct Dropoff {
+  float start_min = 0, sigmas = 0, span = 1, inv_span = 1, floor = 1;
+  explicit Dropoff(const TsdfConfig& config) {
+    if (!config.weight_dropoff) return;
+    start_min = kDropoffStartVoxels * config.voxel_size_m, sigmas = kDropoffSigmas;
+    span = kDropoffSpanVoxels * config.voxel_size_m, inv_span = 1.f / span, floor = kMinBehindShare;
+  }
+  float Share(float sdf, float sigma) const {
+    const float start = std::max(start_min, sigmas * sigma);
+    return std::max(floor, std::min(1.f, (sdf + start + span) * inv_span));
+  }
+};
+
 void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* const* blocks, int begin, int end) {
   const float trunc = config.truncation_m, inv_trunc = 1.f / trunc;
+  const Dropoff dropoff(config);
   const bool colour = !f.rgb.empty();
   for (int a = begin; a < end; ++a) {
     Block& block = *blocks[a];
@@ -48,7 +66,8 @@ void IntegrateScalar(const PreparedFrame& f, const TsdfConfig& config, Block* co
           const float d = f.depth_m.ptr<float>(v)[u];
           const float sdf = d - p.z();
           if (!(d > 0) || sdf < -trunc) continue;
-          const float observed = std::min(1.f, sdf * inv_trunc), w = NoiseWeight(d);
+          const float observed = std::min(1.f, sdf * inv_trunc);
+          const float w = std::max(kMinReadingWeight, NoiseWeight(d) * dropoff.Share(sdf, DepthSigma(d)));
           const float weight = voxel->weight * (1 / kWeightScale), total = weight + w, inv_total = 1 / total;
           voxel->tsdf = static_cast<int16_t>(std::nearbyint((weight * voxel->tsdf + w * observed * kTsdfScale) * inv_total));
           if (colour) {
@@ -76,7 +95,11 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
   const __m256 cx = _mm256_set1_ps(f.cx + 0.5f), cy = _mm256_set1_ps(f.cy + 0.5f);
   const __m256 min_depth = _mm256_set1_ps(config.min_depth_m), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1);
   const __m256 minus_trunc = _mm256_set1_ps(-config.truncation_m), inv_trunc = _mm256_set1_ps(1 / config.truncation_m);
+  const Dropoff dropoff(config);
   const __m256 max_weight = _mm256_set1_ps(config.max_weight);
+  const __m256 dropoff_start = _mm256_set1_ps(dropoff.start_min), dropoff_sigmas = _mm256_set1_ps(dropoff.sigmas),
+               dropoff_span = _mm256_set1_ps(dropoff.span), dropoff_inv_span = _mm256_set1_ps(dropoff.inv_span),
+               dropoff_floor = _mm256_set1_ps(dropoff.floor);
   const __m256i width = _mm256_set1_epi32(f.width), height = _mm256_set1_epi32(f.height);
   const __m256i minus_one = _mm256_set1_epi32(-1), byte = _mm256_set1_epi32(0xff);
   const float* depth = f.depth_m.ptr<float>();
@@ -121,7 +144,14 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
         const __m256 sigma =
             _mm256_fmadd_ps(_mm256_mul_ps(_mm256_set1_ps(kNoiseQuadratic), dz), dz, _mm256_set1_ps(kNoiseSigmaM));
         const __m256 ratio = _mm256_div_ps(_mm256_set1_ps(kReferenceSigmaM), sigma);
-        const __m256 w = _mm256_max_ps(_mm256_set1_ps(kMinReadingWeight), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio)));
+        const __m256 full_until = _mm256_max_ps(dropoff_start, _mm256_mul_ps(dropoff_sigmas, sigma));
+        const __m256 behind = _mm256_max_ps(
+            dropoff_floor,
+            _mm256_min_ps(one, _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(sdf, full_until), dropoff_span), dropoff_inv_span)));
+        const __m256 w = _mm256_max_ps(
+            _mm256_set1_ps(kMinReadingWeight),
+            _mm256_mul_ps(_mm256_max_ps(_mm256_set1_ps(kMinReadingWeight), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio))),
+                          behind));
 
         Voxel* voxels = &block.voxels[(z * kBlockSide + y) * kBlockSide];
         const __m256 lo = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(voxels)));

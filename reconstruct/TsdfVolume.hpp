@@ -35,6 +35,11 @@ struct TsdfConfig {
   float edge_jump = 0;            ///< > 0: a pixel with a neighbour nearer by more than this share of its depth
                                   ///< (the far side of a jump, where time-of-flight sensors mix depths) is not
                                   ///< integrated; 0: jumps are kept (Kinect-type sensors)
+  /// A reading's weight behind the surface falls linearly from a voxel (or three noise sigmas) behind it to a
+  /// sixteenth a voxel further (voxblox's weight drop-off, steeper): the back of a wall thinner than the band drags
+  /// its other face outward less. Off by default: it thins the label's walls towards the truth on 640x480 mug scans,
+  /// but breaks thin parts of coarser scans and worsens tracking at room scale (docs/stages.md).
+  bool weight_dropoff = false;
   int threads = 0;                ///< 0: one per core
   size_t max_blocks = 0;          ///< 0: no limit; else blocks beyond are not allocated (dropped_blocks() counts)
 
@@ -67,6 +72,12 @@ struct TsdfConfig {
       c.max_depth_m);
     v(Setting{.key = "tsdf.max_weight", .added_later = true}, c.max_weight);
     v(Setting{.key = "tsdf.edge_jump", .added_later = true}, c.edge_jump);
+    v(Setting{.key = "tsdf.weight_dropoff",
+              .flag = "--weight-dropoff",
+              .help = "Readings weigh less behind the surface, from a voxel (or three noise sigmas) to a voxel further "
+                      "(voxblox's weight drop-off): a wall thinner than the band keeps its faces",
+              .added_later = true},
+      c.weight_dropoff);
     v(ThreadsSetting("tsdf.threads"), c.threads);
     v(Setting{.key = "tsdf.max_blocks", .added_later = true}, c.max_blocks);
   }

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 
-#include <nlohmann/json.hpp>
-
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"
@@ -79,17 +77,7 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
   if (!fs::exists(label / "frames.json")) {
     throw InputError(label / "frames.json", std::nullopt, "missing: run `keyshape label` on the scan first");
   }
-  const fs::path report = label / "report.json";
-  const nlohmann::json report_json =
-      fs::exists(report) ? nlohmann::json::parse(ReadFileBytes(report), nullptr, false) : nlohmann::json();
-  const int version = report_json.is_object() ? report_json.value("version", 0) : 0;
-  if (version < kLabelVersion) {
-    throw InputError(report, std::nullopt,
-                     (version > 0 ? "labels of version " + std::to_string(version) + " keep readings from behind the "
-                                    "object's edge in their masks"
-                                  : std::string("missing or unreadable")) +
-                         ": run `keyshape label` on the scan again");
-  }
+  RequireLabelVersion(label / "report.json");
   const std::vector<FrameLabel> labels = ReadFrameLabels(label / "frames.json");
   const auto poses = ReadTumTrajectory(scan_path / "recon" / "poses_refined.txt");
   if (static_cast<int>(labels.size()) != scan.size() || static_cast<int>(poses.size()) != scan.size()) {

@@ -35,6 +35,11 @@ inline constexpr float kNoiseSigmaM = 0.0012f, kNoiseQuadratic = 0.0019f, kNoise
 inline constexpr float kReferenceSigmaM = 0.00121900f;  // kNoiseSigmaM + kNoiseQuadratic (0.5 - kNoiseDepthM)^2
 /// The least weight of one reading: a far reading still counts (and survives the weight's 1/256 steps).
 inline constexpr float kMinReadingWeight = 1.f / 64;
+/// TsdfConfig::weight_dropoff: a reading keeps its full weight up to max(kDropoffStartVoxels voxels,
+/// kDropoffSigmas of its DepthSigma) behind its surface (nearer than its noise, a voxel is not known to lie behind
+/// it), and its share falls linearly over kDropoffSpanVoxels voxels from there to kMinBehindShare.
+inline constexpr float kDropoffStartVoxels = 1.f, kDropoffSigmas = 3.f, kDropoffSpanVoxels = 1.f;
+inline constexpr float kMinBehindShare = 1.f / 16;
 
 inline float DepthSigma(float z) { return kNoiseSigmaM + kNoiseQuadratic * (z - kNoiseDepthM) * (z - kNoiseDepthM); }
 

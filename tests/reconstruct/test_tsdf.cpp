@@ -157,41 +157,94 @@ TEST(Tsdf, VectorKernelMatchesScalarKernel) {
   for (size_t i = 0; i < sphere.vertices.size(); ++i) {
     sphere.vertex_colors[i] = {static_cast<uint8_t>(i * 7), static_cast<uint8_t>(i * 13), static_cast<uint8_t>(i)};
   }
+  for (const bool dropoff : {false, true}) {
+    SCOPED_TRACE(dropoff ? "weight drop-off" : "band weighed alike");
+    TsdfConfig config;
+    config.voxel_size_m = 0.004f;
+    config.truncation_m = 0.012f;
+    config.weight_dropoff = dropoff;
+    // Every block of a box around the sphere, so that voxels before, in and behind the band and outside the image
+    // are all met.
+    std::vector<Block> scalar, vector;
+    for (int z = -5; z <= 5; ++z) {
+      for (int y = -5; y <= 5; ++y) {
+        for (int x = -5; x <= 5; ++x) scalar.emplace_back().index = BlockIndex(x, y, z);
+      }
+    }
+    vector = scalar;
+    std::vector<Block*> a, b;
+    for (size_t i = 0; i < scalar.size(); ++i) a.push_back(&scalar[i]), b.push_back(&vector[i]);
+    const CameraIntrinsics camera = test::SmallCamera(160, 120);
+    for (const double azimuth : {0.3, 1.1}) {
+      const Eigen::Isometry3d pose = LookAtCentre(azimuth, 0.4, 0.35);
+      const RenderedView view = Render({{&sphere, 1}}, camera, pose, {.ambient = 1.0});
+      const internal::PreparedFrame frame =
+          internal::PrepareFrame({view.color_bgr, view.depth_m}, camera, pose, config, 1);
+      internal::IntegrateBlocks(internal::Kernel::kScalar, frame, config, a.data(), 0, static_cast<int>(a.size()));
+      internal::IntegrateBlocks(internal::Kernel::kAvx2, frame, config, b.data(), 0, static_cast<int>(b.size()));
+    }
+    int observed = 0, differing = 0;
+    for (size_t i = 0; i < scalar.size(); ++i) {
+      for (int k = 0; k < kBlockVoxels; ++k) {
+        const Voxel &s = scalar[i].voxels[k], &v = vector[i].voxels[k];
+        observed += s.weight > 0;
+        const bool same = std::abs(s.tsdf - v.tsdf) <= 1 && std::abs(s.weight - v.weight) <= 1 &&
+                          std::abs(s.rgb[0] - v.rgb[0]) <= 1 && std::abs(s.rgb[1] - v.rgb[1]) <= 1 &&
+                          std::abs(s.rgb[2] - v.rgb[2]) <= 1;
+        differing += !same;
+      }
+    }
+    EXPECT_GT(observed, 20000);
+    EXPECT_LE(differing, observed / 1000) << "of " << observed;
+  }
+}
+
+/// A wall 2.4 mm thick (thinner than the 9 mm band) seen from both sides, fused at 3 mm voxels: where its faces come
+/// out, as the mean x of the mesh's vertices on each side (the wall spans x in [-1.2, 1.2] mm).
+std::pair<double, double> ThinWallFaces(bool weight_dropoff) {
+  const float half = 0.0012f, side = 0.06f;
+  TriangleMesh wall;
+  for (const float x : {-half, half}) {
+    for (const float y : {-side, side}) {
+      for (const float z : {-side, side}) wall.vertices.emplace_back(x, y, z);
+    }
+  }
+  wall.triangles = {{0, 1, 3}, {0, 3, 2}, {4, 7, 5}, {4, 6, 7}, {0, 4, 5}, {0, 5, 1},
+                    {2, 3, 7}, {2, 7, 6}, {0, 2, 6}, {0, 6, 4}, {1, 5, 7}, {1, 7, 3}};
   TsdfConfig config;
-  config.voxel_size_m = 0.004f;
-  config.truncation_m = 0.012f;
-  // Every block of a box around the sphere, so that voxels before, in and behind the band and outside the image
-  // are all met.
-  std::vector<Block> scalar, vector;
-  for (int z = -5; z <= 5; ++z) {
-    for (int y = -5; y <= 5; ++y) {
-      for (int x = -5; x <= 5; ++x) scalar.emplace_back().index = BlockIndex(x, y, z);
-    }
-  }
-  vector = scalar;
-  std::vector<Block*> a, b;
-  for (size_t i = 0; i < scalar.size(); ++i) a.push_back(&scalar[i]), b.push_back(&vector[i]);
+  config.voxel_size_m = 0.003f;
+  config.truncation_m = 0.009f;
+  config.weight_dropoff = weight_dropoff;
+  TsdfVolume volume(config);
   const CameraIntrinsics camera = test::SmallCamera(160, 120);
-  for (const double azimuth : {0.3, 1.1}) {
-    const Eigen::Isometry3d pose = LookAtCentre(azimuth, 0.4, 0.35);
-    const RenderedView view = Render({{&sphere, 1}}, camera, pose, {.ambient = 1.0});
-    const internal::PreparedFrame frame = internal::PrepareFrame({view.color_bgr, view.depth_m}, camera, pose, config, 1);
-    internal::IntegrateBlocks(internal::Kernel::kScalar, frame, config, a.data(), 0, static_cast<int>(a.size()));
-    internal::IntegrateBlocks(internal::Kernel::kAvx2, frame, config, b.data(), 0, static_cast<int>(b.size()));
+  for (int i = 0; i < 16; ++i) {
+    const double sign = i % 2 ? 1 : -1, tilt = 0.05 * (i / 2 - 3.5);
+    const Eigen::Vector3d eye(sign * 0.3 * std::cos(tilt), 0.3 * std::sin(tilt), 0.02 * (i % 4 - 1.5));
+    const Eigen::Isometry3d pose = sim::LookAt(eye, Eigen::Vector3d(0, 0.001 * i, 0));
+    const RenderedView view = Render({{&wall, 1}}, camera, pose, {.ambient = 1.0});
+    volume.Integrate({view.color_bgr, view.depth_m}, camera, pose);
   }
-  int observed = 0, differing = 0;
-  for (size_t i = 0; i < scalar.size(); ++i) {
-    for (int k = 0; k < kBlockVoxels; ++k) {
-      const Voxel &s = scalar[i].voxels[k], &v = vector[i].voxels[k];
-      observed += s.weight > 0;
-      const bool same = std::abs(s.tsdf - v.tsdf) <= 1 && std::abs(s.weight - v.weight) <= 1 &&
-                        std::abs(s.rgb[0] - v.rgb[0]) <= 1 && std::abs(s.rgb[1] - v.rgb[1]) <= 1 &&
-                        std::abs(s.rgb[2] - v.rgb[2]) <= 1;
-      differing += !same;
-    }
+  double front = 0, back = 0;
+  int n_front = 0, n_back = 0;
+  for (const Eigen::Vector3f& v : ExtractMesh(volume).vertices) {
+    if (std::abs(v.y()) > 0.04f || std::abs(v.z()) > 0.04f) continue;  // away from the wall's rim
+    (v.x() > 0 ? front : back) += v.x(), ++(v.x() > 0 ? n_front : n_back);
   }
-  EXPECT_GT(observed, 20000);
-  EXPECT_LE(differing, observed / 1000) << "of " << observed;
+  EXPECT_GT(n_front, 100);
+  EXPECT_GT(n_back, 100);
+  return {front / n_front, back / n_back};
+}
+
+TEST(Tsdf, WeightDropoffKeepsBothFacesOfAThinWall) {
+  // With every reading weighing alike across the band, each face's back (its band behind the surface) reaches the
+  // other face and pushes both outward; the drop-off weighs those readings less.
+  const auto [plain_front, plain_back] = ThinWallFaces(false);
+  const auto [front, back] = ThinWallFaces(true);
+  std::printf("thin wall faces at +-1.20 mm: every reading alike %+.2f / %+.2f mm, with the drop-off %+.2f / %+.2f mm\n",
+              1e3 * plain_front, 1e3 * plain_back, 1e3 * front, 1e3 * back);
+  const double plain_error = std::max(std::abs(plain_front - 0.0012), std::abs(plain_back + 0.0012));
+  const double error = std::max(std::abs(front - 0.0012), std::abs(back + 0.0012));
+  EXPECT_LT(error, plain_error);
 }
 
 TEST(Tsdf, ValidateAndBadFrames) {
