@@ -148,10 +148,9 @@ __attribute__((target("avx2,fma"))) void IntegrateAvx2(const PreparedFrame& f, c
         const __m256 behind = _mm256_max_ps(
             dropoff_floor,
             _mm256_min_ps(one, _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(sdf, full_until), dropoff_span), dropoff_inv_span)));
-        const __m256 w = _mm256_max_ps(
-            _mm256_set1_ps(kMinReadingWeight),
-            _mm256_mul_ps(_mm256_max_ps(_mm256_set1_ps(kMinReadingWeight), _mm256_min_ps(one, _mm256_mul_ps(ratio, ratio))),
-                          behind));
+        // max(kMinReadingWeight, NoiseWeight * share), as the scalar kernel: NoiseWeight's own floor is implied.
+        const __m256 w = _mm256_max_ps(_mm256_set1_ps(kMinReadingWeight),
+                                       _mm256_mul_ps(_mm256_min_ps(one, _mm256_mul_ps(ratio, ratio)), behind));
 
         Voxel* voxels = &block.voxels[(z * kBlockSide + y) * kBlockSide];
         const __m256 lo = _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(voxels)));
