@@ -39,9 +39,10 @@ void RequireLabelVersion(const std::filesystem::path& report) {
   const int version = json.is_object() ? json.value("version", 0) : 0;
   if (version >= kLabelVersion) return;
   throw InputError(report, std::nullopt,
-                   (version > 0 ? "labels of version " + std::to_string(version) +
-                                      " keep readings from behind the object's edge in their masks"
-                                : std::string("missing or unreadable")) +
+                   (version == 1 ? "labels of version 1 keep readings from behind the object's edge in their masks"
+                    : version == 2 ? "labels of version 2 may close holes across space the cameras saw through"
+                                     " (a lid in a mug's cavity)"
+                                   : std::string("missing or unreadable")) +
                        ": run `keyshape label` on the scan again");
 }
 

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <stdexcept>
 #include <unordered_map>
+
+#include <Eigen/Eigenvalues>
 #include <vector>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -52,13 +54,83 @@ std::vector<Vertex> CycleVertices(const SurfaceMesh& mesh, Halfedge border) {
   return cycle;
 }
 
+/// One hole's fill: its edge (the scan's surface) and the vertices refinement added inside it.
+struct Fill {
+  std::vector<Vertex> edge, inside;
+};
+
+constexpr double kCarveStep = 0.001, kCarveReach = 0.06;  // m
+
+/// Moves the fill's vertices that a camera saw through into the solid until no ray passes them, then pulls the
+/// rest of the fill after them (Laplacian steps with the moved vertices and the edge fixed: a mean of neighbours
+/// never overshoots, where fairing's biharmonic solve does), so that the triangles between them stay out of that
+/// space too; again while that brings vertices into it. Into the solid is against the normal of the edge's plane,
+/// turned away from the cameras that saw through: one direction for the whole fill, because the fairing may have
+/// folded it and its own normals point anywhere. Returns how many vertices were carved.
+int CarveFill(SurfaceMesh& mesh, const Fill& fill, const SeenFreeSpace& free_space) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const Vertex v : fill.edge) centre += Position(mesh.point(v)) / static_cast<double>(fill.edge.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Vertex v : fill.edge) {
+    const Eigen::Vector3d d = Position(mesh.point(v)) - centre;
+    scatter += d * d.transpose();
+  }
+  Eigen::Vector3d inward = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+  double facing = 0;  // > 0: the cameras that saw through lie on the side `inward` points away from
+  for (const Vertex v : fill.inside) {
+    const Eigen::Vector3d p = Position(mesh.point(v));
+    if (const auto passage = free_space.Passed(p)) facing += inward.dot(p - free_space.CameraCentre(passage->frame));
+  }
+  if (facing == 0) return 0;
+  if (facing < 0) inward = -inward;
+
+  std::vector<uint8_t> pinned(fill.inside.size(), 0);
+  int carved = 0;
+  for (int round = 0;; ++round) {
+    int moved = 0;
+    for (size_t k = 0; k < fill.inside.size(); ++k) {
+      const Eigen::Vector3d from = Position(mesh.point(fill.inside[k]));
+      if (!free_space.Contains(from)) continue;
+      Eigen::Vector3d to = from;
+      for (double depth = kCarveStep; depth <= kCarveReach && free_space.Contains(to); depth += kCarveStep) {
+        to = from + depth * inward;
+      }
+      if (free_space.Contains(to)) continue;  // out of reach: left as it is
+      // Out of the space a ray passed by the tolerance; on to where the readings lie (the floor seen below a lid).
+      for (double more = kCarveStep; more <= free_space.tolerance_m() && free_space.Passed(to, 0); more += kCarveStep) {
+        to += kCarveStep * inward;
+      }
+      mesh.point(fill.inside[k]) = Point(to.x(), to.y(), to.z());
+      carved += !pinned[k];
+      pinned[k] = 1;
+      ++moved;
+    }
+    if (moved == 0 || round == 8) break;  // the last round carves, so no vertex in reach stays where a ray passed
+    for (int step = 0; step < 10; ++step) {
+      for (size_t k = 0; k < fill.inside.size(); ++k) {
+        if (pinned[k]) continue;
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        int count = 0;
+        for (const Vertex w : CGAL::vertices_around_target(mesh.halfedge(fill.inside[k]), mesh)) {
+          sum += Position(mesh.point(w)), ++count;
+        }
+        if (count > 0) sum /= count, mesh.point(fill.inside[k]) = Point(sum.x(), sum.y(), sum.z());
+      }
+    }
+  }
+  return carved;
+}
+
 }  // namespace
 
 void CloseConfig::Validate() const {
   KS_THROW_UNLESS(cap_band_m > 0 && bottom_share > 0 && bottom_share <= 1, cap_band_m, bottom_share);
+  KS_THROW_UNLESS(free_space_tolerance_m >= 0 && free_space_margin_px >= 0, free_space_tolerance_m,
+                  free_space_margin_px);
 }
 
-ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config) {
+ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config,
+                         const SeenFreeSpace* free_space) {
   config.Validate();
   if (part_world.triangles.empty()) throw std::runtime_error("the object's part of the scene has no triangles");
   // Hole filling draws from CGAL's per-thread default random generator: reseeded, the same part always closes the
@@ -101,6 +173,7 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
   }
 
   std::vector<Halfedge> holes;
+  std::vector<Fill> fills;  // the new vertices of each hole filled other than the bottom
   PMP::extract_boundary_cycles(mesh, std::back_inserter(holes));
   for (const Halfedge border : holes) {
     const std::vector<Vertex> cycle = CycleVertices(mesh, border);
@@ -134,12 +207,18 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
       PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added),
                                            CGAL::parameters::use_delaunay_triangulation(false));
       ++result.holes_filled;
+      fills.push_back({cycle, added});
     }
     for (const Vertex v : added) colors[v] = mean;
     for (const auto f : patch) filled[f] = 1;
   }
   result.closed = CGAL::is_closed(mesh);
   if (result.closed && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
+  // Fairing spans a hole with the smoothest surface, which may cross space the cameras saw empty: a lid across a
+  // mug's cavity whose inner wall broke off, above the floor the cameras saw below it.
+  if (result.closed && free_space != nullptr) {
+    for (const auto& fill : fills) result.carved_vertices += CarveFill(mesh, fill, *free_space);
+  }
 
   // Back to an indexed mesh, vertices renumbered densely.
   std::vector<int> number(mesh.num_vertices(), -1);  // num_vertices counts removed slots too: indices stay in range

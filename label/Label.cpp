@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <optional>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -194,12 +195,12 @@ Found FindObjects(const fs::path& scan_path, const LabelConfig& config, const st
 /// Every instance's surface followed from its cluster down to the cut, and closed. An instance that cannot be closed
 /// keeps its problem; the scan's object must close.
 void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const TriangleMesh& scene,
-                    const Found& found, Labels& labels) {
+                    const Found& found, const SeenFreeSpace* free_space, Labels& labels) {
   const auto neighbours = Neighbours(scene);
   for (size_t k = 0; k < found.tabletop.clusters.size(); ++k) {
     const TriangleMesh part = SubMesh(scene, GrowOverMesh(neighbours, found.tabletop.clusters[k].indices, found.above));
     try {
-      labels.instances[k].closed = CloseObject(part, labels.table, config.close);
+      labels.instances[k].closed = CloseObject(part, labels.table, config.close, free_space);
     } catch (const std::runtime_error& error) {
       if (static_cast<int>(k) == labels.object) {
         throw InputError(scan_path / "recon" / "scene.ply", std::nullopt, error.what());
@@ -207,6 +208,17 @@ void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const 
       labels.instances[k].problem = error.what();
     }
   }
+}
+
+/// What every frame saw through, for the closing (nullopt when it is switched off).
+std::optional<SeenFreeSpace> FreeSpaceOf(const ScanReader& scan, const LabelConfig& config,
+                                         const std::vector<Eigen::Isometry3d>& poses) {
+  if (config.close.free_space_tolerance_m == 0) return std::nullopt;
+  std::vector<cv::Mat> depth(scan.size());
+  ParallelForEach(scan.size(), ThreadCount(config.threads), [&](int i) { depth[i] = scan.ReadDepth(i); });
+  return SeenFreeSpace(scan.info().camera, poses, std::move(depth),
+                       {.tolerance_m = config.close.free_space_tolerance_m,
+                        .margin_px = config.close.free_space_margin_px});
 }
 
 /// Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
@@ -282,6 +294,7 @@ nlohmann::json LabelReport(const Labels& labels, const LabelConfig& config, cons
       {"object_mesh", {{"vertices", object.vertices.size()}, {"triangles", object.triangles.size()},
                        {"closed", labels.closed().closed}, {"volume_m3", stats.signed_volume_m3},
                        {"bottom_caps", labels.closed().bottom_caps}, {"holes_filled", labels.closed().holes_filled},
+                       {"carved_vertices", labels.closed().carved_vertices},
                        {"pieces_dropped", labels.closed().pieces_dropped}}},
       {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
       {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
@@ -314,7 +327,8 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   const Found found = FindObjects(scan_path, config, poses, scene, labels);
   labels.segment_s = Since(start);
   start = Clock::now();
-  CloseInstances(scan_path, config, scene, found, labels);
+  const std::optional<SeenFreeSpace> free_space = FreeSpaceOf(scan, config, poses);
+  CloseInstances(scan_path, config, scene, found, free_space ? &*free_space : nullptr, labels);
   labels.close_s = Since(start);
   const std::string category = config.category.empty() ? scan.info().category : config.category;
   FindKeypoints(scan_path, config, category, labels);

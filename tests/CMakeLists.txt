@@ -67,6 +67,7 @@ keyshape_add_test(test_reconstruct
   LIBS keyshape::reconstruct keyshape::sim nlohmann_json::nlohmann_json)
 
 keyshape_add_test(test_label
+  label/test_close.cpp
   label/test_keypoints.cpp
   label/test_label.cpp
   common/Fixtures.cpp

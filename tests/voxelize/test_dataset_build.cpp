@@ -81,23 +81,23 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
 
 TEST(DatasetBuildSettings, TodaysStampsStaySoBuiltScansStayDone) {
   // out/build/SCAN.done as today's code writes it: existing datasets must resume. The stamps last changed with label
-  // version 2 (kLabelVersion: masks without the readings behind the object, and voxelize's own test of them gone),
+  // version 3 (kLabelVersion: hole fills carved out of the space the cameras saw through, close.free_space_*),
   // whose scans must be labelled and voxelized again.
-  EXPECT_EQ(ScanStamp(BuildConfig{}), "2f50149ed429af53");
+  EXPECT_EQ(ScanStamp(BuildConfig{}), "9d72568230a8e8cf");
   BuildConfig wide;
   wide.voxelize.grid = {.resolution = 64, .extent_m = 0.4};
   wide.jobs = 3;  // how the work is spread: not a setting of the samples
   wide.label.threads = 2;
-  EXPECT_EQ(ScanStamp(wide), "ff3865d7235e766a");
+  EXPECT_EQ(ScanStamp(wide), "ee218aee652b40ce");
   BuildConfig shoe;
   shoe.reconstruct.tsdf.voxel_size_m = 0.004f;
   shoe.label.category = "shoe";
-  EXPECT_EQ(ScanStamp(shoe), "3100f0eded1920af");
+  EXPECT_EQ(ScanStamp(shoe), "5440ee53b58cfa97");
   BuildConfig full;
   full.reconstruct.refine = "full";
   full.reconstruct.icp.photometric_sigma = 0;
   full.label.keypoints_file = "/x/k.json";
-  EXPECT_EQ(ScanStamp(full), "681c0a634d243174");
+  EXPECT_EQ(ScanStamp(full), "b5370eae0a74b54c");
 }
 
 TEST(DatasetBuildSettings, EveryStageSettingReachesTheStampUnlessMarkedOut) {
