@@ -14,8 +14,12 @@ SeenFreeSpace::SeenFreeSpace(const CameraIntrinsics& camera, std::vector<Eigen::
     : camera_(camera), T_world_camera_(std::move(T_world_camera)), depth_(std::move(depth)), config_(config) {
   KS_THROW_UNLESS(T_world_camera_.size() == depth_.size(), T_world_camera_.size(), depth_.size());
   KS_THROW_UNLESS(config.tolerance_m > 0 && config.margin_px >= 0, config.tolerance_m, config.margin_px);
-  for (const cv::Mat& d : depth_) {
+  for (cv::Mat& d : depth_) {
     KS_THROW_UNLESS(d.type() == CV_32F && d.cols == camera.width && d.rows == camera.height, d.cols, d.rows);
+    // Kept as 16-bit in quarter millimetres (to 16 m; a reading beyond is as far as one can be): half the memory.
+    cv::Mat quarters;
+    d.convertTo(quarters, CV_16U, 1 / kDepthUnitM);  // saturates, and rounds to the nearest unit
+    d = quarters;
   }
   for (const auto& T : T_world_camera_) T_camera_world_.push_back(T.inverse());
 }
@@ -34,7 +38,7 @@ std::optional<SeenFreeSpace::Passage> SeenFreeSpace::Passed(const Eigen::Vector3
     double nearest = INFINITY;
     for (const auto& [du, dv] : {std::pair{0, 0}, {-1, -1}, {0, -1}, {1, -1}, {-1, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1},
                                 {-m, -m}, {0, -m}, {m, -m}, {-m, 0}, {m, 0}, {-m, m}, {0, m}, {m, m}}) {
-      const double reading = depth_[f].at<float>(v + dv, u + du);
+      const double reading = kDepthUnitM * depth_[f].at<uint16_t>(v + dv, u + du);
       if (!(reading > p.z() + tolerance_m)) {  // no reading (0) or not beyond: this frame did not pass it
         nearest = -INFINITY;
         break;

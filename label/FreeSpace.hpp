@@ -24,7 +24,8 @@ struct FreeSpaceConfig {
 
 class SeenFreeSpace {
  public:
-  /// `depth`: one CV_32F metres image per pose (0: no reading), all of `camera`'s size.
+  /// `depth`: one CV_32F metres image per pose (0: no reading), all of `camera`'s size; kept as 16-bit quarter
+  /// millimetres (0.6 MB a frame at 640x480).
   SeenFreeSpace(const CameraIntrinsics& camera, std::vector<Eigen::Isometry3d> T_world_camera,
                 std::vector<cv::Mat> depth, const FreeSpaceConfig& config = {});
 
@@ -44,6 +45,8 @@ class SeenFreeSpace {
   int frames() const { return static_cast<int>(depth_.size()); }
 
  private:
+  static constexpr double kDepthUnitM = 0.00025;
+
   CameraIntrinsics camera_;
   std::vector<Eigen::Isometry3d> T_world_camera_, T_camera_world_;
   std::vector<cv::Mat> depth_;
