@@ -21,7 +21,9 @@ struct IcpConfig {
   float max_distance_m = 0.03f;       ///< a correspondence farther apart than this is dropped (at the finest level)
   float max_normal_angle_deg = 35;    ///< ... or whose normals differ by more
   float huber_m = 0.004f;             ///< scale of the Huber loss on point-to-plane distances
-  double min_inlier_fraction = 0.3;   /// of the frame's points that land on the model; below it the frame failed
+  /// Share of the frame's points that land on the model and agree with it; below it the frame failed. Views from
+  /// 10-20 degrees above a table agree at 0.2-0.3 with 1-2 mm residuals (docs/stages.md).
+  double min_inlier_fraction = 0.15;
   double max_rms_m = 0.006;           ///< RMS point-to-plane residual above which the frame failed to align
   int max_points = 6000;              ///< per level, spread evenly over the frame
   double prior_sigma_m = 0.001;       ///< uncertainty of the initial (predicted) pose per frame; 0: no prior

@@ -119,6 +119,39 @@ TEST(Reconstruct, IcpRefinesANoisyArmToAMillimetreAndWritesItsOutputs) {
   EXPECT_EQ(ReadTumTrajectory(scan / "recon/poses_refined.txt").size(), 30u);
 }
 
+// Views from 10-20 degrees above the table see little of the mug and the table at a grazing angle: a frame's points
+// that land on the model agree with it less often (a third of them, down to a fifth, against nine tenths from
+// 25-65 degrees), though their residual stays 1-2 mm. With the failure bound at 0.3 one frame fell below it, was
+// not fused, and the model stopped growing: 36 of 40 frames failed at 640x480, and 77 of 78 on a varied path
+// starting at 13 degrees. At 0.15 every frame aligns.
+TEST(Reconstruct, LowViewsKeepTracking) {
+  const fs::path dir = test::TempDir();
+  sim::SimulateConfig simulate = MugScan(5, 1, sim::NoiseModel::kKinect);
+  simulate.seed = 3;
+  simulate.width = 640;
+  simulate.height = 480;
+  simulate.frames = 20;
+  simulate.trajectory.min_elevation_deg = 10;
+  simulate.trajectory.max_elevation_deg = 20;
+  Simulate(simulate, dir);
+  const ScanReader reader(dir / "mug_0000");
+  const Reconstruction result = Reconstruct(reader, {});
+  std::vector<Eigen::Isometry3d> truth;
+  for (const auto& p : ReadTumTrajectory(reader.path() / "truth/poses.txt")) truth.push_back(p.T_world_camera);
+  int failed = 0;
+  double lowest = 1;
+  for (const auto& frame : result.frames) {
+    failed += !frame.aligned;
+    if (frame.index > 0) lowest = std::min(lowest, frame.inlier_fraction);
+  }
+  const double before = CompareTrajectories(reader.poses(), truth).ate_rmse_m;
+  const double after = CompareTrajectories(result.poses, truth).ate_rmse_m;
+  std::printf("10-20 deg views: %d of %zu frames failed, lowest inlier share %.2f, ATE %.2f -> %.2f mm\n", failed,
+              result.frames.size(), lowest, 1e3 * before, 1e3 * after);
+  EXPECT_EQ(failed, 0);
+  EXPECT_LT(after, 0.75 * before);
+}
+
 // The TUM fr3 cabinet keyframes (real Kinect frames, up to 4.8 cm apart), every pose moved from the ground truth by
 // 2 cm and 2 degrees in random directions. Issue 4 asks for <= 2 cm ATE; this reaches 17-34 mm depending on the draw
 // (16 mm from the exact ground truth, which itself disagrees with the frames' depth by a centimetre or more between
