@@ -6,9 +6,9 @@
 #include <cstring>
 #include <stdexcept>
 #include <unordered_map>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
-#include <vector>
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Random.h>
@@ -79,7 +79,7 @@ int CarveFill(SurfaceMesh& mesh, const Fill& fill, const SeenFreeSpace& free_spa
   double facing = 0;  // > 0: the cameras that saw through lie on the side `inward` points away from
   for (const Vertex v : fill.inside) {
     const Eigen::Vector3d p = Position(mesh.point(v));
-    if (const auto passage = free_space.Passed(p)) facing += inward.dot(p - free_space.CameraCentre(passage->frame));
+    if (const auto frame = free_space.PassingFrame(p)) facing += inward.dot(p - free_space.CameraCentre(*frame));
   }
   if (facing == 0) return 0;
   if (facing < 0) inward = -inward;
@@ -97,7 +97,8 @@ int CarveFill(SurfaceMesh& mesh, const Fill& fill, const SeenFreeSpace& free_spa
       }
       if (free_space.Contains(to)) continue;  // out of reach: left as it is
       // Out of the space a ray passed by the tolerance; on to where the readings lie (the floor seen below a lid).
-      for (double more = kCarveStep; more <= free_space.tolerance_m() && free_space.Passed(to, 0); more += kCarveStep) {
+      for (double more = kCarveStep; more <= free_space.tolerance_m() && free_space.PassingFrame(to, 0);
+           more += kCarveStep) {
         to += kCarveStep * inward;
       }
       mesh.point(fill.inside[k]) = Point(to.x(), to.y(), to.z());
@@ -125,8 +126,8 @@ int CarveFill(SurfaceMesh& mesh, const Fill& fill, const SeenFreeSpace& free_spa
 
 void CloseConfig::Validate() const {
   KS_THROW_UNLESS(cap_band_m > 0 && bottom_share > 0 && bottom_share <= 1, cap_band_m, bottom_share);
-  KS_THROW_UNLESS(free_space_tolerance_m >= 0 && free_space_margin_px >= 0, free_space_tolerance_m,
-                  free_space_margin_px);
+  KS_THROW_UNLESS(free_space.tolerance_m >= 0 && free_space.margin_px >= 0, free_space.tolerance_m,
+                  free_space.margin_px);
 }
 
 ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, const CloseConfig& config,

@@ -15,10 +15,9 @@ namespace keyshape::label {
 struct CloseConfig {
   double cap_band_m = 0.012;  ///< the edge of the unseen bottom lies this close to the table ...
   double bottom_share = 0.6;  ///< ... along this share of it at least: there it is moved onto the table and capped
-  /// A filled hole's new vertex that a camera saw through (a reading this much beyond it, and as far all around its
-  /// pixel: FreeSpaceConfig) is carved into the solid until none does; 0: fills stay where the fairing put them.
-  double free_space_tolerance_m = 0.005;
-  int free_space_margin_px = 3;
+  /// A filled hole's new vertex that a camera saw through (FreeSpaceConfig) is carved into the solid until none
+  /// does; `free_space.tolerance_m` 0: fills stay where the fairing put them.
+  FreeSpaceConfig free_space;
 
   /// Every setting once (datasets/Settings.hpp).
   template <typename Visitor>
@@ -38,8 +37,8 @@ struct CloseConfig {
               .help = "A hole's fill never lies where a camera saw a reading farther than this (m) past it: carved "
                       "into the solid (0: off)",
               .check = SettingCheck::kNonNegative},
-      c.free_space_tolerance_m);
-    v(Setting{.key = "close.free_space_margin_px"}, c.free_space_margin_px);
+      c.free_space.tolerance_m);
+    v(Setting{.key = "close.free_space_margin_px"}, c.free_space.margin_px);
   }
 };
 

@@ -24,7 +24,7 @@ SeenFreeSpace::SeenFreeSpace(const CameraIntrinsics& camera, std::vector<Eigen::
   for (const auto& T : T_world_camera_) T_camera_world_.push_back(T.inverse());
 }
 
-std::optional<SeenFreeSpace::Passage> SeenFreeSpace::Passed(const Eigen::Vector3d& p_world, double tolerance_m) const {
+std::optional<int> SeenFreeSpace::PassingFrame(const Eigen::Vector3d& p_world, double tolerance_m) const {
   const int m = config_.margin_px;
   for (size_t f = 0; f < depth_.size(); ++f) {
     const Eigen::Vector3d p = T_camera_world_[f] * p_world;
@@ -35,17 +35,14 @@ std::optional<SeenFreeSpace::Passage> SeenFreeSpace::Passed(const Eigen::Vector3
     if (u - reach < 0 || v - reach < 0 || u + reach >= camera_.width || v + reach >= camera_.height) continue;
     // The pixel and its 8 neighbours, and the 8 pixels `m` away: every one must have read farther than the point
     // (where a surface is seen at a grazing angle, the next pixel's reading may lie well beyond the point on it).
-    double nearest = INFINITY;
+    bool passed = true;
     for (const auto& [du, dv] : {std::pair{0, 0}, {-1, -1}, {0, -1}, {1, -1}, {-1, 0}, {1, 0}, {-1, 1}, {0, 1}, {1, 1},
                                 {-m, -m}, {0, -m}, {m, -m}, {-m, 0}, {m, 0}, {-m, m}, {0, m}, {m, m}}) {
-      const double reading = kDepthUnitM * depth_[f].at<uint16_t>(v + dv, u + du);
-      if (!(reading > p.z() + tolerance_m)) {  // no reading (0) or not beyond: this frame did not pass it
-        nearest = -INFINITY;
-        break;
-      }
-      nearest = std::min(nearest, reading);
+      // No reading (0) or one not beyond: this frame did not pass it.
+      passed = kDepthUnitM * depth_[f].at<uint16_t>(v + dv, u + du) > p.z() + tolerance_m;
+      if (!passed) break;
     }
-    if (nearest > 0) return Passage{static_cast<int>(f), nearest};
+    if (passed) return static_cast<int>(f);
   }
   return std::nullopt;
 }

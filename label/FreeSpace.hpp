@@ -29,20 +29,16 @@ class SeenFreeSpace {
   SeenFreeSpace(const CameraIntrinsics& camera, std::vector<Eigen::Isometry3d> T_world_camera,
                 std::vector<cv::Mat> depth, const FreeSpaceConfig& config = {});
 
-  /// The first frame whose rays passed `p_world`, with the nearest reading around its pixel (z, m); nullopt when
-  /// none did.
-  struct Passage {
-    int frame;
-    double reading_m;
-  };
-  std::optional<Passage> Passed(const Eigen::Vector3d& p_world) const { return Passed(p_world, config_.tolerance_m); }
-  bool Contains(const Eigen::Vector3d& p_world) const { return Passed(p_world).has_value(); }
+  /// The first frame whose rays passed `p_world`; nullopt when none did.
+  std::optional<int> PassingFrame(const Eigen::Vector3d& p_world) const {
+    return PassingFrame(p_world, config_.tolerance_m);
+  }
+  bool Contains(const Eigen::Vector3d& p_world) const { return PassingFrame(p_world).has_value(); }
   /// With another tolerance: 0 finds whether any reading lay beyond the point at all (where the surface seen is).
-  std::optional<Passage> Passed(const Eigen::Vector3d& p_world, double tolerance_m) const;
+  std::optional<int> PassingFrame(const Eigen::Vector3d& p_world, double tolerance_m) const;
   double tolerance_m() const { return config_.tolerance_m; }
 
   Eigen::Vector3d CameraCentre(int frame) const { return T_world_camera_[frame].translation(); }
-  int frames() const { return static_cast<int>(depth_.size()); }
 
  private:
   static constexpr double kDepthUnitM = 0.00025;

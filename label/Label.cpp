@@ -213,12 +213,10 @@ void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const 
 /// What every frame saw through, for the closing (nullopt when it is switched off).
 std::optional<SeenFreeSpace> FreeSpaceOf(const ScanReader& scan, const LabelConfig& config,
                                          const std::vector<Eigen::Isometry3d>& poses) {
-  if (config.close.free_space_tolerance_m == 0) return std::nullopt;
+  if (config.close.free_space.tolerance_m == 0) return std::nullopt;
   std::vector<cv::Mat> depth(scan.size());
   ParallelForEach(scan.size(), ThreadCount(config.threads), [&](int i) { depth[i] = scan.ReadDepth(i); });
-  return SeenFreeSpace(scan.info().camera, poses, std::move(depth),
-                       {.tolerance_m = config.close.free_space_tolerance_m,
-                        .margin_px = config.close.free_space_margin_px});
+  return SeenFreeSpace(scan.info().camera, poses, std::move(depth), config.close.free_space);
 }
 
 /// Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a

@@ -10,6 +10,7 @@
 #include "datasets/Rasterizer.hpp"
 #include "label/Close.hpp"
 #include "label/FreeSpace.hpp"
+#include "tools/sim/Camera.hpp"
 
 namespace keyshape::label {
 namespace {
@@ -68,14 +69,8 @@ TriangleMesh Cup(bool seen) {
 Eigen::Isometry3d View(double elevation_deg, double azimuth_deg) {
   const double e = elevation_deg * std::numbers::pi / 180, a = azimuth_deg * std::numbers::pi / 180;
   const Eigen::Vector3d target(0, 0, kHeight / 2);
-  const Eigen::Vector3d eye =
-      target + 0.5 * Eigen::Vector3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
-  const Eigen::Vector3d z = (target - eye).normalized(), x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() << x, y, z;
-  T.translation() = eye;
-  return T;
+  return sim::LookAt(target + 0.5 * Eigen::Vector3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)),
+                     target);
 }
 
 /// What the cameras at `elevations` (8 azimuths each) saw of the whole cup standing on a table.
