@@ -36,10 +36,12 @@ std::string DatasetInfo::Checksum() const {
 
 std::string DatasetVersionProblem(int version) {
   if (version == kDatasetVersion) return "";
-  if (version == 1) {
-    return "dataset version 1 predates the distance target (a distance array in each sample file): build it again "
-           "into a new folder, `keyshape dataset build --scans SCANS --out NEW_DS`, or run `keyshape voxelize SCAN "
-           "--dataset NEW_DS` on each scan after `keyshape label SCAN`, which keeps their reconstruction";
+  if (version == 1 || version == 2) {
+    return "dataset version " + std::to_string(version) + " predates " +
+           (version == 1 ? "the distance target (a distance array in each sample file)"
+                         : "the point decoder's training points (points and point_distance arrays)") +
+           ": build it again into a new folder, `keyshape dataset build --scans SCANS --out NEW_DS`, or run `keyshape "
+           "voxelize SCAN --dataset NEW_DS` on each scan after `keyshape label SCAN`, which keeps their reconstruction";
   }
   return "unsupported dataset version " + std::to_string(version) + " (this keyshape reads version " +
          std::to_string(kDatasetVersion) + ")";
@@ -64,6 +66,7 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
     info.front_margin = grid.at("front_margin").get<double>();
     info.distance_band_m = grid.at("distance_band_m").get<double>();
     info.distance_truncation_m = grid.at("distance_truncation_m").get<double>();
+    info.point_samples = grid.at("point_samples").get<int>();
     info.category = json.value("category", "");
     info.keypoint_names = json.value("keypoint_names", std::vector<std::string>{});
     for (const auto& entry : json.at("files")) {
@@ -85,6 +88,9 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
     throw InputError(index, std::nullopt, "bad grid: the distance target's band " + std::to_string(info.distance_band_m) +
                                               " m and truncation " + std::to_string(info.distance_truncation_m) +
                                               " m (the truncation must exceed the band)");
+  }
+  if (info.point_samples < 1 || info.point_samples > 1 << 20) {
+    throw InputError(index, std::nullopt, "bad grid: point_samples " + std::to_string(info.point_samples));
   }
   for (const auto& f : info.files) {
     if (f.samples < 0 || (f.split != "train" && f.split != "val" && f.split != "test")) {
@@ -118,6 +124,19 @@ std::vector<T> Take(const fs::path& path, std::map<std::string, NpyArray>& array
   return out;
 }
 
+/// The float16 array `name` of `arrays` as float, with the expected shape.
+std::vector<float> TakeFloat16(const fs::path& path, std::map<std::string, NpyArray>& arrays, const std::string& name,
+                               const std::vector<int64_t>& shape) {
+  const auto found = arrays.find(name);
+  if (found == arrays.end()) throw InputError(path, std::nullopt, "no array " + name);
+  if (found->second.dtype != "<f2" || found->second.shape != shape) {
+    throw InputError(path, std::nullopt, name + " is not float16 of the shape the dataset gives (" +
+                                             std::to_string(shape.size()) + " axes, the first " +
+                                             std::to_string(shape[0]) + ")");
+  }
+  return found->second.Float16Values();
+}
+
 }  // namespace
 
 SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
@@ -132,16 +151,19 @@ SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
   block.count = file.samples;
   block.partial = Take<uint8_t>(path, arrays, "partial", "|u1", {n, R, R, R});
   block.occupancy = Take<uint8_t>(path, arrays, "occupancy", "|u1", {n, R, R, R});
-  {
-    const auto found = arrays.find("distance");
-    if (found == arrays.end()) throw InputError(path, std::nullopt, "no array distance");
-    if (found->second.dtype != "<f2" || found->second.shape != std::vector<int64_t>{n, R, R, R}) {
-      throw InputError(path, std::nullopt, "distance is not float16 [" + std::to_string(n) + ", R, R, R]");
+  const int64_t P = info.point_samples;
+  const float limit = static_cast<float>(info.distance_truncation_m) * 1.001f;
+  block.distance = TakeFloat16(path, arrays, "distance", {n, R, R, R});
+  block.point_distance = TakeFloat16(path, arrays, "point_distance", {n, P});
+  for (const auto* distances : {&block.distance, &block.point_distance}) {
+    for (const float d : *distances) {
+      if (!(std::abs(d) <= limit)) throw InputError(path, std::nullopt, "a distance lies beyond the truncation");
     }
-    block.distance = found->second.Float16Values();
-    const float limit = static_cast<float>(info.distance_truncation_m) * 1.001f;
-    for (const float d : block.distance) {
-      if (!(std::abs(d) <= limit)) throw InputError(path, std::nullopt, "distance holds a value beyond the truncation");
+  }
+  block.points = TakeFloat16(path, arrays, "points", {n, P, 3});
+  for (const float x : block.points) {
+    if (!(x >= 0 && x <= static_cast<float>(info.extent_m))) {
+      throw InputError(path, std::nullopt, "points holds a coordinate outside the grid");
     }
   }
   block.T_camera_grid = Take<float>(path, arrays, "T_camera_grid", "<f4", {n, 4, 4});

@@ -3,12 +3,14 @@
 /// here alone; the per-scan sample files are checked as they are read, for the stages that consume datasets (train,
 /// eval, inspect). voxelize encodes the sample files and adds them through AddSampleFile.
 ///
-/// DS/dataset.json   {"format": "keyshape-dataset", "version": 2, "grid": {"resolution", "extent_m", "front_margin",
-///                    "distance_band_m", "distance_truncation_m", "encoding", "axes"}, "category", "keypoint_names",
+/// DS/dataset.json   {"format": "keyshape-dataset", "version": 3, "grid": {"resolution", "extent_m", "front_margin",
+///                    "distance_band_m", "distance_truncation_m", "point_samples", "encoding", "axes"}, "category", "keypoint_names",
 ///                    "splits": {"train": [instances], "val", "test"}, "samples", "files": [{"path", "scan",
 ///                    "instance", "split", "samples", "crc32"}], "failed": [{"scan", "reason"}]}
 /// DS/samples/NAME.npz  one file per scan, leading frame axis N: partial uint8 [N,R,R,R], occupancy uint8 [N,R,R,R],
 ///                    distance float16 [N,R,R,R] (metres: the hybrid distance target of voxelize/Occupancy.hpp),
+///                    points float16 [N,P,3] (the point decoder's training points, metres in the grid frame),
+///                    point_distance float16 [N,P] (the same target at each point, metres),
 ///                    T_camera_grid float32 [N,4,4], keypoints_grid float32 [N,K,3], keypoints_valid uint8 [N,K],
 ///                    frame int32 [N]
 
@@ -23,7 +25,8 @@ namespace keyshape {
 
 inline constexpr const char* kDatasetFormat = "keyshape-dataset";
 /// 2: the distance array and the grid's distance_band_m and distance_truncation_m.
-inline constexpr int kDatasetVersion = 2;
+/// 3: the points and point_distance arrays, and the grid's point_samples.
+inline constexpr int kDatasetVersion = 3;
 
 /// Why a dataset.json of `version` cannot be read (how to rebuild it), or empty when it can.
 std::string DatasetVersionProblem(int version);
@@ -40,6 +43,7 @@ struct DatasetInfo {
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
   double distance_band_m = 0, distance_truncation_m = 0;  ///< the distance target's (voxelize/Occupancy.hpp)
+  int point_samples = 0;  ///< P: the point decoder's training points per sample
   std::string category;
   std::vector<std::string> keypoint_names;
   std::vector<DatasetFile> files;
@@ -60,11 +64,12 @@ struct DatasetInfo {
 DatasetInfo ReadDatasetInfo(const std::filesystem::path& dataset);
 
 /// The grid as dataset.json records it: R voxels a side, the cube's edge, the share of it in front of the object,
-/// and the distance target's thin-wall band and truncation.
+/// the distance target's thin-wall band and truncation, and the training points per sample.
 struct DatasetGrid {
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
   double distance_band_m = 0, distance_truncation_m = 0;
+  int point_samples = 0;
 };
 
 /// A scan's sample file, as its entry in dataset.json names it.
@@ -101,6 +106,8 @@ struct SampleBlock {
   std::vector<uint8_t> partial;          ///< [n, R, R, R]: 0 unknown, 1 free, 2 occupied
   std::vector<uint8_t> occupancy;        ///< [n, R, R, R]: 0 empty, 1 occupied
   std::vector<float> distance;           ///< [n, R, R, R]: metres, within +-distance_truncation_m
+  std::vector<float> points;             ///< [n, P, 3]: metres in the grid frame, inside the grid
+  std::vector<float> point_distance;     ///< [n, P]: metres, within +-distance_truncation_m
   std::vector<float> T_camera_grid;      ///< [n, 4, 4]
   std::vector<float> keypoints_grid;     ///< [n, K, 3], metres in the grid frame
   std::vector<uint8_t> keypoints_valid;  ///< [n, K]: 1 where the keypoint lies inside the grid

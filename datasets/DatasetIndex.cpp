@@ -17,9 +17,10 @@ namespace {
 nlohmann::json GridJson(const DatasetGrid& grid) {
   return {{"resolution", grid.resolution}, {"extent_m", grid.extent_m}, {"front_margin", grid.front_margin},
           {"distance_band_m", grid.distance_band_m}, {"distance_truncation_m", grid.distance_truncation_m},
+          {"point_samples", grid.point_samples},
           {"encoding", "partial: 0 unknown, 1 free, 2 occupied; occupancy: 0 empty, 1 occupied; distance: metres, "
                        "max(signed distance (positive inside), distance_band_m - unsigned distance), clamped to "
-                       "+-distance_truncation_m"},
+                       "+-distance_truncation_m; points: metres in the grid frame; point_distance: distance at them"},
           {"axes", "camera axes (x right, y down, z forward); arrays [i, j, k] along x, y, z from the grid's corner"}};
 }
 
@@ -39,7 +40,7 @@ nlohmann::json OpenIndex(const fs::path& dataset, const DatasetGrid& grid) {
   }
   const auto& g = json["grid"];
   if (!g.is_object() || g.value("resolution", 0) != grid.resolution || g.value("extent_m", 0.0) != grid.extent_m ||
-      g.value("front_margin", 0.0) != grid.front_margin) {
+      g.value("front_margin", 0.0) != grid.front_margin || g.value("point_samples", 0) != grid.point_samples) {
     throw InputError(index, std::nullopt, "the dataset's grid is " + g.dump() + ": use the same grid");
   }
   if (!json.contains("files") || !json["files"].is_array() || !json.contains("failed") || !json["failed"].is_array()) {
@@ -129,7 +130,7 @@ void MergeDatasets(const std::vector<fs::path>& datasets, const fs::path& out) {
     if (!raw.is_object() || !raw.contains("grid")) throw InputError(index, std::nullopt, "not a keyshape dataset.json");
     const DatasetGrid grid{raw["grid"].value("resolution", 0), raw["grid"].value("extent_m", 0.0),
                            raw["grid"].value("front_margin", 0.0), raw["grid"].value("distance_band_m", 0.0),
-                           raw["grid"].value("distance_truncation_m", 0.0)};
+                           raw["grid"].value("distance_truncation_m", 0.0), raw["grid"].value("point_samples", 0)};
     const nlohmann::json json = OpenIndex(dataset, grid);
     if (merged.is_null()) {
       merged = json;

@@ -44,8 +44,20 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
         }
       }
     }
+    info.mesh_resolution = info.resolution;
+    if (json.contains("decoder")) {
+      info.decoder = json.at("decoder").at("kind").get<std::string>();
+      if (info.decoder != "grid" && info.decoder != "points") throw std::runtime_error("unknown decoder " + info.decoder);
+      info.mesh_resolution = json.at("decoder").at("mesh_resolution").get<int>();
+      if (info.decoder == "points" && info.target != "distance") throw std::runtime_error("a point decoder without a distance target");
+    }
   } catch (const std::exception& error) {
     throw InputError(path, std::string("malformed keyshape metadata: ") + error.what());
+  }
+  if (info.mesh_resolution < info.resolution || info.mesh_resolution > kMaxMeshResolution ||
+      (info.decoder == "grid" && info.mesh_resolution != info.resolution)) {
+    throw InputError(path, "bad decoder in the metadata: mesh resolution " + std::to_string(info.mesh_resolution) +
+                               " for a " + info.decoder + " decoder on a grid of " + std::to_string(info.resolution));
   }
   if (info.resolution < 2 || info.resolution > kMaxModelResolution || !(info.extent_m > 0) ||
       !std::isfinite(info.extent_m) || !(info.front_margin >= 0 && info.front_margin < 1)) {

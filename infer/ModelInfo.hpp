@@ -18,6 +18,10 @@ struct ModelInfo {
   /// way sigmoid(logit) is 0.5 on the decoded surface; a distance model's logit is distance_per_logit_m metres a unit.
   std::string target = "occupancy";
   double distance_per_logit_m = 0;
+  /// The shape head: "grid" (models before the point decoder too), or "points", whose field is read at any point and
+  /// decoded on a grid of mesh_resolution^3 cells over the same cube (the input's resolution for a grid model).
+  std::string decoder = "grid";
+  int mesh_resolution = 0;
   std::string metadata;  ///< the whole JSON text
   double Voxel() const { return extent_m / resolution; }
 };
@@ -34,6 +38,8 @@ SurfaceField DecodeField(const ModelInfo& info, const std::vector<float>& probab
 
 /// The grid sizes a model may declare: a grid of kMaxModelResolution^3 voxels is already 64 MB of input.
 inline constexpr int kMaxModelResolution = 256;
+/// The finest decoding grid a point decoder may declare: 512^3 cells of float are 512 MB.
+inline constexpr int kMaxMeshResolution = 512;
 
 /// Parses the metadata text of the model at `path`. Throws InputError naming `path` when it is not JSON, not
 /// "keyshape-model", lacks a field, or declares a grid or keypoints that no network could have (resolution outside

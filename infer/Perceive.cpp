@@ -84,6 +84,42 @@ GridPrediction Perceiver::Predict(const std::vector<uint8_t>& partial, int count
   return p;
 }
 
+std::vector<float> Perceiver::PredictField(const std::vector<uint8_t>& partial, int resolution) const {
+  const ModelInfo& info = impl_->info;
+  if (info.decoder != "points") throw std::invalid_argument("PredictField: the model has a grid decoder");
+  const int R = info.resolution;
+  KS_THROW_UNLESS(static_cast<int64_t>(partial.size()) == int64_t(R) * R * R && resolution >= 1 &&
+                      resolution <= kMaxMeshResolution, partial.size(), R, resolution);
+  torch::NoGradGuard no_grad;
+  torch::jit::Module module = impl_->module;
+  const torch::Tensor input = torch::from_blob(const_cast<uint8_t*>(partial.data()), {1, R, R, R}, torch::kUInt8);
+  const c10::IValue features = module.run_method("features", input);
+  // Cell centres slab by slab along i: a chunk of at most 2^17 points bounds the features read at once.
+  const float cell = static_cast<float>(info.extent_m / resolution);
+  const torch::Tensor axis = (torch::arange(resolution, torch::kFloat32) + 0.5f) * cell;
+  const int slabs = std::max(1, (1 << 17) / (resolution * resolution));
+  const int64_t plane = int64_t(resolution) * resolution;
+  std::vector<float> out(static_cast<size_t>(plane * resolution));
+  for (int i0 = 0; i0 < resolution; i0 += slabs) {
+    const int count = std::min(slabs, resolution - i0);
+    const auto mesh = torch::meshgrid({axis.narrow(0, i0, count), axis, axis}, "ij");
+    const torch::Tensor points = torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1).unsqueeze(0);
+    const torch::Tensor p = torch::sigmoid(module.run_method("field", features, points).toTensor()).contiguous();
+    std::copy(p.data_ptr<float>(), p.data_ptr<float>() + p.numel(), out.begin() + i0 * plane);
+  }
+  if (impl_->config.keep_observed) {
+    const voxelize::GridSpec spec{R, info.extent_m, info.front_margin};
+    for (int i = 0; i < resolution; ++i)
+      for (int j = 0; j < resolution; ++j)
+        for (int k = 0; k < resolution; ++k) {
+          const auto voxel = [&](int c) { return std::min(R - 1, static_cast<int>((c + 0.5) * R / resolution)); };
+          float& v = out[(int64_t(i) * resolution + j) * resolution + k];
+          if (partial[spec.Index(voxel(i), voxel(j), voxel(k))] == 2) v = std::max(v, kObservedProbability);
+        }
+  }
+  return out;
+}
+
 cv::Mat SegmentObject(const cv::Mat& depth_m, const CameraIntrinsics& camera, double max_depth_m) {
   const label::FrameSegmentation found = label::SegmentFrame(depth_m, camera, label::SegmentConfig{}, max_depth_m);
   if (found.found.empty()) throw std::runtime_error("no object stands on a table in view");
@@ -109,8 +145,6 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
   }
   if (!T_world_camera.matrix().allFinite()) throw std::invalid_argument("Perceive: T_world_camera is not finite");
   Perception out;
-  out.resolution = info.resolution;
-  out.voxel_m = info.Voxel();
   out.T_world_camera = T_world_camera;
   Clock::time_point t = Clock::now();
   if (mask_in.empty()) {
@@ -139,11 +173,14 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
 
   t = Clock::now();
   const GridPrediction p = Predict(out.partial, 1);
-  out.probabilities = p.probabilities;
+  // The decoded field: the network's grid, or a point decoder's read on its finer mesh grid.
+  out.resolution = info.mesh_resolution;
+  out.voxel_m = info.extent_m / out.resolution;
+  out.probabilities = info.decoder == "points" ? PredictField(out.partial, out.resolution) : p.probabilities;
   out.timings.network_ms = Ms(t);
 
   t = Clock::now();
-  const int R = info.resolution;
+  const int R = out.resolution;
   const SurfaceField field = DecodeField(info, out.probabilities, config.threshold);
   out.mesh_world = MarchingCubesGrid(field.values, {R, R, R}, static_cast<float>(out.voxel_m), field.level, field.outside);
   out.mesh_world.Transform(out.T_world_grid.cast<float>());
@@ -152,7 +189,7 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
   for (int i = 0; i < R; ++i)
     for (int j = 0; j < R; ++j)
       for (int k = 0; k < R; ++k) {
-        if (out.probabilities[spec.Index(i, j, k)] > config.threshold) {
+        if (out.probabilities[(int64_t(i) * R + j) * R + k] > config.threshold) {
           out.occupied_world.push_back(T * ((Eigen::Vector3f(i, j, k) + Eigen::Vector3f::Constant(0.5f)) * voxel));
         }
       }

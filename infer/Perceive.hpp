@@ -47,17 +47,17 @@ struct Timings {
 };
 
 struct Perception {
-  int resolution = 0;
-  double voxel_m = 0;
+  int resolution = 0;   ///< of the decoded field: the model's grid, or a point decoder's mesh_resolution
+  double voxel_m = 0;   ///< the decoded field's cells
   Eigen::Isometry3d T_world_camera = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_camera_grid = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_world_grid = Eigen::Isometry3d::Identity();
   cv::Mat mask;                               ///< CV_8UC1, the object's pixels (given or segmented)
   int visible_px = 0;
-  std::vector<uint8_t> partial;               ///< [R, R, R] the model's input: 0 unknown, 1 free, 2 occupied
-  std::vector<float> probabilities;           ///< [R, R, R] occupancy probabilities, grid frame
+  std::vector<uint8_t> partial;               ///< [R, R, R] the model's input (its grid): 0 unknown, 1 free, 2 occupied
+  std::vector<float> probabilities;           ///< [resolution^3] the decoded field's occupancy probabilities
   TriangleMesh mesh_world;                    ///< marching cubes of the probabilities at the threshold
-  std::vector<Eigen::Vector3f> occupied_world;  ///< centres of the voxels above the threshold
+  std::vector<Eigen::Vector3f> occupied_world;  ///< centres of the cells above the threshold
   std::vector<Keypoint> keypoints;
   Timings timings;
 };
@@ -88,6 +88,11 @@ class Perceiver {
 
   /// The network on `count` partial grids (C order, [count, R, R, R]), with keep_observed applied.
   GridPrediction Predict(const std::vector<uint8_t>& partial, int count) const;
+
+  /// A point decoder's occupancy probabilities for one partial grid ([R, R, R]) at the centres of `resolution`^3
+  /// cells over the grid's cube (C order), with keep_observed applied (a cell within a voxel seen occupied). The
+  /// convolutions run once; the points are read in chunks. Throws std::invalid_argument for a grid decoder.
+  std::vector<float> PredictField(const std::vector<uint8_t>& partial, int resolution) const;
 
  private:
   struct Impl;

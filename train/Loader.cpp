@@ -63,6 +63,10 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
   batch.partial = torch::zeros({B, R, R, R}, torch::kUInt8);
   batch.occupancy = torch::zeros({B, R, R, R}, torch::kFloat32);
   batch.distance = torch::full({B, R, R, R}, -1.f, torch::kFloat32);  // cells shifted in from outside: far outside
+  const int P = info_.point_samples;
+  batch.points = torch::zeros({B, P, 3}, torch::kFloat32);
+  batch.point_distance = torch::zeros({B, P}, torch::kFloat32);
+  batch.point_valid = torch::zeros({B, P}, torch::kFloat32);
   batch.keypoints = torch::zeros({B, K, 3}, torch::kFloat32);
   batch.valid = torch::zeros({B, K}, torch::kFloat32);
   uint8_t* partial = batch.partial.data_ptr<uint8_t>();
@@ -102,15 +106,28 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
         }
       }
     }
-    for (int q = 0; q < K; ++q) {
-      const float* p = block.keypoints_grid.data() + (int64_t(s) * K + q) * 3;
-      float* out = keypoints + (int64_t(n) * K + q) * 3;
-      // A flip mirrors voxel i to R-1-i: positions x to extent - x.
+    // Points move as the grid's contents do: a flip mirrors x to extent - x, a shift of a voxel moves them a voxel.
+    const auto move = [&](const float* p, float* out) {
       out[0] = (flip ? extent - p[0] : p[0]) + shift[0] * voxel;
       out[1] = p[1] + shift[1] * voxel;
       out[2] = p[2] + shift[2] * voxel;
-      bool inside = block.keypoints_valid[int64_t(s) * K + q] != 0;
+      bool inside = true;
       for (int a = 0; a < 3; ++a) inside = inside && out[a] >= 0 && out[a] < extent;
+      return inside;
+    };
+    float* points = batch.points.data_ptr<float>() + int64_t(n) * P * 3;
+    float* point_distance = batch.point_distance.data_ptr<float>() + int64_t(n) * P;
+    float* point_valid = batch.point_valid.data_ptr<float>() + int64_t(n) * P;
+    for (int q = 0; q < P; ++q) {
+      const bool inside = move(block.points.data() + (int64_t(s) * P + q) * 3, points + 3 * q);
+      point_distance[q] = std::clamp(block.point_distance[int64_t(s) * P + q] * per_truncation, -1.f, 1.f);
+      point_valid[q] = inside ? 1.f : 0.f;
+      if (!inside) points[3 * q] = points[3 * q + 1] = points[3 * q + 2] = 0.f;
+    }
+    for (int q = 0; q < K; ++q) {
+      const float* p = block.keypoints_grid.data() + (int64_t(s) * K + q) * 3;
+      float* out = keypoints + (int64_t(n) * K + q) * 3;
+      const bool inside = move(p, out) && block.keypoints_valid[int64_t(s) * K + q] != 0;
       valid[int64_t(n) * K + q] = inside ? 1.f : 0.f;
       if (!inside) out[0] = out[1] = out[2] = 0.f;
     }

@@ -3,6 +3,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "datasets/Error.hpp"
@@ -28,6 +29,7 @@ void NetworkConfig::Validate() const {
   KS_THROW_UNLESS(width >= 4 && width % 4 == 0 && width <= 256, "the width must be a multiple of 4 up to 256", width);
   KS_THROW_UNLESS(keypoints >= 0 && keypoints <= 64, keypoints);
   KS_THROW_UNLESS(std::isfinite(extent_m) && extent_m > 0, extent_m);
+  KS_THROW_UNLESS(hidden >= 4 && hidden <= 1024, hidden);
 }
 
 std::string NetworkSource(const NetworkConfig& c) {
@@ -35,9 +37,10 @@ std::string NetworkSource(const NetworkConfig& c) {
   s << "def unit(self, x: Tensor, w: Tensor, b: Tensor, gw: Tensor, gb: Tensor, groups: int) -> Tensor:\n"
        "    x = torch.conv3d(x, w, b, [1, 1, 1], [1, 1, 1])\n"
        "    return torch.relu(torch.group_norm(x, groups, gw, gb, 1e-05, False))\n\n";
-  s << "def forward(self, partial: Tensor) -> Tuple[Tensor, Tensor, Tensor]:\n"
-       "    n = partial.size(0)\n"
-       "    if n == 1:\n"
+  // The trunk: the input's two channels, the encoder, and the decoder up to full resolution. The point decoder
+  // keeps every level's features ([input, full resolution, ..., bottleneck]); the grid decoder needs the last.
+  s << "def features(self, partial: Tensor) -> List[Tensor]:\n"
+       "    if partial.size(0) == 1:\n"
        "        # libtorch 1.13 convolves a batch of one on a slow path: 130 ms against 8 ms a sample at 32^3, 2 cores\n"
        "        partial = torch.cat([partial, partial], 0)\n"
        "    x = torch.stack([torch.eq(partial, 1), torch.eq(partial, 2)], 1).float()\n";
@@ -48,6 +51,7 @@ std::string NetworkSource(const NetworkConfig& c) {
       << UnitArgs(n + "b", Channels(c, l)) << ")\n";
   }
   s << "    d = e" << c.levels - 1 << "\n";
+  s << "    levels: List[Tensor] = [d]\n";
   for (int l = c.levels - 2; l >= 0; --l) {
     const int side = c.resolution >> l;
     const std::string n = "dec" + std::to_string(l);
@@ -61,15 +65,64 @@ std::string NetworkSource(const NetworkConfig& c) {
     }
     s << "    d = self.unit(self.unit(torch.cat([u, e" << l << "], 1), " << UnitArgs(n + "a", Channels(c, l)) << "), "
       << UnitArgs(n + "b", Channels(c, l)) << ")\n";
+    s << "    levels.insert(0, d)\n";
   }
-  s << "    occupancy = torch.conv3d(d, self.occ_w, self.occ_b).squeeze(1)\n"
-       "    heat = torch.conv3d(d, self.kp_w, self.kp_b).flatten(2)\n"
+  s << "    levels.insert(0, x)\n"
+       "    return levels\n\n";
+  // The keypoint heads: a heatmap per keypoint on the full-resolution features, its softmax weighting the voxel
+  // centres; validity from the pooled bottleneck.
+  s << "def heads(self, features: List[Tensor]) -> Tuple[Tensor, Tensor]:\n"
+       "    heat = torch.conv3d(features[1], self.kp_w, self.kp_b).flatten(2)\n"
        "    keypoints = torch.matmul(torch.softmax(heat, 2), self.centres)\n"
-       "    pooled = torch.mean(e"
-    << c.levels - 1
-    << ", [2, 3, 4])\n"
+       "    pooled = torch.mean(features[-1], [2, 3, 4])\n"
        "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n"
-       "    return (occupancy[:n], keypoints[:n], valid[:n])\n";
+       "    return (keypoints, valid)\n\n";
+  if (c.points) {
+    char extent[32];
+    std::snprintf(extent, sizeof extent, "%.17g", c.extent_m);
+    s << "def mlp(self, h: Tensor) -> Tensor:\n"
+         "    h = torch.relu(torch.matmul(self.mlp0_w, h) + self.mlp0_b.unsqueeze(1))\n"
+         "    h = torch.relu(torch.matmul(self.mlp1_w, h) + self.mlp1_b.unsqueeze(1))\n"
+         "    return (torch.matmul(self.mlp2_w, h) + self.mlp2_b.unsqueeze(1)).squeeze(1)\n\n";
+    // points [B, P, 3], metres in the grid frame -> [B, P]: every level's features read trilinearly at the points
+    // (grid_sample: its coordinates run z, y, x over [D, H, W] = [i, j, k]; -1 and 1 are the grid's faces), with the
+    // points' positions, through the MLP. Features of a batch of one come doubled (see features).
+    s << "def field(self, features: List[Tensor], points: Tensor) -> Tensor:\n"
+         "    n = points.size(0)\n"
+         "    if features[0].size(0) > n:\n"
+         "        points = points.expand(features[0].size(0), -1, -1)\n"
+         "    b = points.size(0)\n"
+         "    p = points.size(1)\n"
+         "    g = points * (2.0 / " << extent << ") - 1.0\n"
+         "    at = g.flip([2]).reshape(b, 1, 1, p, 3)\n"
+         "    parts: List[Tensor] = []\n"
+         "    for f in features:\n"
+         "        parts.append(torch.grid_sampler(f, at, 0, 1, False).reshape(b, f.size(1), p))\n"
+         "    parts.append(g.transpose(1, 2))\n"
+         "    return self.mlp(torch.cat(parts, 1))[:n]\n\n";
+    // The field at the voxel centres, as field() reads it there: trilinear upsampling samples where grid_sample does.
+    s << "def dense(self, features: List[Tensor]) -> Tensor:\n"
+         "    b = features[0].size(0)\n"
+         "    parts: List[Tensor] = []\n"
+         "    for f in features:\n"
+         "        if f.size(2) != " << c.resolution << ":\n"
+         "            f = torch.upsample_trilinear3d(f, [" << c.resolution << ", " << c.resolution << ", "
+      << c.resolution << "], False, None, None, None)\n"
+         "        parts.append(f.flatten(2))\n"
+         "    parts.append((self.centres * (2.0 / " << extent << ") - 1.0).t().unsqueeze(0).expand(b, -1, -1))\n"
+         "    return self.mlp(torch.cat(parts, 1)).reshape(b, " << c.resolution << ", " << c.resolution << ", "
+      << c.resolution << ")\n\n";
+    s << "def query(self, partial: Tensor, points: Tensor) -> Tensor:\n"
+         "    return self.field(self.features(partial), points)\n\n";
+  } else {
+    s << "def dense(self, features: List[Tensor]) -> Tensor:\n"
+         "    return torch.conv3d(features[1], self.occ_w, self.occ_b).squeeze(1)\n\n";
+  }
+  s << "def forward(self, partial: Tensor) -> Tuple[Tensor, Tensor, Tensor]:\n"
+       "    n = partial.size(0)\n"
+       "    features = self.features(partial)\n"
+       "    keypoints, valid = self.heads(features)\n"
+       "    return (self.dense(features)[:n], keypoints[:n], valid[:n])\n";
   return s.str();
 }
 
@@ -112,7 +165,20 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
     conv("dec" + std::to_string(l) + "a", 2 * Channels(c, l), Channels(c, l), 3, true);
     conv("dec" + std::to_string(l) + "b", Channels(c, l), Channels(c, l), 3, true);
   }
-  conv("occ", c.width, 1, 1, false);
+  if (c.points) {
+    // The point decoder's MLP on [every level's channels, the input's 2, the position's 3].
+    int in = 2 + 3;
+    for (int l = 0; l < c.levels; ++l) in += Channels(c, l);
+    const auto linear = [&](const std::string& name, int from, int to) {
+      add(name + "_w", uniform({to, from}, from));
+      add(name + "_b", uniform({to}, from));
+    };
+    linear("mlp0", in, c.hidden);
+    linear("mlp1", c.hidden, c.hidden);
+    linear("mlp2", c.hidden, 1);
+  } else {
+    conv("occ", c.width, 1, 1, false);
+  }
   conv("kp", c.width, c.keypoints, 1, false);
   add("valid_w", uniform({c.keypoints, Channels(c, c.levels - 1)}, Channels(c, c.levels - 1)));
   add("valid_b", uniform({c.keypoints}, Channels(c, c.levels - 1)));
@@ -141,6 +207,14 @@ int64_t ParameterCount(const torch::jit::Module& module) {
 NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial) {
   const auto tuple = module.forward({partial}).toTuple();
   return {tuple->elements()[0].toTensor(), tuple->elements()[1].toTensor(), tuple->elements()[2].toTensor()};
+}
+
+NetworkOutput RunPointNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points) {
+  const int64_t n = partial.size(0);
+  const c10::IValue features = module.run_method("features", partial);
+  const auto heads = module.run_method("heads", features).toTuple();
+  return {module.run_method("field", features, points).toTensor(), heads->elements()[0].toTensor().narrow(0, 0, n),
+          heads->elements()[1].toTensor().narrow(0, 0, n)};
 }
 
 }  // namespace keyshape::train

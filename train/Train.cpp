@@ -36,6 +36,9 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 
+/// The shape head's last layer: its weights and bias are NAME_w and NAME_b.
+std::string ShapeHead(const std::string& decoder) { return decoder == "points" ? "mlp2" : "occ"; }
+
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 nlohmann::json RunSettings(const TrainConfig& config, const std::string& dataset_checksum) {
@@ -86,7 +89,13 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
   }
   // Means over this rank's share, weighted by the share: the ranks' terms add up to the global batch's means.
   torch::Tensor occupancy;
-  if (c.target == "distance") {
+  if (c.decoder == "points") {
+    // The same loss at the dataset's points; points a shift took out of the grid weigh nothing.
+    const torch::Tensor predicted = out.occupancy_logits.clamp(-1, 1);
+    const torch::Tensor weight =
+        batch.point_valid * (1 + c.distance_band_weight * (batch.point_distance.abs() < 0.999).to(predicted.dtype()));
+    occupancy = n.share * ((predicted - batch.point_distance).abs() * weight).mean();
+  } else if (c.target == "distance") {
     // DeepSDF's clamped L1, the band within the truncation weighted up (most voxels lie far outside it). The head
     // learns the distance over the truncation itself; export scales it by kDistanceLogitScale into logits. (The
     // band's edge sits a little inside 1: the truncation rounds down in float16.)
@@ -96,7 +105,7 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
   } else {
     occupancy = n.share * torch::binary_cross_entropy_with_logits(out.occupancy_logits, target, {}, pos_weight);
   }
-  if (c.soft_iou_weight > 0) {
+  if (c.soft_iou_weight > 0 && c.decoder == "grid") {
     const torch::Tensor p = torch::sigmoid(out.occupancy_logits);
     const torch::Tensor both = (p * target).sum({1, 2, 3}), either = (p + target - p * target).sum({1, 2, 3});
     occupancy = occupancy + n.share * c.soft_iou_weight * (1 - both / either.clamp_min(1e-6)).mean();
@@ -109,8 +118,9 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
 
 Batch ToDevice(Batch batch, const torch::Device& device) {
   if (device.is_cpu()) return batch;
-  return {batch.partial.to(device), batch.occupancy.to(device), batch.distance.to(device), batch.keypoints.to(device),
-          batch.valid.to(device)};
+  return {batch.partial.to(device),     batch.occupancy.to(device),      batch.distance.to(device),
+          batch.points.to(device),      batch.point_distance.to(device), batch.point_valid.to(device),
+          batch.keypoints.to(device),   batch.valid.to(device)};
 }
 
 /// --mixed-precision: CUDA autocast to bfloat16 for the network's forward pass (no loss scaling needed).
@@ -133,12 +143,14 @@ class Autocast {
   bool enabled_;
 };
 
-/// The network's outputs for `partial`, in float32.
-NetworkOutput Forward(torch::jit::Module& module, const torch::Tensor& partial, bool mixed_precision) {
+/// The network's outputs for `partial`, in float32: the shape at the voxels, or with `points`, a point decoder's
+/// field at them.
+NetworkOutput Forward(torch::jit::Module& module, const torch::Tensor& partial, bool mixed_precision,
+                      const torch::Tensor& points = {}) {
   NetworkOutput out;
   {
     const Autocast autocast(mixed_precision);
-    out = RunNetwork(module, partial);
+    out = points.defined() ? RunPointNetwork(module, partial, points) : RunNetwork(module, partial);
   }
   if (mixed_precision) {
     out = {out.occupancy_logits.to(torch::kFloat32), out.keypoints.to(torch::kFloat32),
@@ -178,7 +190,14 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
       return NetworkOutput{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu()};
     }();
     const int B = static_cast<int>(refs.size());
-    loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
+    if (c.decoder == "points") {  // the loss at the points, as training computes it; the metrics at the voxels
+      const Batch on = ToDevice(batch, device);
+      const NetworkOutput o = Forward(module, on.partial, c.mixed_precision, on.points);
+      const NetworkOutput at_points{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu()};
+      loss += ComputeLosses(at_points, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
+    } else {
+      loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
+    }
     const bool distance = c.target == "distance";
     const torch::Tensor raw = out.occupancy_logits.contiguous();
     const torch::Tensor probability = torch::sigmoid(distance ? kDistanceLogitScale * raw : raw).contiguous();
@@ -349,6 +368,10 @@ void TrainConfig::Validate() const {
   KS_THROW_UNLESS(upsample == "transposed" || upsample == "nearest", "upsample: transposed or nearest", upsample);
   KS_THROW_UNLESS(target == "distance" || target == "occupancy", "target: distance or occupancy", target);
   KS_THROW_UNLESS(distance_band_weight >= 0, distance_band_weight);
+  KS_THROW_UNLESS(decoder == "grid" || decoder == "points", "decoder: grid or points", decoder);
+  if (decoder == "points" && target != "distance") {
+    throw std::invalid_argument("--decoder points learns the distance target: use it with --target distance");
+  }
   NetworkConfig{.width = width, .levels = levels}.Validate();
 }
 
@@ -452,11 +475,12 @@ bool StartOrResume(RankRun& r, const nlohmann::json& settings) {
                           .width = r.config.width,
                           .levels = r.config.levels,
                           .seed = r.config.seed,
-                          .transposed = r.config.upsample == "transposed"});
+                          .transposed = r.config.upsample == "transposed",
+                          .points = r.config.decoder == "points"});
   if (r.config.target == "distance") {
     // Most voxels lie a truncation or more outside the object: the head starts there, as a prior.
     torch::NoGradGuard no_grad;
-    r.module.attr("occ_b").toTensor().fill_(-1.0);
+    r.module.attr(ShapeHead(r.config.decoder) + "_b").toTensor().fill_(-1.0);
   }
   r.module.to(r.device);
   return false;
@@ -494,7 +518,9 @@ void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& reader,
   SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
   const Normalisers normalisers = GlobalNormalisers(batch, r.comm, where);
   const Losses losses =
-      ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision), batch, config, normalisers);
+      ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision,
+                            config.decoder == "points" ? batch.points : torch::Tensor()),
+                    batch, config, normalisers);
   optimizer.zero_grad();
   losses.total.backward();
   // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
@@ -640,11 +666,12 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
   const nlohmann::json settings = saved.value("settings", nlohmann::json::object());
   // The target as the run's settings name it (runs before the distance target: occupancy).
   const std::string target = settings.value("target", "occupancy");
+  const std::string decoder = settings.value("decoder", "grid");
   if (target == "distance") {
     // The head learnt the distance over the truncation: scaled into logits whose sigmoid is 0.5 on the surface.
     torch::NoGradGuard no_grad;
-    module.attr("occ_w").toTensor().mul_(kDistanceLogitScale);
-    module.attr("occ_b").toTensor().mul_(kDistanceLogitScale);
+    module.attr(ShapeHead(decoder) + "_w").toTensor().mul_(kDistanceLogitScale);
+    module.attr(ShapeHead(decoder) + "_b").toTensor().mul_(kDistanceLogitScale);
   }
   nlohmann::json metrics = nlohmann::json::object();
   if (epoch.contains("metrics")) {
@@ -667,6 +694,13 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
        {"shape logits float [B, R, R, R] (sigmoid > 0.5: the object; for the distance target, logit / "
         "target.logit_scale * target.distance_truncation_m is the distance to the surface, positive inside)",
         "keypoints float [B, K, 3], grid frame, metres", "keypoint validity logits float [B, K]"}},
+      {"decoder", {{"kind", decoder},
+                   {"mesh_resolution", decoder == "points" ? kPointMeshScale * grid.value("resolution", 0)
+                                                           : grid.value("resolution", 0)},
+                   {"query", decoder == "points" ? "query(partial, points float [B, P, 3] metres in the grid frame) -> "
+                                                   "shape logits [B, P]; features(partial) and field(features, "
+                                                   "points) read a fine grid in chunks"
+                                                 : ""}}},
       {"target", {{"kind", target},
                   {"distance_band_m", grid.value("distance_band_m", 0.0)},
                   {"distance_truncation_m", grid.value("distance_truncation_m", 0.0)},

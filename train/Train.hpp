@@ -59,6 +59,10 @@ struct TrainConfig {
   /// the truncation, clamped to [-1, 1]), or "occupancy" (weighted BCE on the occupancy).
   std::string target = "distance";
   double distance_band_weight = 4.0;  ///< distance target: extra weight of voxels within the truncation
+  /// The shape head: "grid", a 1x1x1 convolution at the voxels, trained at the voxel centres; or "points", the point
+  /// decoder (train/internal/Network.hpp), trained at the dataset's points and read at any point (infer extracts
+  /// its mesh on a finer grid). Points need the distance target.
+  std::string decoder = "grid";
   double soft_iou_weight = 0;     ///< > 0: add a soft-IoU term (weight 1 collapsed to "all occupied" on a small
                                   ///< analytic dataset: off by default)
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
@@ -117,6 +121,12 @@ struct TrainConfig {
               .help = "Shape target: distance (the dataset's truncated hybrid distance) or occupancy",
               .choices = {"distance", "occupancy"}},
       c.target);
+    v(Setting{.key = "decoder", .flag = "--decoder",
+              .help = "Shape head: grid (at the voxels) or points (trilinear features at any point, an MLP; needs "
+                      "--target distance)",
+              .choices = {"grid", "points"},
+              .added_later = true},
+      c.decoder);
     v(Setting{.key = "distance_band_weight", .flag = "--distance-band-weight",
               .help = "Distance target: extra L1 weight of voxels within the truncation band", .check = kNonNegative,
               .added_later = true},
@@ -171,6 +181,9 @@ struct TrainConfig {
 /// by this, so that sigmoid(logit) is 0.5 on the surface and under 0.0025 (above 0.9975) a truncation outside
 /// (inside) it.
 inline constexpr double kDistanceLogitScale = 6.0;
+
+/// A point decoder's mesh is extracted on a grid this many times finer than its input (128^3 at R = 32).
+inline constexpr int kPointMeshScale = 4;
 
 /// run.json's "settings", what a resumed run must share with the run it continues and what the exported model's
 /// metadata records: the dataset's checksum and the fingerprinted settings of TrainConfig::Visit, as JSON text.

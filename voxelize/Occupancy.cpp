@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <random>
 
 #include "datasets/Error.hpp"
 
@@ -176,6 +177,132 @@ std::vector<float> HybridDistance(const TriangleMesh& mesh_grid, const GridSpec&
     out[v] = HybridValue(inside[v] ? nearest[v] : -nearest[v], band_m, truncation_m);
   }
   return out;
+}
+
+namespace {
+
+/// `points` sorted into cells of `cells_per_axis`^`dims` (the first `dims` coordinates, cells of `voxel`, clamped):
+/// start[c] .. start[c + 1] index `order`.
+struct PointBins {
+  std::vector<int> start, order;
+  PointBins(const std::vector<Eigen::Vector3f>& points, int R, double voxel, int dims) {
+    int64_t cells = 1;
+    for (int d = 0; d < dims; ++d) cells *= R;
+    std::vector<int64_t> cell(points.size());
+    for (size_t p = 0; p < points.size(); ++p) {
+      int64_t c = 0;
+      for (int d = 0; d < dims; ++d) c = c * R + std::clamp(static_cast<int>(std::floor(points[p][d] / voxel)), 0, R - 1);
+      cell[p] = c;
+    }
+    start.assign(cells + 1, 0);
+    for (const int64_t c : cell) ++start[c + 1];
+    for (int64_t c = 0; c < cells; ++c) start[c + 1] += start[c];
+    order.resize(points.size());
+    std::vector<int> next(start.begin(), start.end() - 1);
+    for (size_t p = 0; p < points.size(); ++p) order[next[cell[p]]++] = static_cast<int>(p);
+  }
+};
+
+}  // namespace
+
+std::vector<float> HybridDistanceAt(const TriangleMesh& mesh_grid, const GridSpec& spec,
+                                    const std::vector<Eigen::Vector3f>& points, double band_m, double truncation_m) {
+  KS_THROW_UNLESS(band_m >= 0 && truncation_m > band_m, band_m, truncation_m);
+  spec.Validate();
+  const int R = spec.resolution;
+  const double voxel = spec.Voxel(), reach = truncation_m + band_m;
+  const PointBins cells(points, R, voxel, 3), columns(points, R, voxel, 2);
+  const auto cell = [&](double v) { return std::clamp(static_cast<int>(std::floor(v / voxel)), 0, R - 1); };
+  std::vector<double> nearest(points.size(), reach);
+  std::vector<int> below(points.size(), 0);
+  for (const auto& t : mesh_grid.triangles) {
+    Vec a = mesh_grid.vertices[t[0]].cast<double>(), b = mesh_grid.vertices[t[1]].cast<double>(),
+        c = mesh_grid.vertices[t[2]].cast<double>();
+    const Vec lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    // The unsigned distance, for the points of the cells within reach (the bounding-sphere skip of HybridDistance).
+    const Vec centre = (a + b + c) / 3;
+    const double radius = std::sqrt(std::max({(a - centre).squaredNorm(), (b - centre).squaredNorm(), (c - centre).squaredNorm()}));
+    for (int i = cell(lo.x() - reach); i <= cell(hi.x() + reach); ++i)
+      for (int j = cell(lo.y() - reach); j <= cell(hi.y() + reach); ++j)
+        for (int k = cell(lo.z() - reach); k <= cell(hi.z() + reach); ++k) {
+          const int64_t bin = (int64_t(i) * R + j) * R + k;
+          for (int q = cells.start[bin]; q < cells.start[bin + 1]; ++q) {
+            const int n = cells.order[q];
+            const Vec p = points[n].cast<double>();
+            double& best = nearest[n];
+            const double bound = best + radius;
+            if ((p - centre).squaredNorm() >= bound * bound) continue;
+            const double d2 = SquaredDistanceToTriangle(p, a, b, c);
+            if (d2 < best * best) best = std::sqrt(d2);
+          }
+        }
+    // The crossings below each point of the columns under the triangle, with InsideCentres' edge rule.
+    double area = Edge(a, b, c.x(), c.y());
+    if (area == 0) continue;
+    if (area < 0) std::swap(b, c), area = -area;
+    for (int i = cell(lo.x()); i <= cell(hi.x()); ++i)
+      for (int j = cell(lo.y()); j <= cell(hi.y()); ++j) {
+        const int64_t bin = int64_t(i) * R + j;
+        for (int q = columns.start[bin]; q < columns.start[bin + 1]; ++q) {
+          const int n = columns.order[q];
+          const double x = points[n].x(), y = points[n].y();
+          const double wa = Edge(b, c, x, y), wb = Edge(c, a, x, y), wc = Edge(a, b, x, y);
+          if (!Owns(wa, b, c) || !Owns(wb, c, a) || !Owns(wc, a, b)) continue;
+          below[n] += (wa * a.z() + wb * b.z() + wc * c.z()) / area < points[n].z();
+        }
+      }
+  }
+  std::vector<float> out(points.size());
+  for (size_t n = 0; n < points.size(); ++n) {
+    out[n] = HybridValue(below[n] % 2 ? nearest[n] : -nearest[n], band_m, truncation_m);
+  }
+  return out;
+}
+
+std::vector<Eigen::Vector3f> SampleTrainingPoints(const TriangleMesh& mesh_grid, const GridSpec& spec, int count,
+                                                  uint64_t seed) {
+  KS_THROW_UNLESS(count >= 0, count);
+  spec.Validate();
+  const double voxel = spec.Voxel(), extent = spec.extent_m;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<double> area_below;  // cumulative triangle areas
+  double area = 0;
+  for (const auto& t : mesh_grid.triangles) {
+    const Vec a = mesh_grid.vertices[t[0]].cast<double>(), b = mesh_grid.vertices[t[1]].cast<double>(),
+              c = mesh_grid.vertices[t[2]].cast<double>();
+    area += 0.5 * (b - a).cross(c - a).norm();
+    area_below.push_back(area);
+  }
+  const auto draw = [&](auto& distribution) {  // three draws in a fixed order (arguments' order is unspecified)
+    Vec v;
+    for (int axis = 0; axis < 3; ++axis) v[axis] = distribution(rng);
+    return v;
+  };
+  const auto uniform = [&] { return Vec(draw(unit) * extent); };
+  const auto inside = [&](const Vec& p) { return (p.array() >= 0).all() && (p.array() < extent).all(); };
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(count);
+  for (int n = 0; n < count; ++n) {
+    const double sigma = n < count / 2 ? kPointNearSigmaVoxels * voxel : kPointFarSigmaVoxels * voxel;
+    Vec p = uniform();
+    if (area > 0 && n < count * 3 / 4) {
+      const size_t t = std::min(area_below.size() - 1, static_cast<size_t>(std::lower_bound(area_below.begin(),
+                                                       area_below.end(), unit(rng) * area) - area_below.begin()));
+      const auto& tri = mesh_grid.triangles[t];
+      double u = unit(rng);
+      double v = unit(rng);
+      if (u + v > 1) u = 1 - u, v = 1 - v;
+      std::normal_distribution<double> noise(0.0, sigma);
+      const Vec a = mesh_grid.vertices[tri[0]].cast<double>();
+      const Vec on = a + u * (mesh_grid.vertices[tri[1]].cast<double>() - a) +
+                     v * (mesh_grid.vertices[tri[2]].cast<double>() - a);
+      const Vec near = on + draw(noise);
+      if (inside(near)) p = near;
+    }
+    points.push_back(p.cast<float>());
+  }
+  return points;
 }
 
 }  // namespace keyshape::voxelize

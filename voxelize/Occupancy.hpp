@@ -36,4 +36,20 @@ inline float HybridValue(double signed_m, double band_m, double truncation_m) {
 /// computed only within truncation_m + band_m of a triangle. R^3 values in GridSpec::Index order.
 std::vector<float> HybridDistance(const TriangleMesh& mesh_grid, const GridSpec& spec, double band_m, double truncation_m);
 
+/// HybridDistance at arbitrary points of the grid frame, exactly as at voxel centres: the unsigned distance point to
+/// triangle, the sign from the parity of the mesh's crossings along z below the point.
+std::vector<float> HybridDistanceAt(const TriangleMesh& mesh_grid, const GridSpec& spec,
+                                    const std::vector<Eigen::Vector3f>& points, double band_m, double truncation_m);
+
+/// The point decoder's training points per sample, and how they are drawn (in voxels of the grid): half on the
+/// surface plus Gaussian noise of kPointNearSigmaVoxels, a quarter with kPointFarSigmaVoxels, a quarter uniform in
+/// the grid (as IF-Nets draw theirs). Points that the noise takes out of the grid are drawn uniformly instead.
+inline constexpr int kPointSamples = 2048;
+inline constexpr double kPointNearSigmaVoxels = 0.4;
+inline constexpr double kPointFarSigmaVoxels = 1.5;
+
+/// `count` training points for `mesh_grid` in the grid, drawn from `seed` alone. Without triangles, all uniform.
+std::vector<Eigen::Vector3f> SampleTrainingPoints(const TriangleMesh& mesh_grid, const GridSpec& spec, int count,
+                                                  uint64_t seed);
+
 }  // namespace keyshape::voxelize

@@ -1,6 +1,9 @@
 #include "voxelize/Voxelize.hpp"
 
 #include <algorithm>
+#include <cmath>
+
+#include <Eigen/Core>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
@@ -20,7 +23,7 @@ namespace {
 
 struct Frame {
   std::vector<uint8_t> partial, occupancy;
-  std::vector<float> distance;
+  std::vector<float> distance, points, point_distance;
   Eigen::Isometry3d T_camera_grid;
   std::vector<float> keypoints;
   std::vector<uint8_t> valid;
@@ -47,6 +50,14 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   out.occupancy = SolidOccupancy(object_grid, spec);
   const DatasetGrid target = DatasetGridOf(spec);
   out.distance = HybridDistance(object_grid, spec, target.distance_band_m, target.distance_truncation_m);
+  // The point decoder's training points, at the coordinates the float16 array will hold, so each keeps its target.
+  std::vector<Eigen::Vector3f> points = SampleTrainingPoints(object_grid, spec, kPointSamples, 0x5eed0000u + index);
+  for (Eigen::Vector3f& p : points) {
+    for (int axis = 0; axis < 3; ++axis) p[axis] = static_cast<float>(Eigen::half(p[axis]));
+    p = p.cwiseMin(std::nextafter(static_cast<float>(spec.extent_m), 0.f));  // rounding may reach the far face
+    for (int axis = 0; axis < 3; ++axis) out.points.push_back(p[axis]);
+  }
+  out.point_distance = HybridDistanceAt(object_grid, spec, points, target.distance_band_m, target.distance_truncation_m);
   const Eigen::Isometry3d T_grid_camera = out.T_camera_grid.inverse();
   for (const KeypointView& keypoint : label.keypoints) {
     const Eigen::Vector3d p = T_grid_camera * keypoint.camera;
@@ -61,7 +72,7 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
 
 DatasetGrid DatasetGridOf(const GridSpec& grid) {
   return {grid.resolution, grid.extent_m, grid.front_margin, kDistanceBandVoxels * grid.Voxel(),
-          kDistanceTruncationVoxels * grid.Voxel()};
+          kDistanceTruncationVoxels * grid.Voxel(), kPointSamples};
 }
 
 void VoxelizeConfig::Validate() const {
@@ -105,6 +116,8 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
     samples.partial.insert(samples.partial.end(), f.partial.begin(), f.partial.end());
     samples.occupancy.insert(samples.occupancy.end(), f.occupancy.begin(), f.occupancy.end());
     samples.distance.insert(samples.distance.end(), f.distance.begin(), f.distance.end());
+    samples.points.insert(samples.points.end(), f.points.begin(), f.points.end());
+    samples.point_distance.insert(samples.point_distance.end(), f.point_distance.begin(), f.point_distance.end());
     const Eigen::Matrix4f T = f.T_camera_grid.matrix().cast<float>();
     for (int r = 0; r < 4; ++r) {
       for (int c = 0; c < 4; ++c) samples.T_camera_grid.push_back(T(r, c));
@@ -122,6 +135,8 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
   return EncodeNpz({{"partial", NpyArray::Uint8({n, r, r, r}, s.partial.data())},
                     {"occupancy", NpyArray::Uint8({n, r, r, r}, s.occupancy.data())},
                     {"distance", NpyArray::Float16({n, r, r, r}, s.distance.data())},
+                    {"points", NpyArray::Float16({n, kPointSamples, 3}, s.points.data())},
+                    {"point_distance", NpyArray::Float16({n, kPointSamples}, s.point_distance.data())},
                     {"T_camera_grid", NpyArray::Float32({n, 4, 4}, s.T_camera_grid.data())},
                     {"keypoints_grid", NpyArray::Float32({n, k, 3}, s.keypoints_grid.data())},
                     {"keypoints_valid", NpyArray::Uint8({n, k}, s.keypoints_valid.data())},

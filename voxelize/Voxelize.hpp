@@ -52,6 +52,8 @@ struct ScanSamples {
   std::vector<int> frames;               ///< the frames that became samples
   std::vector<uint8_t> partial, occupancy;
   std::vector<float> distance;           ///< the hybrid distance target, metres (voxelize/Occupancy.hpp)
+  std::vector<float> points;             ///< [N, kPointSamples, 3] the point decoder's training points, grid frame
+  std::vector<float> point_distance;     ///< [N, kPointSamples] the hybrid distance target at each point, metres
   std::vector<float> T_camera_grid, keypoints_grid;
   std::vector<uint8_t> keypoints_valid;
   int Count() const { return static_cast<int>(frames.size()); }

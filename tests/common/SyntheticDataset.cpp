@@ -42,6 +42,16 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
       const DatasetGrid target = voxelize::DatasetGridOf(grid);
       const float band = static_cast<float>(target.distance_band_m), truncation = static_cast<float>(target.distance_truncation_m);
       const float box_x = side * (2 * radius - voxel + reach) / 2, box_half = (reach + voxel) / 2;
+      // The signed distance (positive inside) of the cylinder and the handle's box at a point relative to the
+      // cylinder's centre, exact near their faces, their union the larger; then the hybrid target as voxelize
+      // computes it from a mesh.
+      const auto hybrid = [&](float x, float y, float z) {
+        float sd = std::min(radius - std::hypot(x, z), half - std::abs(y));
+        if (c.handles) {
+          sd = std::max(sd, std::min({box_half - std::abs(x - box_x), 0.5f * half - std::abs(y), 0.04f * extent - std::abs(z)}));
+        }
+        return voxelize::HybridValue(sd, band, truncation);
+      };
       for (int i = 0; i < R; ++i)
         for (int j = 0; j < R; ++j) {
           bool seen = false;
@@ -52,17 +62,23 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
             const bool inside = (x * x + z * z <= radius * radius && std::abs(y) <= half) || handle;
             const size_t at = base + grid.Index(i, j, k);
             s.occupancy[at] = inside;
-            // The signed distance (positive inside) of the cylinder and the handle's box, exact near their faces,
-            // their union the larger; then the hybrid target as voxelize computes it from a mesh.
-            float sd = std::min(radius - std::hypot(x, z), half - std::abs(y));
-            if (c.handles) {
-              sd = std::max(sd, std::min({box_half - std::abs(x - box_x), 0.5f * half - std::abs(y), 0.04f * extent - std::abs(z)}));
-            }
-            s.distance[at] = voxelize::HybridValue(sd, band, truncation);
+            s.distance[at] = hybrid(x, y, z);
             s.partial[at] = seen ? 0 : inside ? 2 : 1;
             seen |= inside;
           }
         }
+      // Training points: half near the wall (a random angle and height, off the wall by up to a voxel), half uniform.
+      for (int p = 0; p < voxelize::kPointSamples; ++p) {
+        float x = extent * u(rng) - cx, y = extent * u(rng) - cy, z = extent * u(rng) - cz;
+        if (p % 2 == 0) {
+          const float angle = 6.2831853f * u(rng), r = radius + voxel * (2 * u(rng) - 1);
+          x = r * std::cos(angle), z = r * std::sin(angle), y = half * (2 * u(rng) - 1);
+        }
+        const float grid_point[3] = {std::clamp(x + cx, 0.f, extent), std::clamp(y + cy, 0.f, extent),
+                                     std::clamp(z + cz, 0.f, extent)};
+        s.points.insert(s.points.end(), grid_point, grid_point + 3);
+        s.point_distance.push_back(hybrid(grid_point[0] - cx, grid_point[1] - cy, grid_point[2] - cz));
+      }
       const float T[16] = {1, 0, 0, -cx, 0, 1, 0, -cy, 0, 0, 1, -cz, 0, 0, 0, 1};
       s.T_camera_grid.insert(s.T_camera_grid.end(), T, T + 16);
       // y points down: the bottom face is at +half.

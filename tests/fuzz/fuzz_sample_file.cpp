@@ -15,6 +15,7 @@ KEYSHAPE_FUZZ_TARGET(sample_file) {
   info.resolution = 4;
   info.extent_m = 0.2;
   info.distance_truncation_m = 0.1;
+  info.point_samples = 5;
   info.keypoint_names = {"bottom_center", "top_center", "handle_center"};
   const std::string_view bytes = keyshape::fuzz::View(data + 1, size - 1);
   const keyshape::DatasetFile file{.path = "s.npz", .scan = "s", .instance = "i", .split = "train",
@@ -25,6 +26,7 @@ KEYSHAPE_FUZZ_TARGET(sample_file) {
     const keyshape::SampleBlock block = keyshape::ReadSampleFile(info, file);
     const size_t n = block.count, voxels = n * 64;
     if (block.partial.size() != voxels || block.occupancy.size() != voxels || block.distance.size() != voxels ||
+        block.points.size() != n * 15 || block.point_distance.size() != n * 5 ||
         block.T_camera_grid.size() != n * 16 ||
         block.keypoints_grid.size() != n * 9 || block.keypoints_valid.size() != n * 3 || block.frames.size() != n) {
       __builtin_trap();

@@ -21,7 +21,9 @@
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/MarchingCubes.hpp"
 #include "datasets/Scan.hpp"
+#include "datasets/ShapeMetrics.hpp"
 #include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
 #include "label/Label.hpp"
@@ -38,14 +40,16 @@ namespace {
 namespace fs = std::filesystem;
 using namespace keyshape::eval;  // Eval.* below: the evaluation library (tools/eval), which the planner does not link
 
-/// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported. CTest runs each test in its own
-/// process: the model is trained once per build of this binary (keyed by its modification time) and published by an
-/// atomic rename, so later tests load it. A lock file makes tests that start together (ctest -j) wait for the one
-/// that trains instead of training too (under ASan a training takes minutes).
-const fs::path& SmallModel() {
-  static const fs::path model = [] {
+/// A small model trained briefly on the synthetic mugs (R=16, 0.24 m), exported; with `decoder` "points", the point
+/// decoder. CTest runs each test in its own process: the model is trained once per build of this binary (keyed by
+/// its modification time) and published by an atomic rename, so later tests load it. A lock file makes tests that
+/// start together (ctest -j) wait for the one that trains instead of training too (under ASan a training takes
+/// minutes).
+fs::path SmallModel(const std::string& decoder = "grid") {
+  return [&] {
     const auto built = fs::last_write_time("/proc/self/exe").time_since_epoch().count();
-    const fs::path cached = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(built) + ".pt");
+    const fs::path cached =
+        fs::temp_directory_path() / ("keyshape-infer-model-" + decoder + "-" + std::to_string(built) + ".pt");
     const std::string lock_path = cached.string() + ".lock";
     const int lock = ::open(lock_path.c_str(), O_CREAT | O_RDWR, 0644);
     if (lock >= 0) ::flock(lock, LOCK_EX);
@@ -56,7 +60,7 @@ const fs::path& SmallModel() {
       }
     } unlock{lock};
     if (fs::exists(cached)) return cached;
-    const fs::path dir = fs::temp_directory_path() / ("keyshape-infer-model-" + std::to_string(::getpid()));
+    const fs::path dir = fs::temp_directory_path() / ("keyshape-infer-model-" + decoder + std::to_string(::getpid()));
     fs::remove_all(dir);
     testing::WriteSyntheticDataset(dir / "ds", {.files = 12, .samples_per_file = 16, .handles = true});
     train::TrainConfig c;
@@ -67,13 +71,13 @@ const fs::path& SmallModel() {
     c.width = 4;
     c.levels = 3;
     c.learning_rate = 3e-3;
+    c.decoder = decoder;
     train::Train(c);
     train::ExportModel(dir / "run", dir / "model.pt");
     fs::rename(dir / "model.pt", cached);
     fs::remove_all(dir);
     return cached;
   }();
-  return model;
 }
 
 fs::path SimulatedScan(const fs::path& dir) {
@@ -140,6 +144,54 @@ TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
                               std::to_string(p.mesh_world.triangles.size()) + " " +
                               std::to_string(p.occupied_world.size());
   EXPECT_EQ(std::system(command.c_str()), 0);
+}
+
+TEST(Perceive, APointDecoderMeshesItsFieldOnItsFinerGrid) {
+  const fs::path dir = test::TempDir();
+  const fs::path scan_path = SimulatedScan(dir);
+  const fs::path mask = scan_path / "truth" / "masks" / "000000.png";
+  const Perceiver points(SmallModel("points"));
+  const ModelInfo& info = points.info();
+  ASSERT_EQ(info.decoder, "points");
+  const int fine = info.mesh_resolution;
+  EXPECT_EQ(fine, 4 * info.resolution);
+  const Perception p = PerceiveScanFrame(points, scan_path, 0, mask);
+  ASSERT_EQ(p.resolution, fine);
+  EXPECT_DOUBLE_EQ(p.voxel_m, info.extent_m / fine);
+  ASSERT_EQ(p.probabilities.size(), static_cast<size_t>(fine) * fine * fine);
+  ASSERT_EQ(p.partial.size(), static_cast<size_t>(info.resolution) * info.resolution * info.resolution);
+  ASSERT_FALSE(p.mesh_world.triangles.empty());
+  // The fine field is the one forward gives at the voxel centres: its mesh lies near the coarse grid's mesh.
+  const GridPrediction coarse = points.Predict(p.partial, 1);
+  const SurfaceField coarse_field = DecodeField(info, coarse.probabilities);
+  const int R = info.resolution;
+  TriangleMesh coarse_mesh = MarchingCubesGrid(coarse_field.values, {R, R, R}, static_cast<float>(info.Voxel()),
+                                               coarse_field.level, coarse_field.outside);
+  coarse_mesh.Transform(p.T_world_grid.cast<float>());
+  const SurfaceComparison compared = CompareSurfaces(p.mesh_world.vertices, coarse_mesh.vertices, 0.005);
+  std::printf("point decoder: %zu triangles at %d^3 against %zu at %d^3, Chamfer %.2f mm\n", p.mesh_world.triangles.size(),
+              fine, coarse_mesh.triangles.size(), R, 1e3 * compared.chamfer_m);
+  EXPECT_GT(p.mesh_world.triangles.size(), 4 * coarse_mesh.triangles.size());
+  EXPECT_LT(compared.chamfer_m, info.Voxel());
+  // The bundle carries the fine grid.
+  WriteBundle(dir / "bundle", p, info, "test");
+  const auto result = nlohmann::json::parse(ReadFileBytes(dir / "bundle" / "result.json"));
+  EXPECT_EQ(result["grid"]["resolution"], fine);
+  EXPECT_EQ(result["occupied_voxels"].get<size_t>(), p.occupied_world.size());
+  // keep_observed: every fine cell inside a voxel seen occupied is the object's.
+  const Perceiver keep(SmallModel("points"), {.keep_observed = true});
+  const std::vector<float> kept = keep.PredictField(p.partial, fine);
+  const voxelize::GridSpec spec{R, info.extent_m, info.front_margin};
+  int seen = 0;
+  for (int i = 0; i < fine; ++i)
+    for (int j = 0; j < fine; ++j)
+      for (int k = 0; k < fine; ++k) {
+        if (p.partial[spec.Index(i * R / fine, j * R / fine, k * R / fine)] != 2) continue;
+        ++seen;
+        EXPECT_GE(kept[(int64_t(i) * fine + j) * fine + k], kObservedProbability);
+      }
+  EXPECT_GT(seen, 0);
+  EXPECT_THROW(Perceiver(SmallModel()).PredictField(p.partial, fine), std::invalid_argument);
 }
 
 /// A perception made by hand (no model): a unit-voxel box of occupied voxels and a quad mesh, three keypoints.
@@ -396,6 +448,13 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   EXPECT_EQ(json["safety_judged_by"], "label");
   ASSERT_EQ(r.Tables().size(), 1u);  // against the labels only, and it says why
   EXPECT_NE(r.Tables()[0].title.find("no truth/"), std::string::npos);
+  // A point decoder is scored on its fine mesh grid, and also beats visible-only.
+  c.model = SmallModel("points");
+  c.baselines = false;
+  const EvalResult points = Evaluate(c);
+  std::printf("%s", points.Table().c_str());
+  EXPECT_TRUE(std::isfinite(points.methods[0].label.fscore));
+  EXPECT_GT(points.methods[0].label.iou, r.methods[1].label.iou);
 }
 
 TEST(Package, ThePlannerLibraryNeedsOnlyWhatTheMapDraws) {

@@ -288,11 +288,11 @@ std::vector<BadInput> BadInputs() {
        "dataset build --scans TUM/nothing --out OUT", "nothing: scans folder not found", ""},
       {"train on a folder that is no dataset", [](const fs::path&, const fs::path&) {}, "train --dataset TUM --out OUT",
        "dataset.json: missing: not a dataset folder", ""},
-      {"train on a dataset of version 1, from before the distance target",
+      {"train on a dataset of version 2, from before the point decoder",
        [](const fs::path& tum, const fs::path&) {
-         test::WriteText(tum / "old" / "dataset.json", R"({"format": "keyshape-dataset", "version": 1, "files": []})");
+         test::WriteText(tum / "old" / "dataset.json", R"({"format": "keyshape-dataset", "version": 2, "files": []})");
        },
-       "train --dataset TUM/old --out OUT", "dataset version 1 predates the distance target", ""},
+       "train --dataset TUM/old --out OUT", "dataset version 2 predates the point decoder's training points", ""},
       {"export of a folder that is no run", [](const fs::path&, const fs::path&) {}, "export TUM --out OUT",
        "not a training run (no run.json)", ""},
       {"infer with a missing model", [](const fs::path&, const fs::path&) {},

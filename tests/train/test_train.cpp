@@ -97,6 +97,28 @@ TEST(Loader, FlipAndShiftMoveVoxelsAndKeypointsTogether) {
           ASSERT_EQ(moved.partial[0][i][j][k].item<int>(), plain.partial[0][from][sj][sk].item<int>());
           ASSERT_EQ(moved.occupancy[0][i][j][k].item<float>(), plain.occupancy[0][from][sj][sk].item<float>());
         }
+    // The training points moved with the voxels: each point's target lies within the distance to its voxel's
+    // centre of that voxel's target (both are distances, 1-Lipschitz), over the truncation.
+    const auto points = moved.points.accessor<float, 3>();
+    const auto target = moved.point_distance.accessor<float, 2>();
+    const auto valid = moved.point_valid.accessor<float, 2>();
+    const auto grid = moved.distance.accessor<float, 4>();
+    const float per_truncation = 1.f / static_cast<float>(info.distance_truncation_m);
+    int checked = 0;
+    for (int n = 0; n < info.point_samples; ++n) {
+      if (valid[0][n] == 0) continue;
+      int c[3];
+      float off = 0;
+      for (int a = 0; a < 3; ++a) {
+        c[a] = std::clamp(static_cast<int>(points[0][n][a] / voxel), 0, R - 1);
+        off += std::pow(points[0][n][a] - (c[a] + 0.5f) * voxel, 2.f);
+      }
+      // Voxels shifted in from outside the grid hold no target: skip those.
+      if (c[0] - dx < 0 || c[1] - dy < 0 || c[2] - dz < 0 || c[0] - dx >= R || c[1] - dy >= R || c[2] - dz >= R) continue;
+      ++checked;
+      ASSERT_LE(std::abs(target[0][n] - grid[0][c[0]][c[1]][c[2]]), std::sqrt(off) * per_truncation + 2e-3f) << n;
+    }
+    EXPECT_GT(checked, info.point_samples / 2);
   }
   EXPECT_GT(flips, 3);
   EXPECT_LT(flips, 21);
@@ -116,6 +138,33 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
     EXPECT_LE(out.keypoints.max().item<float>(), 0.24f);
   }
   EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
+}
+
+TEST(Network, ThePointDecoderReadsOneFieldAtAnyPointAndAtTheVoxelCentresAsForward) {
+  torch::jit::Module net = MakeNetwork({.resolution = 16, .width = 4, .levels = 3, .seed = 3, .points = true});
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(1);
+  const torch::Tensor partial = torch::randint(0, 3, {2, 16, 16, 16}, torch::kLong).to(torch::kUInt8);
+  const NetworkOutput out = RunNetwork(net, partial);
+  ASSERT_EQ(out.occupancy_logits.sizes(), (std::vector<int64_t>{2, 16, 16, 16}));
+  // Queried at the voxel centres, the field is forward's grid.
+  const torch::Tensor centres = net.attr("centres").toTensor().unsqueeze(0).expand({2, -1, -1}).contiguous();
+  const torch::Tensor at_centres = net.run_method("query", partial, centres).toTensor();
+  EXPECT_LT((at_centres.reshape({2, 16, 16, 16}) - out.occupancy_logits).abs().max().item<float>(), 1e-4f);
+  // A batch of one gives the same values as its place in the batch (the doubled batch is undone).
+  const torch::Tensor one = net.run_method("query", partial.narrow(0, 1, 1), centres.narrow(0, 0, 1)).toTensor();
+  EXPECT_LT((one[0] - at_centres[1]).abs().max().item<float>(), 1e-4f);
+  // Between the centres it interpolates: along a line the field moves in small steps, not a voxel's jumps.
+  const torch::Tensor t = torch::linspace(0.02, 0.22, 401);
+  const torch::Tensor line = torch::stack({t, torch::full_like(t, 0.1), torch::full_like(t, 0.13)}, 1).unsqueeze(0);
+  const torch::Tensor v = net.run_method("query", partial.narrow(0, 0, 1), line).toTensor()[0];
+  const float step = (v.slice(0, 1) - v.slice(0, 0, -1)).abs().max().item<float>();
+  const float range = (v.max() - v.min()).item<float>();
+  EXPECT_GT(range, 0.f);
+  EXPECT_LT(step, 0.2f * range) << "steps of " << step << " over a range of " << range;
+  const NetworkOutput points = RunPointNetwork(net, partial, line.expand({2, -1, -1}));
+  EXPECT_EQ(points.occupancy_logits.sizes(), (std::vector<int64_t>{2, 401}));
+  EXPECT_LT((points.keypoints - out.keypoints).abs().max().item<float>(), 1e-6f);
 }
 
 TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
@@ -209,6 +258,20 @@ TEST(Train, TheDistanceTargetLearnsTheShape) {
   EXPECT_EQ(nlohmann::json::parse(ReadFileBytes(dir / "run" / "run.json"))["settings"]["target"], "distance");
 }
 
+TEST(Train, ThePointDecoderLearnsTheShape) {
+  const fs::path dir = test::TempDir();
+  TrainConfig c = SeededRun(dir, "distance");
+  c.decoder = "points";
+  const TrainResult result = Train(c);
+  const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
+  std::printf("point decoder: train loss %.3f -> %.3f; val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.1f mm\n",
+              first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_fscore, last.val_chamfer_mm);
+  EXPECT_LT(last.train_loss, 0.8 * first.train_loss);
+  EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);
+  c.target = "occupancy";
+  EXPECT_THROW(c.Validate(), std::invalid_argument);
+}
+
 TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {
   const fs::path dir = test::TempDir();
   testing::WriteSyntheticDataset(dir / "ds", {.files = 8, .samples_per_file = 12});
@@ -251,16 +314,24 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   if (std::system("/usr/bin/python3 -c 'import torch, numpy' > /dev/null 2>&1") != 0) {
     GTEST_SKIP() << "python3 with torch and numpy (Debian python3-torch, python3-numpy) is absent";
   }
-  const fs::path dir = test::TempDir();
-  testing::WriteSyntheticDataset(dir / "ds", {.files = 4, .samples_per_file = 8});
+  const fs::path root = test::TempDir();
+  testing::WriteSyntheticDataset(root / "ds", {.files = 4, .samples_per_file = 8});
+  for (const std::string decoder : {"grid", "points"}) {
+  SCOPED_TRACE(decoder);
+  const fs::path dir = root / decoder;
+  fs::create_directories(dir);
+  fs::create_directory_symlink(root / "ds", dir / "ds");
   TrainConfig c = Tiny(dir / "ds", dir / "run");
   c.epochs = 1;
   c.target = "distance";  // the export that changes the module: its head scaled into logits
+  c.decoder = decoder;
   Train(c);
   const std::string metadata = ExportModel(dir / "run", dir / "model.pt");
   const auto meta = nlohmann::json::parse(metadata);
   EXPECT_EQ(meta["keypoint_names"], (std::vector<std::string>{"bottom_center", "top_center"}));
   EXPECT_EQ(meta["target"]["kind"], "distance");
+  EXPECT_EQ(meta["decoder"]["kind"], decoder);
+  EXPECT_EQ(meta["decoder"]["mesh_resolution"], decoder == "points" ? kPointMeshScale * 16 : 16);
   EXPECT_EQ(meta["dataset"]["path_from_run"], "../ds");  // nothing of this machine's absolute paths
   EXPECT_EQ(metadata.find(dir.string()), std::string::npos);
   // C++ outputs of the exported archive on two real samples.
@@ -276,6 +347,14 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   const NetworkOutput raw = RunNetwork(trained, batch.partial);
   EXPECT_LT((out.occupancy_logits - kDistanceLogitScale * raw.occupancy_logits).abs().max().item<float>(), 1e-4f);
   EXPECT_LT((out.keypoints - raw.keypoints).abs().max().item<float>(), 1e-6f);
+  // A point decoder's field at the samples' training points, for Python to read the same.
+  const torch::Tensor points = batch.points.contiguous();
+  const torch::Tensor field = decoder == "points" ? model.run_method("query", batch.partial, points).toTensor()
+                                                  : torch::zeros({2, 1});
+  if (decoder == "points") {
+    const torch::Tensor raw_field = trained.run_method("query", batch.partial, points).toTensor();
+    EXPECT_LT((field - kDistanceLogitScale * raw_field).abs().max().item<float>(), 1e-4f);
+  }
   const auto array = [](const torch::Tensor& t) {
     const torch::Tensor f = t.contiguous().to(torch::kFloat32);
     return NpyArray::Float32(std::vector<int64_t>(f.sizes().begin(), f.sizes().end()), f.data_ptr<float>());
@@ -286,7 +365,9 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
                                                           partial.data_ptr<uint8_t>())},
                              {"occupancy", array(out.occupancy_logits)},
                              {"keypoints", array(out.keypoints)},
-                             {"valid", array(out.valid_logits)}}));
+                             {"valid", array(out.valid_logits)},
+                             {"points", array(points)},
+                             {"field", array(field)}}));
   test::WriteText(dir / "check.py",
                   "import json, sys, numpy, torch\n"
                   "m = torch.jit.load(sys.argv[1])\n"
@@ -297,12 +378,16 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
                   "io = numpy.load(sys.argv[2])\n"
                   "with torch.no_grad():\n"
                   "    out = m(torch.from_numpy(io['partial']))\n"
-                  "d = max(float(numpy.abs(o.numpy() - io[k]).max()) for o, k in zip(out, ['occupancy', 'keypoints', 'valid']))\n"
+                  "    field = m.query(torch.from_numpy(io['partial']), torch.from_numpy(io['points'])) "
+                  "if meta['decoder']['kind'] == 'points' else torch.zeros(2, 1)\n"
+                  "out = list(out) + [field]\n"
+                  "d = max(float(numpy.abs(o.numpy() - io[k]).max()) for o, k in zip(out, ['occupancy', 'keypoints', 'valid', 'field']))\n"
                   "print('max abs difference', d)\n"
                   "sys.exit(0 if d <= 1e-5 else 1)\n");
   const std::string command =
       "/usr/bin/python3 " + (dir / "check.py").string() + " " + (dir / "model.pt").string() + " " + (dir / "io.npz").string();
   EXPECT_EQ(std::system(command.c_str()), 0);
+  }
 }
 
 TEST(Train, BadInputGivesClearErrors) {

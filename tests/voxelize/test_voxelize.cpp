@@ -115,6 +115,40 @@ TEST(Voxelize, AnalyticShapesAreClassifiedExactly) {
     EXPECT_LT(worst, 2e-5) << shape.name;
     EXPECT_GT(near, 2000) << shape.name;  // the band is really exercised
   }
+  // At arbitrary points (the point decoder's training points) the same target: exact against the analytic
+  // distances, equal to HybridDistance at the voxel centres, and the points drawn mostly near the surface.
+  std::vector<Eigen::Vector3f> centres;
+  for (int i = 0; i < 32; ++i)
+    for (int j = 0; j < 32; ++j)
+      for (int k = 0; k < 32; ++k) centres.push_back((Eigen::Vector3f(i, j, k) + Eigen::Vector3f::Constant(0.5f)) * voxel);
+  for (const Analytic& shape : shapes) {
+    const std::vector<Eigen::Vector3f> points = SampleTrainingPoints(shape.mesh, spec, kPointSamples, 7);
+    ASSERT_EQ(points.size(), static_cast<size_t>(kPointSamples));
+    EXPECT_EQ(points, SampleTrainingPoints(shape.mesh, spec, kPointSamples, 7)) << "drawn from the seed alone";
+    const std::vector<float> h = HybridDistanceAt(shape.mesh, spec, points, band, truncation);
+    double worst = 0;
+    int within_voxel = 0;
+    for (size_t n = 0; n < points.size(); ++n) {
+      EXPECT_TRUE((points[n].array() >= 0).all() && (points[n].array() < spec.extent_m).all());
+      const double inside = -shape.signed_distance(points[n].cast<double>());
+      const double expected = std::clamp(std::max(inside, band - std::abs(inside)), -truncation, truncation);
+      worst = std::max(worst, std::abs(h[n] - expected));
+      within_voxel += std::abs(inside) < voxel;
+    }
+    EXPECT_LT(worst, 2e-5) << shape.name;
+    EXPECT_GT(within_voxel, kPointSamples / 2) << shape.name;
+    // (the centres in float here, in double there: equal to a micron, and on the same side of the surface)
+    const std::vector<float> at_centres = HybridDistanceAt(shape.mesh, spec, centres, band, truncation);
+    const std::vector<float> grid = HybridDistance(shape.mesh, spec, band, truncation);
+    double differ = 0;
+    int sides = 0;
+    for (size_t v = 0; v < grid.size(); ++v) {
+      differ = std::max(differ, static_cast<double>(std::abs(at_centres[v] - grid[v])));
+      sides += (at_centres[v] > band) != (grid[v] > band);
+    }
+    EXPECT_LT(differ, 1e-6) << shape.name;
+    EXPECT_EQ(sides, 0) << shape.name;
+  }
   const std::vector<float> wall_distance = HybridDistance(thin, spec, band, truncation);
   EXPECT_NEAR(wall_distance[spec.Index(13, 16, 16)], band - 0.00075, 1e-6);  // 0.75 mm from the face at x = 0.102
   EXPECT_NEAR(wall_distance[spec.Index(14, 16, 16)], band - 0.00475, 1e-6);  // 4.75 mm beyond the face at 0.104: outside
@@ -133,9 +167,13 @@ TEST(Voxelize, ADatasetWithoutAUsableDistanceTargetIsRefused) {
     }
   };
   refused(R"({"format": "keyshape-dataset", "version": 1, "files": []})", "keyshape dataset build --scans SCANS --out NEW_DS");
-  refused(R"({"format": "keyshape-dataset", "version": 2, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
-             "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.0}})",
+  refused(R"({"format": "keyshape-dataset", "version": 2, "files": []})", "predates the point decoder's training points");
+  refused(R"({"format": "keyshape-dataset", "version": 3, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
+             "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.0, "point_samples": 2048}})",
           "the truncation must exceed the band");
+  refused(R"({"format": "keyshape-dataset", "version": 3, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
+             "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.01, "point_samples": 0}})",
+          "point_samples 0");
 }
 
 TEST(Voxelize, NpzRoundTripAndDamage) {

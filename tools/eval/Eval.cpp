@@ -40,6 +40,11 @@ struct Answer {
   bool has_keypoints = false;
   std::vector<Vec3> keypoints;
   bool distance = false;  ///< grid holds a distance model's probabilities: decoded on its logits (DecodeField)
+  /// A point decoder's field on its finer mesh grid ([fine_resolution^3] probabilities): its surface comes from
+  /// there, as infer's mesh does; IoU, the seen voxels and the safety experiment read `grid`, the same field at the
+  /// voxel centres.
+  std::vector<float> fine;
+  int fine_resolution = 0;
 };
 
 /// Centres of the cells above `threshold`.
@@ -446,9 +451,10 @@ struct MethodAnswer {
 
 /// Each method's answer for grid `b` of `prediction`.
 std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPrediction& prediction, int b,
-                                  const SampleTruth& truth) {
+                                  const SampleTruth& truth, std::vector<float> fine) {
   const int64_t cells = setup.cells;
   Answer completer{.has_geometry = true, .has_keypoints = true};
+  if (!fine.empty()) completer.fine = std::move(fine), completer.fine_resolution = setup.model.mesh_resolution;
   completer.grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = prediction.keypoints.data() + (int64_t(b) * setup.K + q) * 3;
@@ -510,9 +516,13 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   const Answer& answer = method.answer;
   std::vector<Vec3> surface;
   if (answer.has_geometry) {
-    const infer::SurfaceField field = answer.distance ? infer::DecodeField(setup.model, answer.grid)
-                                                      : infer::SurfaceField{answer.grid, 0.5f, 0.f};
-    surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
+    const bool fine = answer.fine_resolution > 0;
+    const std::vector<float>& grid = fine ? answer.fine : answer.grid;
+    const infer::SurfaceField field = answer.distance ? infer::DecodeField(setup.model, grid)
+                                                      : infer::SurfaceField{grid, 0.5f, 0.f};
+    const int R = fine ? answer.fine_resolution : setup.R;
+    surface = GridSurfacePoints(field.values.data(), R, static_cast<float>(setup.info.extent_m / R), field.level,
+                                field.outside);
   }
   if (method.method != Method::kLabels) ScoreAgainst(setup, answer, surface, truth.label, a.label);
   if (answer.has_geometry) {
@@ -594,10 +604,17 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
       const std::vector<uint8_t> partial(block.partial.begin() + start * setup.cells,
                                          block.partial.begin() + (start + count) * setup.cells);
       const infer::GridPrediction prediction = perceiver.Predict(partial, count);
+      std::vector<std::vector<float>> fine(count);  // a point decoder's field on its mesh grid
+      if (setup.model.decoder == "points") {
+        for (int b = 0; b < count; ++b) {
+          fine[b] = perceiver.PredictField({partial.begin() + b * setup.cells, partial.begin() + (b + 1) * setup.cells},
+                                           setup.model.mesh_resolution);
+        }
+      }
       std::vector<std::vector<Accumulator>> per(count, std::vector<Accumulator>(setup.methods.size(), setup.empty));
       ParallelForEach(count, setup.threads, [&](int b) {
         const SampleTruth truth = TruthOf(setup, block, start + b, scan_truth ? &*scan_truth : nullptr);
-        const std::vector<MethodAnswer> answers = Answers(setup, prediction, b, truth);
+        const std::vector<MethodAnswer> answers = Answers(setup, prediction, b, truth, std::move(fine[b]));
         for (size_t m = 0; m < setup.methods.size(); ++m) Score(setup, config, truth, answers, m, per[b][m]);
       });
       for (int b = 0; b < count; ++b) {

@@ -102,16 +102,16 @@ def dataset_json():
             "format": "keyshape-dataset",
             "grid": {"axes": "camera axes", "encoding": "partial: 0 unknown, 1 free, 2 occupied", "extent_m": 0.24,
                      "front_margin": 0.15, "resolution": 32, "distance_band_m": 0.001875,
-                     "distance_truncation_m": 0.015},
+                     "distance_truncation_m": 0.015, "point_samples": 2048},
             "keypoint_names": KEYPOINTS, "samples": 120,
-            "splits": {"train": ["mug_0000"], "val": ["mug_0001"], "test": ["mug_0002"]}, "version": 2}
+            "splits": {"train": ["mug_0000"], "val": ["mug_0001"], "test": ["mug_0002"]}, "version": 3}
     put("dataset_json", "three_scans.json", json.dumps(info, indent=2))
     info.update({"files": [], "samples": 0, "failed": []})
     put("dataset_json", "empty.json", json.dumps(info))
 
 
 def sample_file():
-    # First byte: the sample count dataset.json claims; the grid is 4^3 with 3 keypoints, truncation 0.1 m.
+    # First byte: the sample count dataset.json claims; the grid is 4^3 with 3 keypoints, truncation 0.1 m, 5 points.
     rng = np.random.default_rng(1)
     for n in (1, 2):
         T = np.tile(np.eye(4, dtype=np.float32), (n, 1, 1))
@@ -119,6 +119,8 @@ def sample_file():
         arrays = {"partial": rng.integers(0, 3, (n, 4, 4, 4), dtype=np.uint8),
                   "occupancy": rng.integers(0, 2, (n, 4, 4, 4), dtype=np.uint8),
                   "distance": ((rng.random((n, 4, 4, 4)) * 2 - 1) * 0.1).astype(np.float16),
+                  "points": (rng.random((n, 5, 3)) * 0.2).astype(np.float16),
+                  "point_distance": ((rng.random((n, 5)) * 2 - 1) * 0.1).astype(np.float16),
                   "T_camera_grid": T,
                   "keypoints_grid": rng.random((n, 3, 3), dtype=np.float32) * 0.2,
                   "keypoints_valid": np.ones((n, 3), dtype=np.uint8),

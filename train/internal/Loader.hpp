@@ -34,6 +34,9 @@ struct Batch {
   torch::Tensor partial;    ///< uint8 [B, R, R, R]
   torch::Tensor occupancy;  ///< float [B, R, R, R]
   torch::Tensor distance;   ///< float [B, R, R, R]: the distance target over its truncation, in [-1, 1]
+  torch::Tensor points;          ///< float [B, P, 3]: the training points, grid frame, metres
+  torch::Tensor point_distance;  ///< float [B, P]: the distance target at them over its truncation, in [-1, 1]
+  torch::Tensor point_valid;     ///< float [B, P]: 0 where a shift took the point out of the grid
   torch::Tensor keypoints;  ///< float [B, K, 3], grid frame, metres
   torch::Tensor valid;      ///< float [B, K]
 };

@@ -10,6 +10,13 @@
 /// forward(partial: uint8 [B, R, R, R] of 0 unknown / 1 free / 2 occupied)
 ///   -> (occupancy logits float [B, R, R, R], keypoints float [B, K, 3], keypoint validity logits float [B, K])
 ///
+/// The shape head is either a 1x1x1 convolution on the full-resolution features (the grid decoder), or the point
+/// decoder of IF-Nets and Convolutional Occupancy Networks: every level's features (and the input) read by trilinear
+/// grid_sample at continuous points, with the points' positions, through a small MLP. A point decoder's module also
+/// has query(partial, points float [B, P, 3], metres in the grid frame) -> logits [B, P], and the pieces it is made of,
+/// features(partial) -> List[Tensor] and field(features, points), so that a fine grid is read in chunks from one
+/// pass of the convolutions; forward's grid is the field at the voxel centres.
+///
 /// The module trains with C++ autograd (its parameters require gradients) and `save()`s an archive that Python's
 /// `torch.jit.load` runs as it is.
 
@@ -31,6 +38,8 @@ struct NetworkConfig {
   /// convolution. On 2 cores with libtorch 1.13 (bench_train) the transposed one trains at 22.9 samples/s against
   /// 13.0 and infers in 24.9 ms against 28.0 at batch 1.
   bool transposed = true;
+  bool points = false;     ///< the shape head: the point decoder, or (false) the grid decoder
+  int hidden = 32;         ///< the point decoder's MLP width
 
   void Validate() const;
 };
@@ -53,5 +62,9 @@ struct NetworkOutput {
 };
 
 NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial);
+
+/// A point decoder's keypoints and validity for `partial`, and its field at `points` [B, P, 3] (occupancy_logits
+/// [B, P]).
+NetworkOutput RunPointNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points);
 
 }  // namespace keyshape::train
