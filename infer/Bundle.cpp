@@ -34,7 +34,8 @@ std::string EncodePcd(const std::vector<Eigen::Vector3f>& points) {
 
 /// SDFormat 1.7 model: one link whose visual and collision geometry is the mesh (a URI relative to the .sdf, as
 /// Drake's parser resolves it), with a nominal mass and the inertia of the mesh's bounding box.
-std::string EncodeSdf(const std::string& name, const TriangleMesh& mesh_world, double mass_kg) {
+std::string EncodeSdf(const std::string& name, const TriangleMesh& mesh_world, const std::string& collision_uri,
+                      double mass_kg) {
   const Eigen::AlignedBox3f box = mesh_world.Bounds();
   Eigen::Vector3d size = Eigen::Vector3d::Constant(0.01), centre = Eigen::Vector3d::Zero();
   if (!box.isEmpty()) size = box.sizes().cast<double>(), centre = box.center().cast<double>();
@@ -58,7 +59,7 @@ std::string EncodeSdf(const std::string& name, const TriangleMesh& mesh_world, d
        "        <geometry><mesh><uri>object.obj</uri></mesh></geometry>\n"
        "      </visual>\n"
        "      <collision name=\"collision\">\n"
-       "        <geometry><mesh><uri>object.obj</uri></mesh></geometry>\n"
+       "        <geometry><mesh><uri>" << collision_uri << "</uri></mesh></geometry>\n"
        "      </collision>\n"
        "    </link>\n"
        "  </model>\n"
@@ -176,15 +177,15 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
   points.vertices = p.occupied_world;
   WriteMesh(out / "object_points.ply", points);
   WriteFileAtomic(out / "object_points.pcd", EncodePcd(p.occupied_world));
-  TriangleMesh observed;  // the voxels the frame saw occupied: the input, for comparison
+  TriangleMesh observed;  // the voxels the frame saw occupied: the input (the model's grid), for comparison
   const Eigen::Isometry3f T = p.T_world_grid.cast<float>();
-  const int R = p.resolution;
+  const int R = model.resolution;
   for (int i = 0; i < R; ++i)
     for (int j = 0; j < R; ++j)
       for (int k = 0; k < R; ++k) {
         if (p.partial[(static_cast<size_t>(i) * R + j) * R + k] != 2) continue;
         observed.vertices.push_back(T * ((Eigen::Vector3f(i, j, k) + Eigen::Vector3f::Constant(0.5f)) *
-                                         static_cast<float>(p.voxel_m)));
+                                         static_cast<float>(model.Voxel())));
       }
   WriteMesh(out / "observed_points.ply", observed);
   std::ostringstream yaml;
@@ -194,9 +195,13 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
   }
   WriteFileAtomic(out / "keypoints.yaml", yaml.str());
   const std::string name = model.category.empty() ? "object" : model.category;
-  WriteFileAtomic(out / "object.sdf", EncodeSdf(name, p.mesh_world, 0.3));
+  // The collision geometry: the surface moved out by the model's collision margin, where it has one.
+  const bool inflated = !p.collision_mesh_world.triangles.empty();
+  const std::string collision = inflated ? "object_collision.obj" : "object.obj";
+  if (inflated) WriteMesh(out / collision, p.collision_mesh_world);
+  WriteFileAtomic(out / "object.sdf", EncodeSdf(name, p.mesh_world, collision, 0.3));
   std::vector<uint8_t> occupied(p.probabilities.size());
-  for (size_t i = 0; i < occupied.size(); ++i) occupied[i] = p.probabilities[i] > 0.5f;
+  for (size_t i = 0; i < occupied.size(); ++i) occupied[i] = p.probabilities[i] > p.threshold;
   voxelize::WriteOctomap(out / "occupancy.bt", occupied, {p.resolution, model.extent_m, model.front_margin}, false);
   nlohmann::json keypoints = nlohmann::json::array();
   for (const auto& k : p.keypoints) {
@@ -211,7 +216,8 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
       {"source", source},
       {"category", model.category},
       {"files",
-       {{"mesh", "object.obj"}, {"points", {"object_points.pcd", "object_points.ply"}}, {"observed", "observed_points.ply"},
+       {{"mesh", "object.obj"}, {"collision_mesh", collision},
+        {"points", {"object_points.pcd", "object_points.ply"}}, {"observed", "observed_points.ply"},
         {"keypoints", "keypoints.yaml"},
         {"sdf", "object.sdf"}, {"occupancy", "occupancy.bt (grid frame: T_world_grid)"}}},
       {"T_world_camera", PoseJson(p.T_world_camera)},
@@ -219,6 +225,8 @@ void WriteBundle(const fs::path& out, const Perception& p, const ModelInfo& mode
       {"T_world_grid", PoseJson(p.T_world_grid)},
       {"grid", {{"resolution", p.resolution}, {"voxel_m", p.voxel_m}, {"extent_m", model.extent_m}}},
       {"visible_px", p.visible_px},
+      {"threshold", p.threshold},
+      {"collision", {{"threshold", p.collision_threshold}, {"margin_m", model.collision_margin_m}}},
       {"occupied_voxels", p.occupied_world.size()},
       {"mesh", {{"vertices", p.mesh_world.vertices.size()}, {"triangles", p.mesh_world.triangles.size()}}},
       {"keypoints", keypoints},

@@ -21,6 +21,13 @@ SurfaceField DecodeField(const ModelInfo& info, const std::vector<float>& probab
   return field;
 }
 
+float ModelInfo::DecodeThreshold() const { return static_cast<float>(1 / (1 + std::exp(-decode_level_logit))); }
+
+float ModelInfo::CollisionThreshold() const {
+  const double shift = distance_per_logit_m > 0 ? collision_margin_m / distance_per_logit_m : 0;
+  return static_cast<float>(1 / (1 + std::exp(-(decode_level_logit - shift))));
+}
+
 ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::path& path) {
   const nlohmann::json json = nlohmann::json::parse(text, nullptr, false);
   if (json.is_discarded()) throw InputError(path, "the keyshape metadata is not JSON");
@@ -50,6 +57,14 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
       if (info.decoder != "grid" && info.decoder != "points") throw std::runtime_error("unknown decoder " + info.decoder);
       info.mesh_resolution = json.at("decoder").at("mesh_resolution").get<int>();
       if (info.decoder == "points" && info.target != "distance") throw std::runtime_error("a point decoder without a distance target");
+    }
+    if (json.contains("decode")) {
+      const auto& decode = json.at("decode");
+      info.decode_level_logit = decode.at("level_logit").get<double>();
+      if (!decode.at("collision_margin_m").is_null()) info.collision_margin_m = decode.at("collision_margin_m").get<double>();
+      if (!(std::abs(info.decode_level_logit) < 12) || !(info.collision_margin_m >= 0 && info.collision_margin_m < 0.1)) {
+        throw std::runtime_error("bad decode level or collision margin");
+      }
     }
   } catch (const std::exception& error) {
     throw InputError(path, std::string("malformed keyshape metadata: ") + error.what());

@@ -22,6 +22,14 @@ struct ModelInfo {
   /// decoded on a grid of mesh_resolution^3 cells over the same cube (the input's resolution for a grid model).
   std::string decoder = "grid";
   int mesh_resolution = 0;
+  /// The decode level and the collision margin export chose on the val split (0 and none for models without them):
+  /// the surface where the logits cross decode_level_logit, and a distance model's collision geometry that surface
+  /// moved out by collision_margin_m (0: none chosen).
+  double decode_level_logit = 0;
+  double collision_margin_m = 0;
+  /// The probability of the decoded surface (sigmoid of the level), and of the collision geometry's.
+  float DecodeThreshold() const;
+  float CollisionThreshold() const;
   std::string metadata;  ///< the whole JSON text
   double Voxel() const { return extent_m / resolution; }
 };

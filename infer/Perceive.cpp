@@ -41,7 +41,7 @@ struct Perceiver::Impl {
 };
 
 Perceiver::Perceiver(const fs::path& model, const PerceiveConfig& config) : impl_(std::make_unique<Impl>()) {
-  KS_THROW_UNLESS(config.threshold > 0 && config.threshold < 1 && config.min_visible_px >= 1 && config.threads >= 0,
+  KS_THROW_UNLESS(config.threshold >= 0 && config.threshold < 1 && config.min_visible_px >= 1 && config.threads >= 0,
                   config.threshold, config.min_visible_px, config.threads);
   impl_->config = config;
   if (!fs::exists(model)) throw InputError(model, std::nullopt, "missing");
@@ -52,6 +52,7 @@ Perceiver::Perceiver(const fs::path& model, const PerceiveConfig& config) : impl
   }
   impl_->module.eval();
   impl_->info = ReadInfo(model, impl_->module);
+  if (impl_->config.threshold == 0) impl_->config.threshold = impl_->info.DecodeThreshold();
   if (config.threads > 0) at::set_num_threads(config.threads);
 }
 
@@ -181,9 +182,19 @@ Perception Perceiver::Perceive(const cv::Mat& depth_m, const cv::Mat& mask_in, c
 
   t = Clock::now();
   const int R = out.resolution;
+  out.threshold = config.threshold;
   const SurfaceField field = DecodeField(info, out.probabilities, config.threshold);
   out.mesh_world = MarchingCubesGrid(field.values, {R, R, R}, static_cast<float>(out.voxel_m), field.level, field.outside);
   out.mesh_world.Transform(out.T_world_grid.cast<float>());
+  out.collision_threshold = out.threshold;
+  if (info.collision_margin_m > 0) {
+    // The same field at a level the margin further out (a distance model's logits are linear in the distance).
+    out.collision_threshold = info.CollisionThreshold();
+    const float level = field.level - static_cast<float>(info.collision_margin_m / info.distance_per_logit_m);
+    out.collision_mesh_world = MarchingCubesGrid(field.values, {R, R, R}, static_cast<float>(out.voxel_m), level,
+                                                 field.outside);
+    out.collision_mesh_world.Transform(out.T_world_grid.cast<float>());
+  }
   const Eigen::Isometry3f T = out.T_world_grid.cast<float>();
   const float voxel = static_cast<float>(out.voxel_m);
   for (int i = 0; i < R; ++i)

@@ -22,7 +22,9 @@ namespace keyshape::infer {
 
 struct PerceiveConfig {
   int threads = 0;            ///< LibTorch's threads (0: one per core); set when the model is loaded
-  float threshold = 0.5f;     ///< occupancy probability above which a voxel is the object's
+  /// Occupancy probability above which a cell is the object's; 0: the model's decode level, chosen on its val split
+  /// (ModelInfo::DecodeThreshold, 0.5 for models without one).
+  float threshold = 0.f;
   int min_visible_px = 200;   ///< fewer object pixels with depth: the frame is refused (voxelize leaves it out)
   double max_depth_m = 2.0;   ///< automatic segmentation: readings beyond are ignored
   /// A union at decode time: a voxel the frame saw occupied is decoded as the object's, whatever the network says
@@ -56,7 +58,12 @@ struct Perception {
   int visible_px = 0;
   std::vector<uint8_t> partial;               ///< [R, R, R] the model's input (its grid): 0 unknown, 1 free, 2 occupied
   std::vector<float> probabilities;           ///< [resolution^3] the decoded field's occupancy probabilities
+  float threshold = 0.5f;                     ///< the probability of the decoded surface
   TriangleMesh mesh_world;                    ///< marching cubes of the probabilities at the threshold
+  /// The collision geometry: the surface moved out by the model's collision margin (marching cubes at
+  /// collision_threshold); empty for models without a margin, whose collision geometry is mesh_world.
+  float collision_threshold = 0.5f;
+  TriangleMesh collision_mesh_world;
   std::vector<Eigen::Vector3f> occupied_world;  ///< centres of the cells above the threshold
   std::vector<Keypoint> keypoints;
   Timings timings;

@@ -644,6 +644,98 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress,
   }
 }
 
+namespace {
+
+/// The value of the field `values` (R^3, C order, voxels of `voxel`) at `p` (grid frame), trilinear between the
+/// voxel centres, clamped at the faces.
+float Trilinear(const float* values, int R, float voxel, const Eigen::Vector3f& p) {
+  int i0[3];
+  float t[3];
+  for (int a = 0; a < 3; ++a) {
+    const float u = std::clamp(p[a] / voxel - 0.5f, 0.f, static_cast<float>(R - 1));
+    i0[a] = std::min(R - 2, static_cast<int>(u));
+    t[a] = u - i0[a];
+  }
+  float sum = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int di = c >> 2, dj = (c >> 1) & 1, dk = c & 1;
+    const float w = (di ? t[0] : 1 - t[0]) * (dj ? t[1] : 1 - t[1]) * (dk ? t[2] : 1 - t[2]);
+    sum += w * values[(int64_t(i0[0] + di) * R + i0[1] + dj) * R + i0[2] + dk];
+  }
+  return sum;
+}
+
+/// The decode level and the collision margin of a distance model, chosen on the val split (ExportModel).
+struct Decoding {
+  double level_logit = 0;       ///< the surface: where the logits cross this
+  double collision_margin_m = 0;  ///< the surface moved out by this contains kMarginShare of the labels' surface
+  int samples = 0;
+  double fscore_at_level = 0, fscore_at_zero = 0;  ///< mean val F@5mm against the labels
+};
+
+/// The share of the label surface that the collision geometry must contain.
+constexpr double kMarginShare = 0.95;
+
+/// Sweeps the level over +-half a voxel in eighths on `module`'s (exported: logits) val outputs, keeping the best mean
+/// F@5mm against the labels' distance target decoded at 0; the margin is the kMarginShare quantile of how far the
+/// labels' surface points lie outside the surface at that level (0 for points inside).
+Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m) {
+  const std::vector<DatasetFile> files = info.Split("val");
+  const int R = info.resolution;
+  const int64_t count = info.GridCount();
+  const float voxel = static_cast<float>(info.Voxel());
+  const double per_voxel = info.Voxel() / distance_per_logit_m;  // logits a voxel
+  std::vector<double> levels;
+  for (int e = -4; e <= 4; ++e) levels.push_back(e * per_voxel / 8);
+  std::vector<double> fscore(levels.size(), 0.0);
+  std::vector<std::vector<Eigen::Vector3f>> references;
+  std::vector<std::vector<float>> fields;
+  SampleReader reader(info, files, 1);
+  const auto order = EpochOrder(files, 0, 0, 1, false);
+  torch::NoGradGuard no_grad;
+  module.eval();
+  for (size_t start = 0; start < order.size(); start += 8) {
+    const std::vector<SampleRef> refs(order.begin() + start, order.begin() + std::min(order.size(), start + 8));
+    const Batch batch = reader.Read(refs, {}, 0, 0, 0);
+    const torch::Tensor logits = RunNetwork(module, batch.partial).occupancy_logits.contiguous();
+    const torch::Tensor reference = (0.5 + 0.5 * batch.distance).contiguous();
+    for (size_t n = 0; n < refs.size(); ++n) {
+      references.push_back(GridSurfacePoints(reference.data_ptr<float>() + n * count, R, voxel));
+      fields.emplace_back(logits.data_ptr<float>() + n * count, logits.data_ptr<float>() + (n + 1) * count);
+    }
+  }
+  Decoding d;
+  d.samples = static_cast<int>(fields.size());
+  if (d.samples == 0) return d;
+  std::vector<std::vector<double>> per(fields.size(), std::vector<double>(levels.size()));
+  ParallelForEach(static_cast<int>(fields.size()), ThreadCount(0), [&](int n) {
+    for (size_t l = 0; l < levels.size(); ++l) {
+      const auto surface = GridSurfacePoints(fields[n].data(), R, voxel, static_cast<float>(levels[l]), -12.f);
+      per[n][l] = CompareSurfaces(surface, references[n], kFscoreThresholdM).fscore;
+    }
+  });
+  for (const auto& row : per)
+    for (size_t l = 0; l < levels.size(); ++l) fscore[l] += row[l] / d.samples;
+  const size_t best = std::max_element(fscore.begin(), fscore.end()) - fscore.begin();
+  d.level_logit = levels[best];
+  d.fscore_at_level = fscore[best];
+  d.fscore_at_zero = fscore[levels.size() / 2];
+  std::vector<double> outside;
+  for (size_t n = 0; n < fields.size(); ++n) {
+    for (const Eigen::Vector3f& p : references[n]) {
+      outside.push_back(std::max(0.0, (d.level_logit - Trilinear(fields[n].data(), R, voxel, p)) * distance_per_logit_m));
+    }
+  }
+  if (!outside.empty()) {
+    const size_t at = std::min(outside.size() - 1, static_cast<size_t>(kMarginShare * outside.size()));
+    std::nth_element(outside.begin(), outside.begin() + at, outside.end());
+    d.collision_margin_m = outside[at];
+  }
+  return d;
+}
+
+}  // namespace
+
 std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
   const fs::path run_json = run / "run.json";
   if (!fs::exists(run_json)) throw InputError(run, std::nullopt, "not a training run (no run.json)");
@@ -673,6 +765,33 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
     module.attr(ShapeHead(decoder) + "_w").toTensor().mul_(kDistanceLogitScale);
     module.attr(ShapeHead(decoder) + "_b").toTensor().mul_(kDistanceLogitScale);
   }
+  const nlohmann::json grid = saved.value("grid", nlohmann::json::object());
+  // The decode level and the collision margin, on the val split of the run's dataset when it is still there.
+  nlohmann::json decode = {{"level_logit", 0.0}, {"collision_margin_m", nullptr}};
+  const fs::path dataset = saved.value("dataset", "");
+  if (target != "distance") {
+    decode["chosen_on"] = "not chosen: an occupancy model decodes at probability 0.5";
+  } else if (!fs::exists(dataset / "dataset.json") ||
+             ReadDatasetInfo(dataset).Checksum() != settings.value("dataset_checksum", "")) {
+    decode["chosen_on"] = "not chosen: the run's dataset is no longer where it was trained (" + dataset.string() + ")";
+  } else {
+    const double distance_per_logit_m = grid.value("distance_truncation_m", 0.0) / kDistanceLogitScale;
+    const Decoding chosen = ChooseDecoding(module, ReadDatasetInfo(dataset), distance_per_logit_m);
+    if (chosen.samples == 0) {
+      decode["chosen_on"] = "not chosen: the dataset's val split is empty";
+    } else {
+      decode = {{"level_logit", chosen.level_logit},
+                {"level_m", chosen.level_logit * distance_per_logit_m},
+                {"collision_margin_m", chosen.collision_margin_m},
+                {"margin_share", kMarginShare},
+                {"val_fscore_5mm_at_level", chosen.fscore_at_level},
+                {"val_fscore_5mm_at_zero", chosen.fscore_at_zero},
+                {"chosen_on", "the val split (" + std::to_string(chosen.samples) +
+                                  " samples) against the labels: the level of the best mean F@5mm over +-half a "
+                                  "voxel; the margin that puts " + std::to_string(int(100 * kMarginShare)) +
+                                  " % of the labels' surface inside"}};
+    }
+  }
   nlohmann::json metrics = nlohmann::json::object();
   if (epoch.contains("metrics")) {
     const EpochMetrics m = RowFrom(epoch["metrics"]);
@@ -680,7 +799,6 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
                {"val_visible_iou", m.val_visible_iou}, {"val_fscore_5mm", m.val_fscore},
                {"val_chamfer_mm", m.val_chamfer_mm},   {"val_keypoint_mm", m.val_keypoint_mm}};
   }
-  const nlohmann::json grid = saved.value("grid", nlohmann::json::object());
   const nlohmann::json meta = {
       {"format", "keyshape-model"},
       {"version", 1},
@@ -701,6 +819,7 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
                                                    "shape logits [B, P]; features(partial) and field(features, "
                                                    "points) read a fine grid in chunks"
                                                  : ""}}},
+      {"decode", decode},
       {"target", {{"kind", target},
                   {"distance_band_m", grid.value("distance_band_m", 0.0)},
                   {"distance_truncation_m", grid.value("distance_truncation_m", 0.0)},

@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Core>
-
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"

@@ -122,6 +122,16 @@ TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
   EXPECT_NE(yaml.find("handle_center: ["), std::string::npos);
   const auto result = nlohmann::json::parse(ReadFileBytes(dir / "bundle" / "result.json"));
   EXPECT_EQ(result["keypoints"].size(), 3u);
+  // The decode level and the collision margin that export chose on the val split: the collision mesh lies outside
+  // the surface by about the margin.
+  const ModelInfo& info = perceiver.info();
+  std::printf("decode threshold %.3f, collision margin %.2f mm (threshold %.3f)\n", info.DecodeThreshold(),
+              1e3 * info.collision_margin_m, info.CollisionThreshold());
+  EXPECT_FLOAT_EQ(p.threshold, info.DecodeThreshold());
+  ASSERT_GT(info.collision_margin_m, 0);
+  ASSERT_FALSE(p.collision_mesh_world.triangles.empty());
+  EXPECT_EQ(result["files"]["collision_mesh"], "object_collision.obj");
+  EXPECT_GT(p.collision_mesh_world.Bounds().volume(), p.mesh_world.Bounds().volume());
   EXPECT_EQ(result["occupied_voxels"].get<size_t>(), p.occupied_world.size());
   if (!HavePythonOpen3d()) GTEST_SKIP() << "python3-open3d absent: the bundle's files were not opened by Open3D";
   test::WriteText(dir / "load.py",
@@ -135,7 +145,10 @@ TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
                   "assert root.tag == 'sdf' and root.get('version') == '1.7'\n"
                   "link = root.find('model/link')\n"
                   "assert link.find('visual/geometry/mesh/uri').text == 'object.obj'\n"
-                  "assert link.find('collision/geometry/mesh/uri').text == 'object.obj'\n"
+                  "import json\n"
+                  "collision = json.load(open(d + '/result.json'))['files']['collision_mesh']\n"
+                  "assert link.find('collision/geometry/mesh/uri').text == collision\n"
+                  "assert len(o3d.io.read_triangle_mesh(d + '/' + collision).triangles) > 0, collision\n"
                   "assert float(link.find('inertial/mass').text) > 0\n"
                   "keys = dict(l.split(':', 1) for l in open(d + '/keypoints.yaml') if not l.startswith('#'))\n"
                   "assert set(keys) == {'bottom_center', 'top_center', 'handle_center'}, keys\n"

@@ -56,8 +56,9 @@ void AddEvalCommand(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_option("--collision-threshold", c.safety.threshold,
-                  "Safety: the completer's occupancy probability above which a voxel is checked")
-      ->check(CLI::Range(0.0, 1.0).description("in (0, 1)"))
+                  "Safety: the completer's occupancy probability above which a voxel is checked (0: the model's "
+                  "collision margin, chosen on its val split)")
+      ->check(CLI::Range(0.0, 0.999).description("in [0, 1)"))
       ->capture_default_str();
   sub->add_option("--threads", c.threads, "Threads (0: one per core)")->check(kNonNegative);
   sub->add_flag("--keep-observed", c.keep_observed,

@@ -45,6 +45,7 @@ struct Answer {
   /// voxel centres.
   std::vector<float> fine;
   int fine_resolution = 0;
+  float threshold = 0.5f;  ///< the probability of its surface: the completer's is the model's decode level
 };
 
 /// Centres of the cells above `threshold`.
@@ -256,7 +257,7 @@ void EvalConfig::Validate() const {
   KS_THROW_UNLESS(!container_radii_m.empty(), "no container");
   for (const double r : container_radii_m) KS_THROW_UNLESS(r > 0, "container radius", r);
   KS_THROW_UNLESS(safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
-                      safety.keypoint_radius_m >= 0 && safety.threshold > 0 && safety.threshold < 1,
+                      safety.keypoint_radius_m >= 0 && safety.threshold >= 0 && safety.threshold < 1,
                   "bad container");
 }
 
@@ -300,6 +301,9 @@ struct Setup {
   bool truth = false;          ///< every evaluated scan has truth/
   infer::ModelInfo model;     ///< its target decides how the labels are scored and the completer decoded
   bool distance = false;      ///< the model learnt the distance target
+  /// The safety experiment's: --collision-threshold, or the model's collision geometry (its val-chosen margin), or
+  /// kDefaultCollisionThreshold for models without one.
+  float collision_threshold = kDefaultCollisionThreshold;
   std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
@@ -337,6 +341,9 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
   s.pose_template = config.baselines ? MakeTemplate(info) : Template{};
   s.model = model;
   s.distance = model.target == "distance";
+  s.collision_threshold = config.safety.threshold > 0      ? config.safety.threshold
+                          : model.collision_margin_m > 0 ? model.CollisionThreshold()
+                                                         : kDefaultCollisionThreshold;
   s.scans = config.scans.empty() ? config.dataset.parent_path() / "scans" : config.scans;
   s.truth = true;
   for (const DatasetFile& f : EvaluatedFiles(s, config.split)) s.truth = s.truth && sim::HasObjectTruth(s.scans / f.scan);
@@ -455,6 +462,7 @@ std::vector<MethodAnswer> Answers(const Setup& setup, const infer::GridPredictio
   const int64_t cells = setup.cells;
   Answer completer{.has_geometry = true, .has_keypoints = true};
   if (!fine.empty()) completer.fine = std::move(fine), completer.fine_resolution = setup.model.mesh_resolution;
+  completer.threshold = setup.model.DecodeThreshold();
   completer.grid.assign(prediction.probabilities.begin() + b * cells, prediction.probabilities.begin() + (b + 1) * cells);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = prediction.keypoints.data() + (int64_t(b) * setup.K + q) * 3;
@@ -492,7 +500,7 @@ void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Ve
                   ScoreSums& sums) {
   if (answer.has_geometry) {
     std::vector<uint8_t> binary(setup.cells);
-    for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > 0.5f;
+    for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > answer.threshold;
     sums.iou += OccupancyIoU(binary.data(), ref.occupancy.data(), setup.cells);
     const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, kFscoreThresholdM);
     sums.fscore += compared.fscore;
@@ -518,8 +526,8 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   if (answer.has_geometry) {
     const bool fine = answer.fine_resolution > 0;
     const std::vector<float>& grid = fine ? answer.fine : answer.grid;
-    const infer::SurfaceField field = answer.distance ? infer::DecodeField(setup.model, grid)
-                                                      : infer::SurfaceField{grid, 0.5f, 0.f};
+    const infer::SurfaceField field = answer.distance ? infer::DecodeField(setup.model, grid, answer.threshold)
+                                                      : infer::SurfaceField{grid, answer.threshold, 0.f};
     const int R = fine ? answer.fine_resolution : setup.R;
     surface = GridSurfacePoints(field.values.data(), R, static_cast<float>(setup.info.extent_m / R), field.level,
                                 field.outside);
@@ -527,7 +535,7 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   if (method.method != Method::kLabels) ScoreAgainst(setup, answer, surface, truth.label, a.label);
   if (answer.has_geometry) {
     for (int64_t c = 0; c < setup.cells; ++c) {
-      if (truth.seen[c] > 0.5f) ++a.seen, a.lost += answer.grid[c] < 0.5f;
+      if (truth.seen[c] > 0.5f) ++a.seen, a.lost += answer.grid[c] < answer.threshold;
     }
   }
   if (truth.truth) ScoreAgainst(setup, answer, surface, *truth.truth, a.truth);
@@ -537,7 +545,7 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   if (!setup.mug_keypoints || !ref.valid[0] || !ref.valid[1] || !ref.valid[2]) return;
   const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].answer.keypoints;
   const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
-  const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, config.safety.threshold)
+  const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, setup.collision_threshold)
                                                        : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
   for (const double radius : config.container_radii_m) {
     SafetyConfig container = config.safety;
@@ -561,6 +569,8 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
   result.against_truth = setup.truth;
   result.keypoint_names = setup.info.keypoint_names;
   result.template_instance = setup.pose_template.instance;
+  result.decode_threshold = setup.model.DecodeThreshold();
+  result.collision_threshold = setup.collision_threshold;
   for (size_t m = 0; m < setup.methods.size(); ++m) {
     const Accumulator& a = acc[m];
     MethodResult r;
@@ -654,6 +664,8 @@ std::string EvalResult::Json() const {
                         {"keypoint_names", keypoint_names},
                         {"template_instance", template_instance},
                         {"fscore_threshold_mm", 1e3 * kFscoreThresholdM},
+                        {"decode_threshold", decode_threshold},
+                        {"collision_threshold", collision_threshold},
                         {"against_truth", against_truth},
                         {"safety_judged_by", against_truth ? "truth" : "label"}};
   nlohmann::json per_scan = nlohmann::json::array();

@@ -21,16 +21,20 @@ namespace keyshape::eval {
 /// (lowered vertically, a point that ends below the rim inside the wall has swept through the rim). The floor is not
 /// checked: the mug is lowered until it rests on it. Keypoints-only checks its keypoints as spheres of
 /// keypoint_radius_m. Geometry is the occupied voxel centres: probabilities above threshold.
+/// The collision threshold of models without a val-chosen margin: the largest of 0.5, 0.3, 0.2, 0.15, 0.1 with at
+/// most 5 % false negatives on the val split of the 100-scan mug dataset (docs/evaluation.md).
+inline constexpr float kDefaultCollisionThreshold = 0.2f;
+
 struct SafetyConfig {
   double radius_m = 0.08;
   double wall_height_m = 0.06;
   double clearance_m = 0.005;
   double tolerance_m = 0.002;
   double keypoint_radius_m = 0.01;
-  /// The completer's probability above which a voxel is checked. 0.2: the largest of 0.5, 0.3, 0.2, 0.15, 0.1 with
-  /// at most 5 % false negatives on the val split of the 100-scan mug dataset (docs/evaluation.md); 0.5 is the likeliest surface,
-  /// 0.2 the cautious one a collision check wants (infer --threshold 0.2 gives the planner that geometry).
-  float threshold = 0.2f;
+  /// The completer's probability above which a voxel is checked. 0: the model's collision geometry, its decoded
+  /// surface moved out by the collision margin that export chose on the val split (ModelInfo::CollisionThreshold),
+  /// or kDefaultCollisionThreshold for a model without a margin.
+  float threshold = 0.f;
   int min_points = 1;      ///< a geometry collides when at least this many of its points do
 };
 
@@ -107,6 +111,8 @@ struct EvalResult {
   std::vector<MethodResult> methods;
   std::vector<ScanResult> scans;  ///< the completer per scan, in the dataset's order
   std::string template_instance;  ///< the pose baseline's template
+  float decode_threshold = 0.5f;     ///< the completer's surface probability (the model's decode level)
+  float collision_threshold = 0.f;   ///< the completer's geometry in the safety experiment
   std::string Json() const;       ///< metrics.json
   /// Against the truth (with the safety experiment) when there is truth, then against the labels.
   std::vector<ResultTable> Tables() const;
