@@ -95,19 +95,39 @@ std::vector<float> Perceiver::PredictField(const std::vector<uint8_t>& partial, 
   torch::jit::Module module = impl_->module;
   const torch::Tensor input = torch::from_blob(const_cast<uint8_t*>(partial.data()), {1, R, R, R}, torch::kUInt8);
   const c10::IValue features = module.run_method("features", input);
-  // Cell centres slab by slab along i: a chunk of at most 2^17 points bounds the features read at once.
-  const float cell = static_cast<float>(info.extent_m / resolution);
-  const torch::Tensor axis = (torch::arange(resolution, torch::kFloat32) + 0.5f) * cell;
-  const int slabs = std::max(1, (1 << 17) / (resolution * resolution));
-  const int64_t plane = int64_t(resolution) * resolution;
-  std::vector<float> out(static_cast<size_t>(plane * resolution));
-  for (int i0 = 0; i0 < resolution; i0 += slabs) {
-    const int count = std::min(slabs, resolution - i0);
-    const auto mesh = torch::meshgrid({axis.narrow(0, i0, count), axis, axis}, "ij");
-    const torch::Tensor points = torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1).unsqueeze(0);
-    const torch::Tensor p = torch::sigmoid(module.run_method("field", features, points).toTensor()).contiguous();
-    std::copy(p.data_ptr<float>(), p.data_ptr<float>() + p.numel(), out.begin() + i0 * plane);
+  // The field at the voxel centres, upsampled trilinearly to the fine cells: exact where it matters, far from the
+  // surface, only its sign does. Cells within a voxel of the surface (or of the collision surface, the margin out)
+  // are read exactly, in chunks of at most 2^17 points (OccNet's MISE refines only near the surface alike).
+  const torch::Tensor dense = module.run_method("dense", features).toTensor().narrow(0, 0, 1).unsqueeze(1);
+  const torch::Tensor coarse =
+      torch::upsample_trilinear3d(dense, {resolution, resolution, resolution}, false).flatten().contiguous();
+  const float* up = coarse.data_ptr<float>();
+  const double per_logit = info.distance_per_logit_m;
+  const float level = std::log(impl_->config.threshold / (1 - impl_->config.threshold));
+  const float band = static_cast<float>(info.Voxel() / per_logit);
+  const float low = level - static_cast<float>(info.collision_margin_m / per_logit) - band, high = level + band;
+  std::vector<int64_t> near;
+  for (int64_t c = 0; c < coarse.numel(); ++c) {
+    if (up[c] > low && up[c] < high) near.push_back(c);
   }
+  const float cell = static_cast<float>(info.extent_m / resolution);
+  std::vector<float> out(up, up + coarse.numel());
+  constexpr int64_t kChunk = 1 << 17;
+  for (size_t start = 0; start < near.size(); start += kChunk) {
+    const int64_t count = std::min<int64_t>(kChunk, static_cast<int64_t>(near.size() - start));
+    torch::Tensor points = torch::empty({1, count, 3}, torch::kFloat32);
+    float* xyz = points.data_ptr<float>();
+    for (int64_t n = 0; n < count; ++n) {
+      const int64_t c = near[start + n];
+      xyz[3 * n] = (c / (int64_t(resolution) * resolution) + 0.5f) * cell;
+      xyz[3 * n + 1] = (c / resolution % resolution + 0.5f) * cell;
+      xyz[3 * n + 2] = (c % resolution + 0.5f) * cell;
+    }
+    const torch::Tensor field = module.run_method("field", features, points).toTensor().contiguous();
+    const float* v = field.data_ptr<float>();
+    for (int64_t n = 0; n < count; ++n) out[near[start + n]] = v[n];
+  }
+  for (float& v : out) v = 1.f / (1.f + std::exp(-v));
   if (impl_->config.keep_observed) {
     const voxelize::GridSpec spec{R, info.extent_m, info.front_margin};
     for (int i = 0; i < resolution; ++i)

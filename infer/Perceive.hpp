@@ -98,7 +98,9 @@ class Perceiver {
 
   /// A point decoder's occupancy probabilities for one partial grid ([R, R, R]) at the centres of `resolution`^3
   /// cells over the grid's cube (C order), with keep_observed applied (a cell within a voxel seen occupied). The
-  /// convolutions run once; the points are read in chunks. Throws std::invalid_argument for a grid decoder.
+  /// convolutions run once; cells within a voxel of the decoded surface or of the collision surface are read
+  /// exactly, in chunks, and the rest take the field at the voxel centres upsampled trilinearly (far from the
+  /// surface only its sign matters). Throws std::invalid_argument for a grid decoder.
   std::vector<float> PredictField(const std::vector<uint8_t>& partial, int resolution) const;
 
  private:

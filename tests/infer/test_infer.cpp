@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <torch/script.h>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
@@ -205,6 +206,23 @@ TEST(Perceive, APointDecoderMeshesItsFieldOnItsFinerGrid) {
       }
   EXPECT_GT(seen, 0);
   EXPECT_THROW(Perceiver(SmallModel()).PredictField(p.partial, fine), std::invalid_argument);
+  // Reading only the cells near the surfaces exactly decodes as reading every cell would: the same side of the
+  // decoded surface and of the collision surface everywhere.
+  {
+    torch::jit::Module module = torch::jit::load(SmallModel("points").string());
+    module.eval();
+    torch::NoGradGuard no_grad;
+    const torch::Tensor input = torch::from_blob(const_cast<uint8_t*>(p.partial.data()), {1, R, R, R}, torch::kUInt8);
+    const torch::Tensor axis = (torch::arange(fine, torch::kFloat32) + 0.5f) * static_cast<float>(info.extent_m / fine);
+    const auto grid = torch::meshgrid({axis, axis, axis}, "ij");
+    const torch::Tensor all = torch::stack({grid[0].flatten(), grid[1].flatten(), grid[2].flatten()}, 1).unsqueeze(0);
+    const torch::Tensor every = torch::sigmoid(module.run_method("query", input, all).toTensor()).flatten().contiguous();
+    int differ = 0;
+    for (int64_t c = 0; c < every.numel(); ++c) {
+      for (const float t : {p.threshold, p.collision_threshold}) differ += (every.data_ptr<float>()[c] > t) != (p.probabilities[c] > t);
+    }
+    EXPECT_EQ(differ, 0);
+  }
 }
 
 /// A perception made by hand (no model): a unit-voxel box of occupied voxels and a quad mesh, three keypoints.
