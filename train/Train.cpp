@@ -370,7 +370,8 @@ void TrainConfig::Validate() const {
   KS_THROW_UNLESS(distance_band_weight >= 0, distance_band_weight);
   KS_THROW_UNLESS(decoder == "grid" || decoder == "points", "decoder: grid or points", decoder);
   if (decoder == "points" && target != "distance") {
-    throw std::invalid_argument("--decoder points learns the distance target: use it with --target distance");
+    throw std::invalid_argument("--target " + target + " needs --decoder grid: the point decoder (the default) learns the "
+                                "distance target");
   }
   NetworkConfig{.width = width, .levels = levels}.Validate();
 }

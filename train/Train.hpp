@@ -61,8 +61,9 @@ struct TrainConfig {
   double distance_band_weight = 4.0;  ///< distance target: extra weight of voxels within the truncation
   /// The shape head: "grid", a 1x1x1 convolution at the voxels, trained at the voxel centres; or "points", the point
   /// decoder (train/internal/Network.hpp), trained at the dataset's points and read at any point (infer extracts
-  /// its mesh on a finer grid). Points need the distance target.
-  std::string decoder = "grid";
+  /// its mesh on a finer grid; the default: F@5mm 0.672 -> 0.769 against the truth on the demo's test split,
+  /// docs/evaluation.md). Points need the distance target.
+  std::string decoder = "points";
   double soft_iou_weight = 0;     ///< > 0: add a soft-IoU term (weight 1 collapsed to "all occupied" on a small
                                   ///< analytic dataset: off by default)
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
@@ -124,8 +125,7 @@ struct TrainConfig {
     v(Setting{.key = "decoder", .flag = "--decoder",
               .help = "Shape head: grid (at the voxels) or points (trilinear features at any point, an MLP; needs "
                       "--target distance)",
-              .choices = {"grid", "points"},
-              .added_later = true},
+              .choices = {"grid", "points"}},
       c.decoder);
     v(Setting{.key = "distance_band_weight", .flag = "--distance-band-weight",
               .help = "Distance target: extra L1 weight of voxels within the truncation band", .check = kNonNegative,

@@ -171,13 +171,16 @@ TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
   // run.json's "settings" of the demo's run (12 epochs, the rest default), as the code before TrainConfig::Visit
   // wrote it: existing runs must resume, and their models' metadata must read the same. One change since: the
   // shape target ("target", distance by default) enters every run's settings, so a run from before it (on a dataset
-  // of version 1, which is refused anyway) cannot be resumed as a distance run.
+  // of version 1, which is refused anyway) cannot be resumed as a distance run. Another: the shape head ("decoder",
+  // the point decoder by default) enters every run's settings, so a grid run from before it (on a dataset of version
+  // 2, refused anyway) cannot be resumed as a point decoder.
   TrainConfig c;
   c.epochs = 12;
   c.threads = 2;  // not a run setting: it does not enter
   c.dataset = "/anywhere";
   EXPECT_EQ(RunSettingsJson(c, "761bc606"),
-            R"({"batch_size":8,"dataset_checksum":"761bc606","epochs":12,"final_lr_share":0.05,"flip":true,)"
+            R"({"batch_size":8,"dataset_checksum":"761bc606","decoder":"points","epochs":12,"final_lr_share":0.05,)"
+            R"("flip":true,)"
             R"("keypoint_weight":10.0,"learning_rate":0.001,"levels":4,"max_batches":0,"pos_weight":0.0,"seed":0,)"
             R"("shift":2,"shuffle_files":16,"soft_iou_weight":0.0,"target":"distance","upsample":"transposed",)"
             R"("validity_weight":0.1,"width":8})");
@@ -227,7 +230,8 @@ TrainConfig SeededRun(const fs::path& dir, const std::string& target) {
 
 TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
   const fs::path dir = test::TempDir();
-  TrainConfig c = SeededRun(dir, "occupancy");  // the distance target (the default) has its own test below
+  TrainConfig c = SeededRun(dir, "occupancy");  // the distance target (the default) has its own tests below
+  c.decoder = "grid";
   const TrainResult result = Train(c);
   ASSERT_EQ(result.epochs.size(), 6u);
   const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
@@ -249,7 +253,9 @@ TEST(Train, LossFallsAndValidationBeatsTheVisibleOnlyBaseline) {
 
 TEST(Train, TheDistanceTargetLearnsTheShape) {
   const fs::path dir = test::TempDir();
-  const TrainResult result = Train(SeededRun(dir, "distance"));
+  TrainConfig grid = SeededRun(dir, "distance");
+  grid.decoder = "grid";
+  const TrainResult result = Train(grid);
   const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
   std::printf("distance target: train loss %.3f -> %.3f; val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.1f mm\n",
               first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_fscore, last.val_chamfer_mm);
@@ -260,8 +266,7 @@ TEST(Train, TheDistanceTargetLearnsTheShape) {
 
 TEST(Train, ThePointDecoderLearnsTheShape) {
   const fs::path dir = test::TempDir();
-  TrainConfig c = SeededRun(dir, "distance");
-  c.decoder = "points";
+  TrainConfig c = SeededRun(dir, "distance");  // the point decoder: the default
   const TrainResult result = Train(c);
   const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
   std::printf("point decoder: train loss %.3f -> %.3f; val IoU %.3f (visible only %.3f), F@5mm %.3f, Chamfer %.1f mm\n",
