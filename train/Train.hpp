@@ -61,7 +61,7 @@ struct TrainConfig {
   double distance_band_weight = 4.0;  ///< distance target: extra weight of voxels within the truncation
   /// The shape head: "grid", a 1x1x1 convolution at the voxels, trained at the voxel centres; or "points", the point
   /// decoder (train/internal/Network.hpp), trained at the dataset's points and read at any point (infer extracts
-  /// its mesh on a finer grid; the default: F@5mm 0.672 -> 0.769 against the truth on the demo's test split,
+  /// its mesh on a finer grid; the default: F@5mm 0.672 -> 0.788 against the truth on the demo's test split,
   /// docs/evaluation.md). Points need the distance target.
   std::string decoder = "points";
   double soft_iou_weight = 0;     ///< > 0: add a soft-IoU term (weight 1 collapsed to "all occupied" on a small
@@ -182,8 +182,9 @@ struct TrainConfig {
 /// (inside) it.
 inline constexpr double kDistanceLogitScale = 6.0;
 
-/// A point decoder's mesh is extracted on a grid this many times finer than its input (128^3 at R = 32).
-inline constexpr int kPointMeshScale = 4;
+/// A point decoder's mesh is extracted on a grid this many times finer than its input (64^3 at R = 32: F@5mm 0.788 against
+/// the truth on the demo's test split, where 128^3 gave 0.769 at eight times the cost, docs/evaluation.md).
+inline constexpr int kPointMeshScale = 2;
 
 /// run.json's "settings", what a resumed run must share with the run it continues and what the exported model's
 /// metadata records: the dataset's checksum and the fingerprinted settings of TrainConfig::Visit, as JSON text.

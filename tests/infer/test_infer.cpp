@@ -168,7 +168,7 @@ TEST(Perceive, APointDecoderMeshesItsFieldOnItsFinerGrid) {
   const ModelInfo& info = points.info();
   ASSERT_EQ(info.decoder, "points");
   const int fine = info.mesh_resolution;
-  EXPECT_EQ(fine, 4 * info.resolution);
+  EXPECT_EQ(fine, 2 * info.resolution);
   const Perception p = PerceiveScanFrame(points, scan_path, 0, mask);
   ASSERT_EQ(p.resolution, fine);
   EXPECT_DOUBLE_EQ(p.voxel_m, info.extent_m / fine);
@@ -185,7 +185,7 @@ TEST(Perceive, APointDecoderMeshesItsFieldOnItsFinerGrid) {
   const SurfaceComparison compared = CompareSurfaces(p.mesh_world.vertices, coarse_mesh.vertices, 0.005);
   std::printf("point decoder: %zu triangles at %d^3 against %zu at %d^3, Chamfer %.2f mm\n", p.mesh_world.triangles.size(),
               fine, coarse_mesh.triangles.size(), R, 1e3 * compared.chamfer_m);
-  EXPECT_GT(p.mesh_world.triangles.size(), 4 * coarse_mesh.triangles.size());
+  EXPECT_GT(p.mesh_world.triangles.size(), 2 * coarse_mesh.triangles.size());  // twice as fine: about 4 times
   EXPECT_LT(compared.chamfer_m, info.Voxel());
   // The bundle carries the fine grid.
   WriteBundle(dir / "bundle", p, info, "test");
