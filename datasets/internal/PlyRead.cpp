@@ -179,7 +179,11 @@ TriangleMesh ParsePly(const std::filesystem::path& path, std::string_view bytes,
         const double count = reader.Read(property.count_type);
         if (!(count >= 0 && count < 1e6)) throw InputError(path, "bad PLY list length in element " + element.name);
         list.clear();
-        for (int k = 0; k < static_cast<int>(count); ++k) list.push_back(static_cast<long long>(reader.Read(property.type)));
+        for (int k = 0; k < static_cast<int>(count); ++k) {
+          const double value = reader.Read(property.type);  // a float list may hold anything: no cast beyond range
+          if (!(std::abs(value) < 9e15)) throw InputError(path, "bad PLY list value in element " + element.name);
+          list.push_back(static_cast<long long>(value));
+        }
         if (!face || static_cast<int>(p) != indices) continue;
         for (const long long index : list) {
           if (index < 0 || index >= static_cast<long long>(mesh.vertices.size())) {
