@@ -1,5 +1,6 @@
 #include "datasets/Dataset.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -51,15 +52,15 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   const fs::path index = dataset / "dataset.json";
   if (!fs::exists(index)) throw InputError(index, std::nullopt, "missing: not a dataset folder");
   const nlohmann::json json = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
-  if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
+  if (!json.is_object() || json.value("format", nlohmann::json()) != kDatasetFormat) {
     throw InputError(index, std::nullopt, "not a keyshape dataset.json");
-  }
-  if (const std::string problem = DatasetVersionProblem(json.value("version", 0)); !problem.empty()) {
-    throw InputError(index, std::nullopt, problem);
   }
   DatasetInfo info;
   info.root = dataset;
   try {
+    if (const std::string problem = DatasetVersionProblem(json.at("version").get<int>()); !problem.empty()) {
+      throw InputError(index, std::nullopt, problem);
+    }
     const auto& grid = json.at("grid");
     info.resolution = grid.at("resolution").get<int>();
     info.extent_m = grid.at("extent_m").get<double>();
@@ -95,6 +96,10 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   for (const auto& f : info.files) {
     if (f.samples < 0 || (f.split != "train" && f.split != "val" && f.split != "test")) {
       throw InputError(index, std::nullopt, "bad entry for " + f.path);
+    }
+    const fs::path path(f.path);
+    if (path.empty() || path.is_absolute() || std::find(path.begin(), path.end(), "..") != path.end()) {
+      throw InputError(index, std::nullopt, "the sample file " + f.path + " lies outside the dataset folder");
     }
     info.samples += f.samples;
   }

@@ -31,20 +31,18 @@ nlohmann::json OpenIndex(const fs::path& dataset, const DatasetGrid& grid) {
     return {{"format", kDatasetFormat}, {"version", kDatasetVersion}, {"grid", GridJson(grid)},
             {"files", nlohmann::json::array()}, {"failed", nlohmann::json::array()}};
   }
-  nlohmann::json json = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
-  if (!json.is_object() || json.value("format", "") != kDatasetFormat) {
-    throw InputError(index, std::nullopt, "not a keyshape dataset.json");
+  // ReadDatasetInfo checks every field this file's edits read, so what follows cannot meet a wrong type.
+  const DatasetInfo info = ReadDatasetInfo(dataset);
+  nlohmann::json json = nlohmann::json::parse(ReadFileBytes(index));
+  if (info.resolution != grid.resolution || info.extent_m != grid.extent_m || info.front_margin != grid.front_margin ||
+      info.point_samples != grid.point_samples) {
+    throw InputError(index, std::nullopt, "the dataset's grid is " + json["grid"].dump() + ": use the same grid");
   }
-  if (const std::string problem = DatasetVersionProblem(json.value("version", 0)); !problem.empty()) {
-    throw InputError(index, std::nullopt, problem);
-  }
-  const auto& g = json["grid"];
-  if (!g.is_object() || g.value("resolution", 0) != grid.resolution || g.value("extent_m", 0.0) != grid.extent_m ||
-      g.value("front_margin", 0.0) != grid.front_margin || g.value("point_samples", 0) != grid.point_samples) {
-    throw InputError(index, std::nullopt, "the dataset's grid is " + g.dump() + ": use the same grid");
-  }
-  if (!json.contains("files") || !json["files"].is_array() || !json.contains("failed") || !json["failed"].is_array()) {
+  if (!json["files"].is_array() || !json["failed"].is_array()) {
     throw InputError(index, std::nullopt, "no files or failed list");
+  }
+  if (json.contains("category") && !json.contains("keypoint_names")) {
+    throw InputError(index, std::nullopt, "a category without keypoint_names");
   }
   return json;
 }
@@ -126,11 +124,9 @@ void MergeDatasets(const std::vector<fs::path>& datasets, const fs::path& out) {
   for (const fs::path& dataset : datasets) {
     const fs::path index = dataset / "dataset.json";
     if (!fs::exists(index)) throw InputError(index, std::nullopt, "missing: not a dataset folder");
-    const nlohmann::json raw = nlohmann::json::parse(ReadFileBytes(index), nullptr, false);
-    if (!raw.is_object() || !raw.contains("grid")) throw InputError(index, std::nullopt, "not a keyshape dataset.json");
-    const DatasetGrid grid{raw["grid"].value("resolution", 0), raw["grid"].value("extent_m", 0.0),
-                           raw["grid"].value("front_margin", 0.0), raw["grid"].value("distance_band_m", 0.0),
-                           raw["grid"].value("distance_truncation_m", 0.0), raw["grid"].value("point_samples", 0)};
+    const DatasetInfo info = ReadDatasetInfo(dataset);
+    const DatasetGrid grid{info.resolution,      info.extent_m,          info.front_margin,
+                           info.distance_band_m, info.distance_truncation_m, info.point_samples};
     const nlohmann::json json = OpenIndex(dataset, grid);
     if (merged.is_null()) {
       merged = json;

@@ -36,7 +36,8 @@ KeypointView ProjectKeypoint(const std::string& name, const Eigen::Vector3d& wor
 void RequireLabelVersion(const std::filesystem::path& report) {
   const nlohmann::json json =
       std::filesystem::exists(report) ? nlohmann::json::parse(ReadFileBytes(report), nullptr, false) : nlohmann::json();
-  const int version = json.is_object() ? json.value("version", 0) : 0;
+  const nlohmann::json stated = json.is_object() ? json.value("version", nlohmann::json()) : nlohmann::json();
+  const int version = stated.is_number_integer() ? stated.get<int>() : 0;
   if (version >= kLabelVersion) return;
   throw InputError(report, std::nullopt,
                    (version == 1 ? "labels of version 1 keep readings from behind the object's edge in their masks"

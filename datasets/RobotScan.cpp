@@ -108,7 +108,7 @@ HandEye ReadHandEye(const fs::path& path, int dof) {
     throw InputError(path, std::string("not valid JSON: ") + error.what());
   }
   if (!file.is_object()) throw InputError(path, "expected a JSON object");
-  if (file.value("format", std::string()) != kHandEyeFormat) {
+  if (file.value("format", json()) != kHandEyeFormat) {
     throw InputError(path, std::string("format is not '") + kHandEyeFormat + "'");
   }
   if (!file.contains("T_flange_camera")) throw InputError(path, "missing field 'T_flange_camera'");

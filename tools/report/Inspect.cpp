@@ -196,9 +196,10 @@ InspectResult InspectDataset(const fs::path& path, const InspectConfig& config, 
     if (progress) progress(static_cast<int>(f + 1), static_cast<int>(info.files.size()));
   }
   const auto index = nlohmann::json::parse(ReadFileBytes(path / "dataset.json"), nullptr, false);
-  if (index.is_object() && index.value("samples", -1) != info.samples) {
-    result.problems.push_back((path / "dataset.json").string() + ": \"samples\" says " +
-                              std::to_string(index.value("samples", -1)) + ", its files hold " + std::to_string(info.samples));
+  const nlohmann::json stated = index.is_object() ? index.value("samples", nlohmann::json()) : nlohmann::json();
+  if (index.is_object() && stated != info.samples) {
+    result.problems.push_back((path / "dataset.json").string() + ": \"samples\" says " + stated.dump() +
+                              ", its files hold " + std::to_string(info.samples));
   }
   if (config.check && fs::is_directory(path / "samples")) {
     std::set<std::string> known;
@@ -391,7 +392,11 @@ InspectResult InspectRun(const fs::path& path, const InspectConfig& config) {
   std::ostringstream s;
   const auto run = nlohmann::json::parse(ReadFileBytes(path / "run.json"), nullptr, false);
   if (!run.is_object()) throw InputError(path / "run.json", std::nullopt, "not JSON");
-  s << "run " << path.string() << ": " << run.value("category", "?") << ", dataset " << run.value("dataset", "?") << "\n";
+  const auto text = [&](const char* key) {
+    const nlohmann::json v = run.value(key, nlohmann::json("?"));
+    return v.is_string() ? v.get<std::string>() : v.dump();
+  };
+  s << "run " << path.string() << ": " << text("category") << ", dataset " << text("dataset") << "\n";
   std::vector<train::EpochMetrics> epochs;
   const fs::path csv = path / "metrics.csv";
   if (fs::exists(csv)) {
