@@ -71,9 +71,10 @@ std::string NetworkSource(const NetworkConfig& c) {
        "    return levels\n\n";
   // The keypoint heads: a heatmap per keypoint on the full-resolution features, its softmax weighting the voxel
   // centres; validity from the pooled bottleneck.
+  s << "def heat(self, features: List[Tensor]) -> Tensor:\n"
+       "    return torch.conv3d(features[1], self.kp_w, self.kp_b).flatten(2)\n\n";
   s << "def heads(self, features: List[Tensor]) -> Tuple[Tensor, Tensor]:\n"
-       "    heat = torch.conv3d(features[1], self.kp_w, self.kp_b).flatten(2)\n"
-       "    keypoints = torch.matmul(torch.softmax(heat, 2), self.centres)\n"
+       "    keypoints = torch.matmul(torch.softmax(self.heat(features), 2), self.centres)\n"
        "    pooled = torch.mean(features[-1], [2, 3, 4])\n"
        "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n"
        "    return (keypoints, valid)\n\n";
@@ -204,17 +205,22 @@ int64_t ParameterCount(const torch::jit::Module& module) {
   return n;
 }
 
-NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial) {
-  const auto tuple = module.forward({partial}).toTuple();
-  return {tuple->elements()[0].toTensor(), tuple->elements()[1].toTensor(), tuple->elements()[2].toTensor()};
+torch::Tensor HeatmapDivergence(const torch::Tensor& heat_logits, const torch::Tensor& keypoints,
+                                const torch::Tensor& valid, const torch::Tensor& centres, double sigma_m) {
+  const torch::Tensor d2 = (keypoints.unsqueeze(2) - centres.to(keypoints.device())).pow(2).sum(-1);  // [B, K, V]
+  const torch::Tensor log_target = torch::log_softmax(-d2 / (2 * sigma_m * sigma_m), 2);
+  const torch::Tensor kl = (log_target.exp() * (log_target - torch::log_softmax(heat_logits, 2))).sum(2);
+  return (kl * valid).sum();
 }
 
-NetworkOutput RunPointNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points) {
+NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points) {
   const int64_t n = partial.size(0);
   const c10::IValue features = module.run_method("features", partial);
   const auto heads = module.run_method("heads", features).toTuple();
-  return {module.run_method("field", features, points).toTensor(), heads->elements()[0].toTensor().narrow(0, 0, n),
-          heads->elements()[1].toTensor().narrow(0, 0, n)};
+  const torch::Tensor shape = points.defined() ? module.run_method("field", features, points).toTensor()
+                                               : module.run_method("dense", features).toTensor().narrow(0, 0, n);
+  return {shape, heads->elements()[0].toTensor().narrow(0, 0, n), heads->elements()[1].toTensor().narrow(0, 0, n),
+          module.run_method("heat", features).toTensor().narrow(0, 0, n)};
 }
 
 }  // namespace keyshape::train

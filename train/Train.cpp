@@ -78,7 +78,8 @@ Normalisers GlobalNormalisers(const Batch& batch, Communicator& comm, const std:
   return n;
 }
 
-Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c, const Normalisers& n) {
+Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c, const Normalisers& n,
+                     const torch::Tensor& centres) {
   const torch::Tensor& target = batch.occupancy;
   torch::Tensor pos_weight;
   if (c.pos_weight > 0) {
@@ -113,7 +114,14 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
   const torch::Tensor per_point = (out.keypoints - batch.keypoints).abs().sum(-1);  // L1, metres
   const torch::Tensor keypoint_m = (per_point * batch.valid).sum() / n.valid.clamp_min(1);
   const torch::Tensor validity = n.share * torch::binary_cross_entropy_with_logits(out.valid_logits, batch.valid);
-  return {occupancy + c.keypoint_weight * keypoint_m + c.validity_weight * validity, occupancy, keypoint_m};
+  torch::Tensor total = occupancy + c.keypoint_weight * keypoint_m + c.validity_weight * validity;
+  if (c.heatmap_weight > 0) {
+    const double voxel_m = centres[1][2].item<double>() - centres[0][2].item<double>();
+    const torch::Tensor heat = HeatmapDivergence(out.heat_logits, batch.keypoints, batch.valid, centres,
+                                                 kHeatmapSigmaVoxels * voxel_m);
+    total = total + c.heatmap_weight * heat / n.valid.clamp_min(1);
+  }
+  return {total, occupancy, keypoint_m};
 }
 
 Batch ToDevice(Batch batch, const torch::Device& device) {
@@ -150,11 +158,11 @@ NetworkOutput Forward(torch::jit::Module& module, const torch::Tensor& partial, 
   NetworkOutput out;
   {
     const Autocast autocast(mixed_precision);
-    out = points.defined() ? RunPointNetwork(module, partial, points) : RunNetwork(module, partial);
+    out = RunNetwork(module, partial, points);
   }
   if (mixed_precision) {
     out = {out.occupancy_logits.to(torch::kFloat32), out.keypoints.to(torch::kFloat32),
-           out.valid_logits.to(torch::kFloat32)};
+           out.valid_logits.to(torch::kFloat32), out.heat_logits.to(torch::kFloat32)};
   }
   return out;
 }
@@ -187,16 +195,18 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
     const Batch batch = reader.Read(refs, {}, 0, 0, 0);
     const NetworkOutput out = [&] {
       const NetworkOutput o = Forward(module, ToDevice(batch, device).partial, c.mixed_precision);
-      return NetworkOutput{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu()};
+      return NetworkOutput{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu(), o.heat_logits.cpu()};
     }();
+    const torch::Tensor centres = module.attr("centres").toTensor().cpu();
     const int B = static_cast<int>(refs.size());
     if (c.decoder == "points") {  // the loss at the points, as training computes it; the metrics at the voxels
       const Batch on = ToDevice(batch, device);
       const NetworkOutput o = Forward(module, on.partial, c.mixed_precision, on.points);
-      const NetworkOutput at_points{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu()};
-      loss += ComputeLosses(at_points, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
+      const NetworkOutput at_points{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu(),
+                                    o.heat_logits.cpu()};
+      loss += ComputeLosses(at_points, batch, c, LocalNormalisers(batch), centres).total.item<double>() * B;
     } else {
-      loss += ComputeLosses(out, batch, c, LocalNormalisers(batch)).total.item<double>() * B;
+      loss += ComputeLosses(out, batch, c, LocalNormalisers(batch), centres).total.item<double>() * B;
     }
     const bool distance = c.target == "distance";
     const torch::Tensor raw = out.occupancy_logits.contiguous();
@@ -521,7 +531,7 @@ void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& reader,
   const Losses losses =
       ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision,
                             config.decoder == "points" ? batch.points : torch::Tensor()),
-                    batch, config, normalisers);
+                    batch, config, normalisers, r.module.attr("centres").toTensor());
   optimizer.zero_grad();
   losses.total.backward();
   // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
@@ -737,11 +747,14 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
 
 }  // namespace
 
-std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
+namespace {
+
+/// ExportModel, whose reading of run.json and best/epoch.json may throw nlohmann's exceptions.
+std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
   const fs::path run_json = run / "run.json";
   if (!fs::exists(run_json)) throw InputError(run, std::nullopt, "not a training run (no run.json)");
   const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
-  if (!saved.is_object() || saved.value("format", "") != "keyshape-run") {
+  if (!saved.is_object() || saved.value("format", nlohmann::json()) != "keyshape-run") {
     throw InputError(run_json, std::nullopt, "not a keyshape run.json");
   }
   fs::path model_path = run / "best" / "model.pt";
@@ -835,6 +848,16 @@ std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
   module.register_attribute("keyshape_metadata", c10::StringType::get(), text);
   SaveModule(module, out, {{"keyshape.json", text}});
   return text;
+}
+
+}  // namespace
+
+std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
+  try {
+    return ExportRun(run, out, last);
+  } catch (const nlohmann::json::exception& error) {
+    throw InputError(run, std::nullopt, std::string("malformed run.json or best/epoch.json: ") + error.what());
+  }
 }
 
 }  // namespace keyshape::train

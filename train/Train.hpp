@@ -68,6 +68,9 @@ struct TrainConfig {
                                   ///< analytic dataset: off by default)
   double keypoint_weight = 10.0;  ///< per metre of L1 keypoint error
   double validity_weight = 0.1;   ///< BCE of the keypoint validity logits
+  /// The keypoint heatmaps' KL divergence from a Gaussian of kHeatmapSigmaVoxels around each labelled keypoint, per
+  /// valid keypoint (0: integral regression alone)
+  double heatmap_weight = 0.1;
   double pos_weight = 0;          ///< BCE weight of occupied voxels; 0: sqrt(empty / occupied) of each batch
   bool flip = true;               ///< augment: mirror across the grid's x (left-right in the image) half the time
   int shift = 2;                  ///< augment: shift the grids by up to this many voxels per axis (0: none)
@@ -138,6 +141,11 @@ struct TrainConfig {
               .help = "Weight of the keypoints' L1 loss, per metre", .check = kNonNegative},
       c.keypoint_weight);
     v(Setting{.key = "validity_weight", .help = "Weight of the keypoint validity loss"}, c.validity_weight);
+    v(Setting{.key = "heatmap_weight", .flag = "--heatmap-weight",
+              .help = "Weight of the keypoint heatmaps' loss: their KL divergence from a Gaussian of one voxel around "
+                      "each labelled keypoint (0: the keypoints' L1 alone)",
+              .check = kNonNegative},
+      c.heatmap_weight);
     v(Setting{.key = "pos_weight", .flag = "--pos-weight",
               .help = "BCE weight of occupied voxels (0: sqrt(empty/occupied) per batch)", .check = kNonNegative},
       c.pos_weight);
@@ -181,6 +189,9 @@ struct TrainConfig {
 /// by this, so that sigmoid(logit) is 0.5 on the surface and under 0.0025 (above 0.9975) a truncation outside
 /// (inside) it.
 inline constexpr double kDistanceLogitScale = 6.0;
+
+/// The spread of the keypoint heatmaps' target (TrainConfig::heatmap_weight), in voxels.
+inline constexpr double kHeatmapSigmaVoxels = 1.0;
 
 /// A point decoder's mesh is extracted on a grid this many times finer than its input (64^3 at R = 32: F@5mm 0.788 against
 /// the truth on the demo's test split, where 128^3 gave 0.769 at eight times the cost, docs/evaluation.md).

@@ -140,6 +140,46 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
   EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
 }
 
+TEST(Network, TheHeatmapLossVanishesOnItsTargetAndPullsTheMeanToTheKeypoint) {
+  torch::jit::Module net = MakeNetwork({.resolution = 16, .extent_m = 0.16, .keypoints = 2, .width = 4, .levels = 3});
+  const torch::Tensor centres = net.attr("centres").toTensor();  // [4096, 3], 1 cm voxels
+  const double sigma = 0.01;
+  const torch::Tensor keypoints = torch::tensor({0.043f, 0.071f, 0.102f, 0.12f, 0.03f, 0.05f}).reshape({1, 2, 3});
+  const torch::Tensor both = torch::ones({1, 2});
+  const torch::Tensor d2 = (keypoints.unsqueeze(2) - centres).pow(2).sum(-1);
+  // Logits that are the target's own log-density (up to a constant): no divergence.
+  const torch::Tensor exact = -d2 / (2 * sigma * sigma) + 3.0;
+  EXPECT_NEAR(HeatmapDivergence(exact, keypoints, both, centres, sigma).item<double>(), 0.0, 1e-4);
+  // A flat heatmap: the divergence is log(V) minus the target's entropy, per keypoint; an invalid keypoint adds nothing.
+  const torch::Tensor flat = torch::zeros({1, 2, 4096});
+  const torch::Tensor log_target = torch::log_softmax(-d2 / (2 * sigma * sigma), 2);
+  const torch::Tensor entropy = -(log_target.exp() * log_target).sum(2)[0];
+  const double one = std::log(4096.0) - entropy[0].item<double>();
+  EXPECT_GT(one, 3.0);
+  EXPECT_NEAR(HeatmapDivergence(flat, keypoints, torch::tensor({1.f, 0.f}).reshape({1, 2}), centres, sigma)
+                  .item<double>(), one, 1e-3);
+  // A heatmap split between two places: descending the divergence moves the softmax's mean onto the keypoint,
+  // where the keypoints' L1 alone is content with any heatmap of the right mean.
+  torch::Tensor heat = torch::full({1, 2, 4096}, -20.f);
+  heat.index_put_({0, torch::indexing::Slice(), 0}, 0.f);
+  heat.index_put_({0, torch::indexing::Slice(), 4095}, 0.f);
+  heat.set_requires_grad(true);
+  const auto mean_error = [&] {
+    const torch::Tensor mean = torch::matmul(torch::softmax(heat.detach(), 2), centres);
+    return (mean - keypoints).norm(2, -1).max().item<double>();
+  };
+  const double before = mean_error();
+  for (int step = 0; step < 1000; ++step) {
+    const torch::Tensor loss = HeatmapDivergence(heat, keypoints, both, centres, sigma);
+    loss.backward();
+    torch::NoGradGuard no_grad;
+    heat.sub_(20.0 * heat.grad());
+    heat.mutable_grad().zero_();
+  }
+  EXPECT_GT(before, 0.03);
+  EXPECT_LT(mean_error(), 0.003) << "from " << before;
+}
+
 TEST(Network, ThePointDecoderReadsOneFieldAtAnyPointAndAtTheVoxelCentresAsForward) {
   torch::jit::Module net = MakeNetwork({.resolution = 16, .width = 4, .levels = 3, .seed = 3, .points = true});
   torch::NoGradGuard no_grad;
@@ -162,7 +202,7 @@ TEST(Network, ThePointDecoderReadsOneFieldAtAnyPointAndAtTheVoxelCentresAsForwar
   const float range = (v.max() - v.min()).item<float>();
   EXPECT_GT(range, 0.f);
   EXPECT_LT(step, 0.2f * range) << "steps of " << step << " over a range of " << range;
-  const NetworkOutput points = RunPointNetwork(net, partial, line.expand({2, -1, -1}));
+  const NetworkOutput points = RunNetwork(net, partial, line.expand({2, -1, -1}));
   EXPECT_EQ(points.occupancy_logits.sizes(), (std::vector<int64_t>{2, 401}));
   EXPECT_LT((points.keypoints - out.keypoints).abs().max().item<float>(), 1e-6f);
 }
@@ -173,14 +213,15 @@ TEST(Settings, TodaysRunSettingsStayTheSameSoOldRunsResume) {
   // shape target ("target", distance by default) enters every run's settings, so a run from before it (on a dataset
   // of version 1, which is refused anyway) cannot be resumed as a distance run. Another: the shape head ("decoder",
   // the point decoder by default) enters every run's settings, so a grid run from before it (on a dataset of version
-  // 2, refused anyway) cannot be resumed as a point decoder.
+  // 2, refused anyway) cannot be resumed as a point decoder. A third: the keypoint heatmaps' loss ("heatmap_weight",
+  // on by default) enters every run's settings, so a run from before it does not resume with a loss it never had.
   TrainConfig c;
   c.epochs = 12;
   c.threads = 2;  // not a run setting: it does not enter
   c.dataset = "/anywhere";
   EXPECT_EQ(RunSettingsJson(c, "761bc606"),
             R"({"batch_size":8,"dataset_checksum":"761bc606","decoder":"points","epochs":12,"final_lr_share":0.05,)"
-            R"("flip":true,)"
+            R"("flip":true,"heatmap_weight":0.1,)"
             R"("keypoint_weight":10.0,"learning_rate":0.001,"levels":4,"max_batches":0,"pos_weight":0.0,"seed":0,)"
             R"("shift":2,"shuffle_files":16,"soft_iou_weight":0.0,"target":"distance","upsample":"transposed",)"
             R"("validity_weight":0.1,"width":8})");

@@ -43,9 +43,10 @@ void AddInferCommand(CLI::App& app) {
   sub->add_option("--mask", flags->mask, "PNG of the object's pixels (non-zero); without it the object is segmented "
                                          "(table plane + clusters, the one nearest the optical axis)");
   sub->add_option("--out", flags->out, "Bundle folder")->required();
-  sub->add_option("--threshold", flags->config.threshold, "Occupancy probability of the object's surface")
-      ->check(CLI::Range(0.01, 0.99))
-      ->capture_default_str();
+  sub->add_option("--threshold", flags->config.threshold,
+                  "Occupancy probability of the object's surface [default: the model's decode level, chosen on its "
+                  "val split; 0.5 for models without one]")
+      ->check(CLI::Range(0.01, 0.99));
   sub->add_option("--threads", flags->config.threads, "LibTorch threads (0: one per core)")->check(kNonNegative);
   sub->add_flag("--keep-observed", flags->config.keep_observed,
                 "Decode every voxel the frame saw occupied as the object's, whatever the network says");

@@ -7,6 +7,8 @@
 /// keypoint a heatmap whose softmax over the grid weights the voxel centres (integral regression: a position in the
 /// grid frame, metres); a validity logit per keypoint from the pooled bottleneck features.
 ///
+/// Training supervises the heatmaps too (TrainConfig::heatmap_weight), through heat(features) -> logits [B, K, R^3].
+///
 /// forward(partial: uint8 [B, R, R, R] of 0 unknown / 1 free / 2 occupied)
 ///   -> (occupancy logits float [B, R, R, R], keypoints float [B, K, 3], keypoint validity logits float [B, K])
 ///
@@ -59,12 +61,19 @@ struct NetworkOutput {
   torch::Tensor occupancy_logits;  ///< [B, R, R, R]
   torch::Tensor keypoints;         ///< [B, K, 3], grid frame, metres
   torch::Tensor valid_logits;      ///< [B, K]
+  torch::Tensor heat_logits;       ///< [B, K, R^3]: the keypoint heatmaps before their softmax
 };
 
-NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial);
+/// The network's outputs for `partial`: the shape at the voxel centres, or with `points` [B, P, 3] (a point decoder
+/// only) the field there (occupancy_logits [B, P]).
+NetworkOutput RunNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points = {});
 
-/// A point decoder's keypoints and validity for `partial`, and its field at `points` [B, P, 3] (occupancy_logits
-/// [B, P]).
-NetworkOutput RunPointNetwork(torch::jit::Module& module, const torch::Tensor& partial, const torch::Tensor& points);
+/// The keypoint heatmaps' loss: summed over the valid keypoints (`valid` [B, K] of 0 or 1), the KL divergence from a
+/// Gaussian of `sigma_m` around the labelled keypoint (`keypoints` [B, K, 3]), taken over the voxel centres
+/// (`centres` [R^3, 3]), to the softmax of the heatmap (`heat_logits` [B, K, R^3]). Integral regression alone lets a
+/// heatmap spread over every place a keypoint might be, and its mean lands between them (a mug's handle near the
+/// body's centre); this term makes it commit.
+torch::Tensor HeatmapDivergence(const torch::Tensor& heat_logits, const torch::Tensor& keypoints,
+                                const torch::Tensor& valid, const torch::Tensor& centres, double sigma_m);
 
 }  // namespace keyshape::train
