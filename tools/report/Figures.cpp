@@ -162,7 +162,8 @@ cv::Mat PlotTrainingCurves(const std::vector<train::EpochMetrics>& epochs, int w
   panels[0].series = {train_loss, val_loss};
   panels[1].series = {iou, visible};
   panels[2].series = {keypoints};
-  const int panel_w = width_px / 3, left = 48, right = 12, top = 28, bottom = 36;
+  // The title on the first line above each panel, its legend right-aligned on the second: they never overlap.
+  const int panel_w = width_px / 3, left = 48, right = 12, top = 44, bottom = 36;
   for (size_t p = 0; p < panels.size(); ++p) {
     const cv::Rect area(static_cast<int>(p) * panel_w + left, top, panel_w - left - right, height_px - top - bottom);
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
@@ -187,12 +188,14 @@ cv::Mat PlotTrainingCurves(const std::vector<train::EpochMetrics>& epochs, int w
     const auto y_of = [&](double v) { return area.y + area.height - static_cast<int>(area.height * (v - lo) / (hi - lo)); };
     for (int i = 0; i < n; i += std::max(1, n / 8)) Text(plot, std::to_string(epochs[i].epoch), {x_of(i) - 4, area.y + area.height + 14}, 0.35);
     Text(plot, "epoch", {area.x + area.width / 2 - 18, height_px - 6}, 0.4);
-    Text(plot, panels[p].title, {area.x, top - 10}, 0.5, 1);
+    Text(plot, panels[p].title, {area.x, top - 24}, 0.5, 1);
     int legend_x = area.x + area.width;
     for (auto s = panels[p].series.rbegin(); s != panels[p].series.rend(); ++s) {
-      legend_x -= 12 + 8 * static_cast<int>(s->name.size()) + 14;
-      cv::line(plot, {legend_x, top - 14}, {legend_x + 12, top - 14}, s->color, 2, cv::LINE_AA);
-      Text(plot, s->name, {legend_x + 15, top - 10}, 0.38, 1, s->color);
+      int baseline = 0;
+      const int text_w = cv::getTextSize(s->name, cv::FONT_HERSHEY_SIMPLEX, 0.38, 1, &baseline).width;
+      legend_x -= 15 + text_w + 14;
+      cv::line(plot, {legend_x, top - 10}, {legend_x + 12, top - 10}, s->color, 2, cv::LINE_AA);
+      Text(plot, s->name, {legend_x + 15, top - 6}, 0.38, 1, s->color);
     }
     for (const auto& s : panels[p].series) {
       for (int i = 0; i < n; ++i) {
