@@ -81,7 +81,9 @@ class ResultReader {
     if (!fs::is_regular_file(path, error)) Fail("missing: not a keyshape bundle (keyshape infer writes one)");
     json_ = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
     if (json_.is_discarded()) Fail("not valid JSON (truncated or damaged)");
-    if (!json_.is_object() || json_.value("format", nlohmann::json()) != "keyshape-bundle") Fail("not a keyshape-bundle result");
+    if (!json_.is_object() || json_.value("format", nlohmann::json()) != "keyshape-bundle") {
+      Fail("not a keyshape-bundle result");
+    }
     const nlohmann::json& version = At(json_, "version");
     if (!version.is_number_integer() || version.get<int64_t>() != 1) {
       Fail("bundle version " + version.dump() + ", this keyshape reads version 1: rerun keyshape infer");

@@ -78,8 +78,14 @@ Normalisers GlobalNormalisers(const Batch& batch, Communicator& comm, const std:
   return n;
 }
 
+/// The voxel centres the keypoint heatmaps cover (the module's `centres`, [R^3, 3]) and the grid's voxel.
+struct HeatmapGrid {
+  torch::Tensor centres;
+  double voxel_m = 0;
+};
+
 Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainConfig& c, const Normalisers& n,
-                     const torch::Tensor& centres) {
+                     const HeatmapGrid& grid) {
   const torch::Tensor& target = batch.occupancy;
   torch::Tensor pos_weight;
   if (c.pos_weight > 0) {
@@ -116,9 +122,8 @@ Losses ComputeLosses(const NetworkOutput& out, const Batch& batch, const TrainCo
   const torch::Tensor validity = n.share * torch::binary_cross_entropy_with_logits(out.valid_logits, batch.valid);
   torch::Tensor total = occupancy + c.keypoint_weight * keypoint_m + c.validity_weight * validity;
   if (c.heatmap_weight > 0) {
-    const double voxel_m = centres[1][2].item<double>() - centres[0][2].item<double>();
-    const torch::Tensor heat = HeatmapDivergence(out.heat_logits, batch.keypoints, batch.valid, centres,
-                                                 kHeatmapSigmaVoxels * voxel_m);
+    const torch::Tensor heat = HeatmapDivergence(out.heat_logits, batch.keypoints, batch.valid, grid.centres,
+                                                 kHeatmapSigmaVoxels * grid.voxel_m);
     total = total + c.heatmap_weight * heat / n.valid.clamp_min(1);
   }
   return {total, occupancy, keypoint_m};
@@ -188,6 +193,7 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
   int samples = 0, surfaces = 0, keypoints = 0;
   module.eval();
   torch::NoGradGuard no_grad;
+  const HeatmapGrid heatmap_grid{module.attr("centres").toTensor().cpu(), info.Voxel()};
   size_t batch_index = 0;
   for (size_t start = 0; start < order.size(); start += c.batch_size, ++batch_index) {
     if (static_cast<int>(batch_index % comm.size()) != comm.rank()) continue;
@@ -197,16 +203,15 @@ void Validate(torch::jit::Module& module, SampleReader& reader, const DatasetInf
       const NetworkOutput o = Forward(module, ToDevice(batch, device).partial, c.mixed_precision);
       return NetworkOutput{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu(), o.heat_logits.cpu()};
     }();
-    const torch::Tensor centres = module.attr("centres").toTensor().cpu();
     const int B = static_cast<int>(refs.size());
     if (c.decoder == "points") {  // the loss at the points, as training computes it; the metrics at the voxels
       const Batch on = ToDevice(batch, device);
       const NetworkOutput o = Forward(module, on.partial, c.mixed_precision, on.points);
       const NetworkOutput at_points{o.occupancy_logits.cpu(), o.keypoints.cpu(), o.valid_logits.cpu(),
                                     o.heat_logits.cpu()};
-      loss += ComputeLosses(at_points, batch, c, LocalNormalisers(batch), centres).total.item<double>() * B;
+      loss += ComputeLosses(at_points, batch, c, LocalNormalisers(batch), heatmap_grid).total.item<double>() * B;
     } else {
-      loss += ComputeLosses(out, batch, c, LocalNormalisers(batch), centres).total.item<double>() * B;
+      loss += ComputeLosses(out, batch, c, LocalNormalisers(batch), heatmap_grid).total.item<double>() * B;
     }
     const bool distance = c.target == "distance";
     const torch::Tensor raw = out.occupancy_logits.contiguous();
@@ -531,7 +536,7 @@ void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& reader,
   const Losses losses =
       ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision,
                             config.decoder == "points" ? batch.points : torch::Tensor()),
-                    batch, config, normalisers, r.module.attr("centres").toTensor());
+                    batch, config, normalisers, {r.module.attr("centres").toTensor(), r.info.Voxel()});
   optimizer.zero_grad();
   losses.total.backward();
   // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.

@@ -150,7 +150,8 @@ TEST(Network, TheHeatmapLossVanishesOnItsTargetAndPullsTheMeanToTheKeypoint) {
   // Logits that are the target's own log-density (up to a constant): no divergence.
   const torch::Tensor exact = -d2 / (2 * sigma * sigma) + 3.0;
   EXPECT_NEAR(HeatmapDivergence(exact, keypoints, both, centres, sigma).item<double>(), 0.0, 1e-4);
-  // A flat heatmap: the divergence is log(V) minus the target's entropy, per keypoint; an invalid keypoint adds nothing.
+  // A flat heatmap: the divergence is log(V) minus the target's entropy, per keypoint; an invalid keypoint adds
+  // nothing.
   const torch::Tensor flat = torch::zeros({1, 2, 4096});
   const torch::Tensor log_target = torch::log_softmax(-d2 / (2 * sigma * sigma), 2);
   const torch::Tensor entropy = -(log_target.exp() * log_target).sum(2)[0];
