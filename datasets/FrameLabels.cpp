@@ -43,6 +43,8 @@ void RequireLabelVersion(const std::filesystem::path& report) {
                    (version == 1 ? "labels of version 1 keep readings from behind the object's edge in their masks"
                     : version == 2 ? "labels of version 2 may close holes across space the cameras saw through"
                                      " (a lid in a mug's cavity)"
+                    : version == 3 ? "labels of version 3 lie outside both faces of a thin wall (made before the"
+                                     " depth fit)"
                                    : std::string("missing or unreadable")) +
                        ": run `keyshape label` on the scan again");
 }

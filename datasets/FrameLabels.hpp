@@ -22,8 +22,10 @@ namespace keyshape {
 /// label/report.json's "version". 2: the visible masks leave out readings that lie behind the object's surface (the
 /// background seen past its edge), and voxelize encodes frames from the masks as they are; labels of version 1 need
 /// `keyshape label` again. 3: closing never fills a hole across space the cameras saw through (a lid faired across a
-/// mug's cavity above the floor they saw is carved down to it); labels of version 2 may hold such a lid.
-inline constexpr int kLabelVersion = 3;
+/// mug's cavity above the floor they saw is carved down to it); labels of version 2 may hold such a lid. 4: the
+/// object's mesh is moved onto the readings of each face (label/DepthFit.hpp); labels of version 3 lie outside both
+/// faces of a thin wall by up to a few millimetres.
+inline constexpr int kLabelVersion = 4;
 
 /// Throws InputError naming `report` (a scan's label/report.json) when it is missing, unreadable, or of a label
 /// version before kLabelVersion, saying to run `keyshape label` again.

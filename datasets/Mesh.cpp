@@ -244,6 +244,14 @@ std::vector<Eigen::Vector3f> ComputeVertexNormals(const TriangleMesh& mesh) {
   return normals;
 }
 
+std::vector<std::vector<int>> VertexNeighbours(const TriangleMesh& mesh) {
+  std::vector<std::vector<int>> neighbours(mesh.vertices.size());
+  for (const auto& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
+  }
+  return neighbours;
+}
+
 Eigen::Vector3f SampleTexture(const cv::Mat& texture, float u, float v) {
   const int w = texture.cols, h = texture.rows;
   // Texel centres sit at half-integer texture coordinates; v runs up, image rows down.

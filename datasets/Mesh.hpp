@@ -48,6 +48,9 @@ MeshStats ComputeMeshStats(const TriangleMesh& mesh);
 /// Area-weighted per-vertex normals of `mesh` (outward for a mesh wound counter-clockwise seen from outside).
 std::vector<Eigen::Vector3f> ComputeVertexNormals(const TriangleMesh& mesh);
 
+/// Each vertex's neighbours along the triangles' edges (an edge of two triangles is listed twice).
+std::vector<std::vector<int>> VertexNeighbours(const TriangleMesh& mesh);
+
 /// Colour of `texture` (CV_8UC3 BGR) at texture coordinate (u, v), bilinear, wrapping as OpenGL's GL_REPEAT;
 /// RGB in 0..1.
 Eigen::Vector3f SampleTexture(const cv::Mat& texture, float u, float v);

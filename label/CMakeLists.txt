@@ -19,6 +19,7 @@ target_compile_definitions(keyshape_label_segment PRIVATE ${PCL_DEFINITIONS})
 # cv::FileStorage (YAML keypoint files) comes with OpenCV core, which keyshape::datasets links publicly.
 add_library(keyshape_label
   Close.cpp
+  DepthFit.cpp
   FreeSpace.cpp
   KeypointFile.cpp
   Keypoints.cpp

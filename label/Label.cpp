@@ -63,14 +63,6 @@ TriangleMesh BackgroundSurface(const fs::path& scan, const fs::path& background)
   return SceneMesh(background);
 }
 
-std::vector<std::vector<int>> Neighbours(const TriangleMesh& mesh) {
-  std::vector<std::vector<int>> neighbours(mesh.vertices.size());
-  for (const auto& t : mesh.triangles) {
-    for (int k = 0; k < 3; ++k) neighbours[t[k]].push_back(t[(k + 1) % 3]), neighbours[t[(k + 1) % 3]].push_back(t[k]);
-  }
-  return neighbours;
-}
-
 /// Vertices reached from `seeds` along mesh edges through vertices where `allowed` is set.
 std::vector<uint8_t> GrowOverMesh(const std::vector<std::vector<int>>& neighbours, const std::vector<int>& seeds,
                                   const std::vector<uint8_t>& allowed) {
@@ -196,7 +188,7 @@ Found FindObjects(const fs::path& scan_path, const LabelConfig& config, const st
 /// keeps its problem; the scan's object must close.
 void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const TriangleMesh& scene,
                     const Found& found, const SeenFreeSpace* free_space, Labels& labels) {
-  const auto neighbours = Neighbours(scene);
+  const auto neighbours = VertexNeighbours(scene);
   for (size_t k = 0; k < found.tabletop.clusters.size(); ++k) {
     const TriangleMesh part = SubMesh(scene, GrowOverMesh(neighbours, found.tabletop.clusters[k].indices, found.above));
     try {
@@ -294,9 +286,13 @@ nlohmann::json LabelReport(const Labels& labels, const LabelConfig& config, cons
                        {"bottom_caps", labels.closed().bottom_caps}, {"holes_filled", labels.closed().holes_filled},
                        {"carved_vertices", labels.closed().carved_vertices},
                        {"pieces_dropped", labels.closed().pieces_dropped}}},
+      {"depth_fit", {{"vertices_moved", labels.depth_fit.vertices_moved},
+                     {"mean_shift_mm", 1e3 * labels.depth_fit.mean_shift_m},
+                     {"median_abs_shift_mm", 1e3 * labels.depth_fit.median_abs_shift_m}}},
       {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
       {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
-      {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"masks", labels.masks_s}}}};
+      {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"depth_fit", labels.fit_s},
+                     {"masks", labels.masks_s}}}};
 }
 
 /// The rest of SCAN/label/ into `staging`: the object's and every instance's mesh, keypoints.json, frames.json,
@@ -328,6 +324,10 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   const std::optional<SeenFreeSpace> free_space = FreeSpaceOf(scan, config, poses);
   CloseInstances(scan_path, config, scene, found, free_space ? &*free_space : nullptr, labels);
   labels.close_s = Since(start);
+  start = Clock::now();
+  labels.depth_fit = FitToDepth(labels.instances[labels.object].closed.mesh, scan.info().camera, poses,
+                                [&](int i) { return scan.ReadDepth(i); }, config.depth_fit, config.threads);
+  labels.fit_s = Since(start);
   const std::string category = config.category.empty() ? scan.info().category : config.category;
   FindKeypoints(scan_path, config, category, labels);
   start = Clock::now();

@@ -13,6 +13,7 @@
 #include "datasets/Progress.hpp"
 #include "datasets/Scan.hpp"
 #include "label/Close.hpp"
+#include "label/DepthFit.hpp"
 #include "label/Keypoints.hpp"
 #include "label/Masks.hpp"
 #include "label/Segment.hpp"
@@ -23,6 +24,7 @@ struct LabelConfig {
   std::string category;             ///< keypoint heuristic; empty: the scan's category
   SegmentConfig segment;
   CloseConfig close;
+  DepthFitConfig depth_fit;         ///< the closed object's mesh moved onto the readings of each face
   MaskConfig masks;
   double cut_height_m = 0.004;      ///< the object's surface starts this far above the table (below: table)
   std::filesystem::path background; ///< a scan of the same scene without the object; empty: table plane + clusters
@@ -52,6 +54,7 @@ struct LabelConfig {
       c.category);
     c.segment.Visit(v);
     c.close.Visit(v);
+    c.depth_fit.Visit(v);
     c.masks.Visit(v);
     v(Setting{.key = "background",
               .flag = "--background",
@@ -85,7 +88,8 @@ struct Labels {
   std::vector<NamedPoint> keypoints;  ///< world frame
   std::string keypoint_source;      ///< "mug heuristic", "file PATH", or "none (no heuristic for category C)"
   std::vector<FrameLabel> frames;
-  double segment_s = 0, close_s = 0, masks_s = 0;
+  DepthFitStats depth_fit;          ///< how far the object's mesh moved onto the readings
+  double segment_s = 0, close_s = 0, fit_s = 0, masks_s = 0;
 };
 
 /// Labels a scan that `keyshape reconstruct` has run on (reads SCAN/recon/scene.ply and poses_refined.txt) and writes

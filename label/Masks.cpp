@@ -27,23 +27,21 @@ cv::Mat IntoScanImage(const cv::Mat& pinhole_image, const CameraIntrinsics& came
   return warped;
 }
 
-/// The object's rendered depth over the whole image (0 where it is not), in the scan's own image: its nearest
-/// surface, or with `back` its farthest.
-cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
-                    const Eigen::Isometry3d& T_world_camera, bool back = false) {
-  const CroppedView alone =
-      RenderCropped(object_world, camera.Undistorted(), T_world_camera, {.color = false, .farthest = back});
-  cv::Mat depth(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
-  if (!alone.roi.empty()) alone.view.depth_m.copyTo(depth(alone.roi));
-  return IntoScanImage(depth, camera);
-}
-
 /// BOP's visibility: a rendered pixel is visible unless the observed depth there is nearer by more than the tolerance.
 bool Visible(float rendered, float observed, float tolerance) {
   return rendered > 0 && (!(observed > 0) || observed >= rendered - tolerance);
 }
 
 }  // namespace
+
+cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
+                    const Eigen::Isometry3d& T_world_camera, bool back) {
+  const CroppedView alone =
+      RenderCropped(object_world, camera.Undistorted(), T_world_camera, {.color = false, .farthest = back});
+  cv::Mat depth(camera.height, camera.width, CV_32FC1, cv::Scalar(0));
+  if (!alone.roi.empty()) alone.view.depth_m.copyTo(depth(alone.roi));
+  return IntoScanImage(depth, camera);
+}
 
 void MaskConfig::Validate() const { KS_THROW_UNLESS(visible_tolerance_m > 0, visible_tolerance_m); }
 

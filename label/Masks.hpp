@@ -60,6 +60,11 @@ FrameMasks LabelFrame(int index, const TriangleMesh& object_world, const std::ve
 cv::Mat InstanceMask(const std::vector<const TriangleMesh*>& meshes_world, const CameraIntrinsics& camera,
                      const Eigen::Isometry3d& T_world_camera, const cv::Mat& observed_depth_m, const MaskConfig& config = {});
 
+/// The object's rendered depth over the whole image (CV_32FC1, 0 where it is not), in the scan's own image: its
+/// nearest surface, or with `back` its farthest.
+cv::Mat ObjectDepth(const TriangleMesh& object_world, const CameraIntrinsics& camera,
+                    const Eigen::Isometry3d& T_world_camera, bool back = false);
+
 /// Intersection over union of two masks (non-zero = inside); 1 when both are empty.
 double MaskIou(const cv::Mat& a, const cv::Mat& b);
 

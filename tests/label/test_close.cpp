@@ -1,14 +1,19 @@
 // Closing against what the cameras saw: an analytic cup whose inner wall broke off in a band, so the floor is a
 // piece of its own and hole filling puts a lid across the cavity. Views that look into the cavity saw the floor
 // through the lid, which is carved down to it; views from low down never saw below the rim, and the lid stays.
+// The depth fit on the same cup: a fused thin wall lies outside both of its faces, and the fit moves each face back
+// onto the readings of the views that saw it.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "datasets/Rasterizer.hpp"
 #include "label/Close.hpp"
+#include "label/DepthFit.hpp"
 #include "label/FreeSpace.hpp"
 #include "tools/sim/Camera.hpp"
 
@@ -45,16 +50,17 @@ void Segment(const Eigen::Vector2d& from, const Eigen::Vector2d& to, std::vector
 
 /// The whole cup, closed (the truth the cameras see), or as the scan left it: no bottom (the table hid it) and no
 /// inner wall between kGapLow and kGapHigh. The floor's disc ends at a small radius (a revolved profile has no
-/// apex); the seen cup leaves that tiny hole open too, and closing fills it.
-TriangleMesh Cup(bool seen) {
+/// apex); the seen cup leaves that tiny hole open too, and closing fills it. `out` moves the wall's faces, the rim
+/// and the floor that far outwards (a fused surface's bias); the bottom stays on the table.
+TriangleMesh Cup(bool seen, double out = 0) {
   TriangleMesh mesh;
-  const double apex = 0.002;
+  const double apex = 0.002, outer = kOuter + out, inner = kInner - out, rim = kHeight + out, bottom = kFloor + out;
   std::vector<Eigen::Vector2d> wall;
-  if (!seen) Segment({apex, 0}, {kOuter, 0}, wall);
-  Segment({kOuter, 0}, {kOuter, kHeight}, wall);
-  Segment({kOuter, kHeight}, {kInner, kHeight}, wall);
-  Segment({kInner, kHeight}, {kInner, seen ? kGapHigh : kFloor}, wall);
-  if (!seen) Segment({kInner, kFloor}, {apex, kFloor}, wall);
+  if (!seen) Segment({apex, 0}, {outer, 0}, wall);
+  Segment({outer, 0}, {outer, rim}, wall);
+  Segment({outer, rim}, {inner, rim}, wall);
+  Segment({inner, rim}, {inner, seen ? kGapHigh : bottom}, wall);
+  if (!seen) Segment({inner, bottom}, {apex, bottom}, wall);
   Revolve(wall, mesh);
   if (seen) {
     std::vector<Eigen::Vector2d> floor;
@@ -73,24 +79,52 @@ Eigen::Isometry3d View(double elevation_deg, double azimuth_deg) {
                      target);
 }
 
-/// What the cameras at `elevations` (8 azimuths each) saw of the whole cup standing on a table.
-SeenFreeSpace Views(const std::vector<double>& elevations) {
+/// The depth images of the whole cup standing on a table, seen from `elevations` (8 azimuths each) by a Kinect's
+/// 640x480 camera (CameraIntrinsics{}), with Gaussian noise of `sigma_m` (seeded).
+struct CupViews {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<cv::Mat> depth;
+};
+CupViews Views(const std::vector<double>& elevations, double sigma_m = 0) {
   const TriangleMesh truth = Cup(false);
   TriangleMesh table;
   table.vertices = {{-1, -1, 0}, {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}};
   table.triangles = {{0, 1, 2}, {0, 2, 3}};
-  const CameraIntrinsics camera;  // 640x480, a Kinect's
-  std::vector<Eigen::Isometry3d> poses;
-  std::vector<cv::Mat> depth;
+  CupViews views;
+  cv::RNG rng(7);
   for (const double elevation : elevations) {
     for (int k = 0; k < 8; ++k) {
-      poses.push_back(View(elevation, 45.0 * k + 10));
-      const RenderedView view =
-          Render({{.mesh_world = &truth}, {.mesh_world = &table}}, camera, poses.back(), {.color = false});
-      depth.push_back(view.depth_m);
+      views.poses.push_back(View(elevation, 45.0 * k + 10));
+      cv::Mat depth = Render({{.mesh_world = &truth}, {.mesh_world = &table}}, CameraIntrinsics{}, views.poses.back(),
+                             {.color = false}).depth_m;
+      if (sigma_m > 0) {
+        cv::Mat noise(depth.size(), CV_32FC1);
+        rng.fill(noise, cv::RNG::NORMAL, 0, sigma_m);
+        noise.setTo(0, depth <= 0);
+        depth += noise;
+      }
+      views.depth.push_back(depth);
     }
   }
-  return SeenFreeSpace(camera, poses, depth);
+  return views;
+}
+
+SeenFreeSpace SeenBy(const std::vector<double>& elevations) {
+  CupViews views = Views(elevations);
+  return SeenFreeSpace(CameraIntrinsics{}, views.poses, std::move(views.depth));
+}
+
+/// Mean radius of the wall's outer (or inner) face over the heights `lo`..`hi`, in metres.
+double WallRadius(const TriangleMesh& mesh, bool outer, double lo, double hi) {
+  double sum = 0;
+  int count = 0;
+  for (const auto& v : mesh.vertices) {
+    const double r = std::hypot(v.x(), v.y());
+    if (v.z() < lo || v.z() > hi || (r > 0.5 * (kOuter + kInner)) != outer) continue;
+    sum += r, ++count;
+  }
+  EXPECT_GT(count, 100);
+  return sum / std::max(count, 1);
 }
 
 /// The highest vertex of `mesh` near the cup's axis, below the rim: inside the cavity.
@@ -115,7 +149,7 @@ TEST(Close, AFillNeverLiesWhereACameraSawThrough) {
   EXPECT_GT(lid_volume, true_volume + 0.5 * std::numbers::pi * kInner * kInner * (kGapHigh - kFloor));
 
   // Views from 60-85 degrees saw the floor through the lid: the fill is carved down to the floor.
-  const SeenFreeSpace high = Views({60, 75, 85});
+  const SeenFreeSpace high = SeenBy({60, 75, 85});
   const ClosedObject carved = CloseObject(Cup(true), table, {}, &high);
   ASSERT_TRUE(carved.closed);
   EXPECT_TRUE(ComputeMeshStats(carved.mesh).ClosedOutward());
@@ -133,10 +167,48 @@ TEST(Close, AFillNeverLiesWhereACameraSawThrough) {
   EXPECT_LT(std::abs(carved_volume - true_volume), 0.3 * (lid_volume - true_volume));
 
   // Views from 5-15 degrees never looked below the rim: no ray passed the lid, and it stays.
-  const SeenFreeSpace low = Views({5, 10, 15});
+  const SeenFreeSpace low = SeenBy({5, 10, 15});
   const ClosedObject kept = CloseObject(Cup(true), table, {}, &low);
   EXPECT_EQ(kept.carved_vertices, 0);
   EXPECT_NEAR(ComputeMeshStats(kept.mesh).signed_volume_m3, lid_volume, 1e-9);
+}
+
+TEST(DepthFit, MovesBothFacesOfAThinWallOntoTheirOwnReadings) {
+  // Both faces of the 3 mm wall, the rim and the floor 1 mm out, as a TSDF whose band is wider than the wall leaves
+  // them; views from 20-60 degrees, the outer wall seen from all round, the far inner wall over the rim.
+  for (const double sigma : {0.0, 0.0015}) {
+    SCOPED_TRACE("depth noise " + std::to_string(1e3 * sigma) + " mm");
+    const CupViews views = Views({20, 30, 45, 60}, sigma);
+    TriangleMesh mesh = Cup(false, 0.001);
+    const TriangleMesh fused = mesh;
+    const DepthFitStats stats =
+        FitToDepth(mesh, CameraIntrinsics{}, views.poses, [&](int i) { return views.depth[i]; });
+    ASSERT_EQ(mesh.vertices.size(), fused.vertices.size());
+    ASSERT_EQ(mesh.triangles, fused.triangles);
+    const double outer = WallRadius(mesh, true, 0.01, kHeight - 0.01);
+    const double inner = WallRadius(mesh, false, kHeight - 0.05, kHeight - 0.01);
+    std::printf("noise %.1f mm: outer wall %+.2f mm, inner wall %+.2f mm from the truth (fused: +1.00); %d of %d "
+                "vertices moved, mean %+.2f mm\n", 1e3 * sigma, 1e3 * (outer - kOuter), 1e3 * (kInner - inner),
+                stats.vertices_moved, stats.vertices, 1e3 * stats.mean_shift_m);
+    EXPECT_NEAR(WallRadius(fused, true, 0.01, kHeight - 0.01), kOuter + 0.001, 1e-5);
+    EXPECT_NEAR(outer, kOuter, 0.0002);
+    EXPECT_NEAR(inner, kInner, 0.0002);
+    EXPECT_LT(stats.mean_shift_m, -0.0006);
+    // The bottom, on the table, no camera saw: it stays.
+    for (size_t v = 0; v < mesh.vertices.size(); ++v) {
+      const Eigen::Vector3f& f = fused.vertices[v];
+      if (f.z() == 0 && std::hypot(f.x(), f.y()) < kInner) {
+        EXPECT_EQ(mesh.vertices[v], fused.vertices[v]) << "vertex " << v;
+      }
+    }
+  }
+  // No passes: nothing moves.
+  const CupViews views = Views({45});
+  TriangleMesh mesh = Cup(false, 0.001);
+  const DepthFitStats none = FitToDepth(mesh, CameraIntrinsics{}, views.poses, [&](int i) { return views.depth[i]; },
+                                        {.iterations = 0});
+  EXPECT_EQ(none.vertices_moved, 0);
+  EXPECT_EQ(mesh.vertices, Cup(false, 0.001).vertices);
 }
 
 }  // namespace

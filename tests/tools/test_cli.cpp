@@ -276,14 +276,14 @@ std::vector<BadInput> BadInputs() {
        "simulate --category mesh:TUM/mm.obj --frames 1 --out OUT", "mm.obj: the mesh is 100 m across", ""},
       {"voxelize before label", [](const fs::path&, const fs::path&) {}, "voxelize SCAN --dataset OUT",
        "label/frames.json: missing: run `keyshape label` on the scan first", ""},
-      {"voxelize labels made before label version 3",
+      {"voxelize labels made before label version 4",
        [](const fs::path&, const fs::path& scan) {
          test::WriteText(scan / "label" / "frames.json", R"({"frames": []})");
-         test::WriteText(scan / "label" / "report.json", R"({"format": "keyshape-label-report", "version": 2})");
+         test::WriteText(scan / "label" / "report.json", R"({"format": "keyshape-label-report", "version": 3})");
        },
        "voxelize SCAN --dataset OUT",
-       "label/report.json: labels of version 2 may close holes across space the cameras saw through (a lid in a "
-       "mug's cavity): run `keyshape label` on the scan again", ""},
+       "label/report.json: labels of version 3 lie outside both faces of a thin wall (made before the depth fit): "
+       "run `keyshape label` on the scan again", ""},
       {"dataset build without scans", [](const fs::path& tum, const fs::path&) { fs::create_directories(tum / "none"); },
        "dataset build --scans TUM/nothing --out OUT", "nothing: scans folder not found", ""},
       {"train on a folder that is no dataset", [](const fs::path&, const fs::path&) {}, "train --dataset TUM --out OUT",

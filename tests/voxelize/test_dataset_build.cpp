@@ -81,23 +81,23 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
 
 TEST(DatasetBuildSettings, TodaysStampsStaySoBuiltScansStayDone) {
   // out/build/SCAN.done as today's code writes it: existing datasets must resume. The stamps last changed with label
-  // version 3 (kLabelVersion: hole fills carved out of the space the cameras saw through, close.free_space_*),
-  // whose scans must be labelled and voxelized again.
-  EXPECT_EQ(ScanStamp(BuildConfig{}), "9d72568230a8e8cf");
+  // version 4 (kLabelVersion: the object's mesh moved onto each face's readings, depth_fit.*), whose scans must be
+  // labelled and voxelized again.
+  EXPECT_EQ(ScanStamp(BuildConfig{}), "d15873051b25407e");
   BuildConfig wide;
   wide.voxelize.grid = {.resolution = 64, .extent_m = 0.4};
   wide.jobs = 3;  // how the work is spread: not a setting of the samples
   wide.label.threads = 2;
-  EXPECT_EQ(ScanStamp(wide), "ee218aee652b40ce");
+  EXPECT_EQ(ScanStamp(wide), "749e752f79fc32b9");
   BuildConfig shoe;
   shoe.reconstruct.tsdf.voxel_size_m = 0.004f;
   shoe.label.category = "shoe";
-  EXPECT_EQ(ScanStamp(shoe), "5440ee53b58cfa97");
+  EXPECT_EQ(ScanStamp(shoe), "8e5440ee38e3c296");
   BuildConfig full;
   full.reconstruct.refine = "full";
   full.reconstruct.icp.photometric_sigma = 0;
   full.label.keypoints_file = "/x/k.json";
-  EXPECT_EQ(ScanStamp(full), "b5370eae0a74b54c");
+  EXPECT_EQ(ScanStamp(full), "8eb5d700dd4f5891");
 }
 
 TEST(DatasetBuildSettings, EveryStageSettingReachesTheStampUnlessMarkedOut) {
