@@ -692,10 +692,40 @@ struct Decoding {
 /// The share of the label surface that the collision geometry must contain.
 constexpr double kMarginShare = 0.95;
 
-/// Sweeps the level over +-half a voxel in eighths on `module`'s (exported: logits) val outputs, keeping the best mean
-/// F@5mm against the labels' distance target decoded at 0; the margin is the kMarginShare quantile of how far the
-/// labels' surface points lie outside the surface at that level (0 for points inside).
-Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m) {
+/// A point decoder's field over `mesh_resolution`^3 cell centres of the grid, for each sample of `features`' batch,
+/// read exactly (`field`) in chunks: the field inference meshes (infer's PredictField reads the cells near its level
+/// so, and upsamples the rest, whose sign alone matters).
+std::vector<std::vector<float>> FineFields(torch::jit::Module& module, const c10::IValue& features, int64_t batch,
+                                           int mesh_resolution, double extent_m) {
+  const int64_t cells = int64_t(mesh_resolution) * mesh_resolution * mesh_resolution;
+  const float cell = static_cast<float>(extent_m / mesh_resolution);
+  std::vector<std::vector<float>> out(batch, std::vector<float>(cells));
+  constexpr int64_t kChunk = 1 << 14;
+  for (int64_t start = 0; start < cells; start += kChunk) {
+    const int64_t count = std::min(kChunk, cells - start);
+    torch::Tensor points = torch::empty({1, count, 3}, torch::kFloat32);
+    float* xyz = points.data_ptr<float>();
+    for (int64_t n = 0; n < count; ++n) {
+      const int64_t c = start + n;
+      xyz[3 * n] = (c / (int64_t(mesh_resolution) * mesh_resolution) + 0.5f) * cell;
+      xyz[3 * n + 1] = (c / mesh_resolution % mesh_resolution + 0.5f) * cell;
+      xyz[3 * n + 2] = (c % mesh_resolution + 0.5f) * cell;
+    }
+    // [B, count]: `field` gives every sample of the batch the same points (a batch of one runs as two: Network.cpp).
+    const torch::Tensor field = module.run_method("field", features, points).toTensor().contiguous();
+    for (int64_t b = 0; b < batch; ++b) {
+      std::copy_n(field.data_ptr<float>() + b * count, count, out[b].data() + start);
+    }
+  }
+  return out;
+}
+
+/// Sweeps the level over +-half a voxel in eighths on `module`'s (exported: logits) val outputs, decoded as inference
+/// decodes them (a point decoder's field on its `mesh_resolution` grid), keeping the best mean F@5mm against the
+/// labels' distance target decoded at 0; the margin is the kMarginShare quantile of how far the labels' surface
+/// points lie outside the surface at that level (0 for points inside).
+Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m,
+                        int mesh_resolution) {
   const std::vector<DatasetFile> files = info.Split("val");
   const int R = info.resolution;
   const int64_t count = info.GridCount();
@@ -713,20 +743,32 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
   for (size_t start = 0; start < order.size(); start += 8) {
     const std::vector<SampleRef> refs(order.begin() + start, order.begin() + std::min(order.size(), start + 8));
     const Batch batch = reader.Read(refs, {}, 0, 0, 0);
-    const torch::Tensor logits = RunNetwork(module, batch.partial).occupancy_logits.contiguous();
     const torch::Tensor reference = (0.5 + 0.5 * batch.distance).contiguous();
     for (size_t n = 0; n < refs.size(); ++n) {
       references.push_back(GridSurfacePoints(reference.data_ptr<float>() + n * count, R, voxel));
+    }
+    if (mesh_resolution != R) {
+      const c10::IValue features = module.run_method("features", batch.partial);
+      for (auto& field : FineFields(module, features, static_cast<int64_t>(refs.size()), mesh_resolution,
+                                    info.extent_m)) {
+        fields.push_back(std::move(field));
+      }
+      continue;
+    }
+    const torch::Tensor logits = RunNetwork(module, batch.partial).occupancy_logits.contiguous();
+    for (size_t n = 0; n < refs.size(); ++n) {
       fields.emplace_back(logits.data_ptr<float>() + n * count, logits.data_ptr<float>() + (n + 1) * count);
     }
   }
+  const int M = mesh_resolution;
+  const float cell = static_cast<float>(info.extent_m / M);
   Decoding d;
   d.samples = static_cast<int>(fields.size());
   if (d.samples == 0) return d;
   std::vector<std::vector<double>> per(fields.size(), std::vector<double>(levels.size()));
   ParallelForEach(static_cast<int>(fields.size()), ThreadCount(0), [&](int n) {
     for (size_t l = 0; l < levels.size(); ++l) {
-      const auto surface = GridSurfacePoints(fields[n].data(), R, voxel, static_cast<float>(levels[l]), -12.f);
+      const auto surface = GridSurfacePoints(fields[n].data(), M, cell, static_cast<float>(levels[l]), -12.f);
       per[n][l] = CompareSurfaces(surface, references[n], kFscoreThresholdM).fscore;
     }
   });
@@ -739,7 +781,7 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
   std::vector<double> outside;
   for (size_t n = 0; n < fields.size(); ++n) {
     for (const Eigen::Vector3f& p : references[n]) {
-      outside.push_back(std::max(0.0, (d.level_logit - Trilinear(fields[n].data(), R, voxel, p)) * distance_per_logit_m));
+      outside.push_back(std::max(0.0, (d.level_logit - Trilinear(fields[n].data(), M, cell, p)) * distance_per_logit_m));
     }
   }
   if (!outside.empty()) {
@@ -795,7 +837,9 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
     decode["chosen_on"] = "not chosen: the run's dataset is no longer where it was trained (" + dataset.string() + ")";
   } else {
     const double distance_per_logit_m = grid.value("distance_truncation_m", 0.0) / kDistanceLogitScale;
-    const Decoding chosen = ChooseDecoding(module, ReadDatasetInfo(dataset), distance_per_logit_m);
+    const DatasetInfo info = ReadDatasetInfo(dataset);
+    const Decoding chosen = ChooseDecoding(module, info, distance_per_logit_m,
+                                           decoder == "points" ? kPointMeshScale * info.resolution : info.resolution);
     if (chosen.samples == 0) {
       decode["chosen_on"] = "not chosen: the dataset's val split is empty";
     } else {

@@ -486,6 +486,25 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   std::printf("%s", points.Table().c_str());
   EXPECT_TRUE(std::isfinite(points.methods[0].label.fscore));
   EXPECT_GT(points.methods[0].label.iou, r.methods[1].label.iou);
+  // Export chose the point decoder's level on this val split (the same synthetic files), decoded as eval decodes it,
+  // on the 2x finer grid: the mean F@5mm it recorded at that level is the one eval scores there, against the labels.
+  const nlohmann::json decode = nlohmann::json::parse(Perceiver(c.model).info().metadata)["decode"];
+  std::printf("export's val F@5mm at its level %.4f (at zero %.4f), eval's %.4f\n",
+              decode["val_fscore_5mm_at_level"].get<double>(), decode["val_fscore_5mm_at_zero"].get<double>(),
+              points.methods[0].label.fscore);
+  EXPECT_NEAR(decode["val_fscore_5mm_at_level"].get<double>(), points.methods[0].label.fscore, 0.001);
+  // And at level 0 (probability 0.5), the same model with its metadata's level set there: where the 2x finer
+  // surface and the voxels' part most (choosing on the voxels gave 0.408 at zero here, against eval's 0.386).
+  nlohmann::json meta = nlohmann::json::parse(Perceiver(c.model).info().metadata);
+  meta["decode"]["level_logit"] = 0.0;
+  torch::jit::Module module = torch::jit::load(c.model.string());
+  module.setattr("keyshape_metadata", meta.dump());
+  c.model = dir / "level0.pt";
+  module.save(c.model.string());
+  const EvalResult at_zero = Evaluate(c);
+  std::printf("export's val F@5mm at level 0 %.4f, eval's %.4f\n", decode["val_fscore_5mm_at_zero"].get<double>(),
+              at_zero.methods[0].label.fscore);
+  EXPECT_NEAR(decode["val_fscore_5mm_at_zero"].get<double>(), at_zero.methods[0].label.fscore, 0.001);
 }
 
 TEST(Package, ThePlannerLibraryNeedsOnlyWhatTheMapDraws) {

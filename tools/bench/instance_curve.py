@@ -123,7 +123,8 @@ def main():
         train_samples = sum(f["samples"] for f in json.load(open(os.path.join(ds, "dataset.json")))["files"]
                             if f["split"] == "train")
         rows.append((n, train_samples, train_s, metrics, methods))
-    print("| train instances | train samples | train s | against | F@5mm | Chamfer mm | IoU | keypoints mm | "
+    names = " / ".join(rows[0][3]["keypoint_names"]) if rows else ""
+    print(f"| train instances | train samples | train s | against | F@5mm | Chamfer mm | IoU | {names} mm | "
           "safety FN | FP |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for n, samples, train_s, metrics, methods in rows:
@@ -133,7 +134,8 @@ def main():
             if method is None or method.get(reference) is None:
                 continue
             s = method[reference]
-            keypoints = " / ".join("-" if v is None else f"{v:.1f}" for v in s["keypoint_mm"].values())
+            errors = [s["keypoint_mm"].get(name) for name in metrics["keypoint_names"]]
+            keypoints = " / ".join("-" if v is None else f"{v:.1f}" for v in errors)
             safety = method.get("safety") or {}
             fn = fp = ""
             if reference == "truth" and method is completer and safety:
