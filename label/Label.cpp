@@ -204,11 +204,16 @@ void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const 
 
 /// What every frame saw through, for the closing (nullopt when it is switched off).
 std::optional<SeenFreeSpace> FreeSpaceOf(const ScanReader& scan, const LabelConfig& config,
-                                         const std::vector<Eigen::Isometry3d>& poses) {
+                                         const std::vector<Eigen::Isometry3d>& poses, const std::vector<cv::Mat>& depth) {
   if (config.close.free_space.tolerance_m == 0) return std::nullopt;
+  return SeenFreeSpace(scan.info().camera, poses, depth, config.close.free_space);  // keeps its own 16-bit copy
+}
+
+/// Every frame's depth (CV_32F metres), read once for closing's free space, the depth fit's passes and the masks.
+std::vector<cv::Mat> ReadAllDepth(const ScanReader& scan, int threads) {
   std::vector<cv::Mat> depth(scan.size());
-  ParallelForEach(scan.size(), ThreadCount(config.threads), [&](int i) { depth[i] = scan.ReadDepth(i); });
-  return SeenFreeSpace(scan.info().camera, poses, std::move(depth), config.close.free_space);
+  ParallelForEach(scan.size(), ThreadCount(threads), [&](int i) { depth[i] = scan.ReadDepth(i); });
+  return depth;
 }
 
 /// Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
@@ -230,9 +235,11 @@ void FindKeypoints(const fs::path& scan_path, const LabelConfig& config, const s
   }
 }
 
-/// Masks and keypoints of every frame, written to `staging` (made anew) as they come; on failure nothing is left.
+/// Masks and keypoints of every frame from its `depth`, written to `staging` (made anew) as they come; on failure
+/// nothing is left.
 void LabelFrames(const ScanReader& scan, const LabelConfig& config, const std::vector<Eigen::Isometry3d>& poses,
-                 const fs::path& staging, Labels& labels, const ProgressCallback& progress) {
+                 const std::vector<cv::Mat>& depth, const fs::path& staging, Labels& labels,
+                 const ProgressCallback& progress) {
   std::error_code error;
   fs::remove_all(staging, error);
   fs::create_directories(staging / "masks");
@@ -246,13 +253,12 @@ void LabelFrames(const ScanReader& scan, const LabelConfig& config, const std::v
     ParallelForEach(
         scan.size(), ThreadCount(config.threads),
         [&](int i) {
-          const cv::Mat depth = scan.ReadDepth(i);
           const FrameMasks masks =
-              LabelFrame(i, object, labels.keypoints, scan.info().camera, poses[i], depth, config.masks);
+              LabelFrame(i, object, labels.keypoints, scan.info().camera, poses[i], depth[i], config.masks);
           WriteFileAtomic(staging / "masks" / MaskFileName(i), EncodeMaskPng(masks.visible));
           WriteFileAtomic(staging / "masks_full" / MaskFileName(i), EncodeMaskPng(masks.full));
           WriteFileAtomic(staging / "instances" / "masks" / MaskFileName(i),
-                          EncodeMaskPng16(InstanceMask(instance_meshes, scan.info().camera, poses[i], depth, config.masks)));
+                          EncodeMaskPng16(InstanceMask(instance_meshes, scan.info().camera, poses[i], depth[i], config.masks)));
           labels.frames[i] = masks.label;
         },
         progress);
@@ -321,18 +327,19 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
   const Found found = FindObjects(scan_path, config, poses, scene, labels);
   labels.segment_s = Since(start);
   start = Clock::now();
-  const std::optional<SeenFreeSpace> free_space = FreeSpaceOf(scan, config, poses);
+  const std::vector<cv::Mat> depth = ReadAllDepth(scan, config.threads);
+  const std::optional<SeenFreeSpace> free_space = FreeSpaceOf(scan, config, poses, depth);
   CloseInstances(scan_path, config, scene, found, free_space ? &*free_space : nullptr, labels);
   labels.close_s = Since(start);
   start = Clock::now();
   labels.depth_fit = FitToDepth(labels.instances[labels.object].closed.mesh, scan.info().camera, poses,
-                                [&](int i) { return scan.ReadDepth(i); }, config.depth_fit, config.threads);
+                                [&](int i) { return depth[i]; }, config.depth_fit, config.threads);
   labels.fit_s = Since(start);
   const std::string category = config.category.empty() ? scan.info().category : config.category;
   FindKeypoints(scan_path, config, category, labels);
   start = Clock::now();
   const fs::path staging = scan_path / "label.partial", out = scan_path / "label";
-  LabelFrames(scan, config, poses, staging, labels, progress);
+  LabelFrames(scan, config, poses, depth, staging, labels, progress);
   labels.masks_s = Since(start);
   WriteLabels(staging, labels, config, category);
   ReplaceFolder(staging, out);
