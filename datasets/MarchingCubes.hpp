@@ -3,7 +3,10 @@
 /// grid of values (a predicted occupancy probability, a 0/1 occupancy).
 
 #include <array>
+#include <cstdint>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "datasets/Mesh.hpp"
 
@@ -23,5 +26,11 @@ const std::vector<std::array<int, 3>>& MarchingCubesCase(int config);
 /// the outside, neighbouring cubes share vertices.
 TriangleMesh MarchingCubesGrid(const std::vector<float>& values, const std::array<int, 3>& size, float voxel_m,
                                float level = 0.5f, float outside = 0.f);
+
+/// Where value `index` of a cubic [n, n, n] grid sits for MarchingCubesGrid: the centre of cell (i, j, k), C order,
+/// cells `voxel_m` wide. A point decoder is read there to fill a grid that is meshed (infer, and export's level).
+inline Eigen::Vector3f CellCentre(int64_t index, int n, float voxel_m) {
+  return {(index / (int64_t(n) * n) + 0.5f) * voxel_m, (index / n % n + 0.5f) * voxel_m, (index % n + 0.5f) * voxel_m};
+}
 
 }  // namespace keyshape

@@ -118,10 +118,7 @@ std::vector<float> Perceiver::PredictField(const std::vector<uint8_t>& partial, 
     torch::Tensor points = torch::empty({1, count, 3}, torch::kFloat32);
     float* xyz = points.data_ptr<float>();
     for (int64_t n = 0; n < count; ++n) {
-      const int64_t c = near[start + n];
-      xyz[3 * n] = (c / (int64_t(resolution) * resolution) + 0.5f) * cell;
-      xyz[3 * n + 1] = (c / resolution % resolution + 0.5f) * cell;
-      xyz[3 * n + 2] = (c % resolution + 0.5f) * cell;
+      Eigen::Map<Eigen::Vector3f>(xyz + 3 * n) = CellCentre(near[start + n], resolution, cell);
     }
     const torch::Tensor field = module.run_method("field", features, points).toTensor().contiguous();
     const float* v = field.data_ptr<float>();

@@ -17,6 +17,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "datasets/Text.hpp"
@@ -706,10 +707,7 @@ std::vector<std::vector<float>> FineFields(torch::jit::Module& module, const c10
     torch::Tensor points = torch::empty({1, count, 3}, torch::kFloat32);
     float* xyz = points.data_ptr<float>();
     for (int64_t n = 0; n < count; ++n) {
-      const int64_t c = start + n;
-      xyz[3 * n] = (c / (int64_t(mesh_resolution) * mesh_resolution) + 0.5f) * cell;
-      xyz[3 * n + 1] = (c / mesh_resolution % mesh_resolution + 0.5f) * cell;
-      xyz[3 * n + 2] = (c % mesh_resolution + 0.5f) * cell;
+      Eigen::Map<Eigen::Vector3f>(xyz + 3 * n) = CellCentre(start + n, mesh_resolution, cell);
     }
     // [B, count]: `field` gives every sample of the batch the same points (a batch of one runs as two: Network.cpp).
     const torch::Tensor field = module.run_method("field", features, points).toTensor().contiguous();
@@ -830,16 +828,16 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
   // The decode level and the collision margin, on the val split of the run's dataset when it is still there.
   nlohmann::json decode = {{"level_logit", 0.0}, {"collision_margin_m", nullptr}};
   const fs::path dataset = saved.value("dataset", "");
+  std::optional<DatasetInfo> info;  // read once: its checksum says whether it is still the run's
+  if (target == "distance" && fs::exists(dataset / "dataset.json")) info = ReadDatasetInfo(dataset);
   if (target != "distance") {
     decode["chosen_on"] = "not chosen: an occupancy model decodes at probability 0.5";
-  } else if (!fs::exists(dataset / "dataset.json") ||
-             ReadDatasetInfo(dataset).Checksum() != settings.value("dataset_checksum", "")) {
+  } else if (!info || info->Checksum() != settings.value("dataset_checksum", "")) {
     decode["chosen_on"] = "not chosen: the run's dataset is no longer where it was trained (" + dataset.string() + ")";
   } else {
     const double distance_per_logit_m = grid.value("distance_truncation_m", 0.0) / kDistanceLogitScale;
-    const DatasetInfo info = ReadDatasetInfo(dataset);
-    const Decoding chosen = ChooseDecoding(module, info, distance_per_logit_m,
-                                           decoder == "points" ? kPointMeshScale * info.resolution : info.resolution);
+    const Decoding chosen = ChooseDecoding(module, *info, distance_per_logit_m,
+                                           decoder == "points" ? kPointMeshScale * info->resolution : info->resolution);
     if (chosen.samples == 0) {
       decode["chosen_on"] = "not chosen: the dataset's val split is empty";
     } else {
