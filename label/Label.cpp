@@ -204,7 +204,8 @@ void CloseInstances(const fs::path& scan_path, const LabelConfig& config, const 
 
 /// What every frame saw through, for the closing (nullopt when it is switched off).
 std::optional<SeenFreeSpace> FreeSpaceOf(const ScanReader& scan, const LabelConfig& config,
-                                         const std::vector<Eigen::Isometry3d>& poses, const std::vector<cv::Mat>& depth) {
+                                         const std::vector<Eigen::Isometry3d>& poses,
+                                         const std::vector<cv::Mat>& depth) {
   if (config.close.free_space.tolerance_m == 0) return std::nullopt;
   return SeenFreeSpace(scan.info().camera, poses, depth, config.close.free_space);  // keeps its own 16-bit copy
 }

@@ -106,6 +106,7 @@ for scan in sorted(os.listdir(os.path.join(demo, "infer"))):
     else:
         blocked = inside_mesh(mesh, to_bundle(probe))
         hole_blocked = bool(inside_mesh(mesh, to_bundle(hole[None]))[0])
-        row.append(f"collision mesh: axis {verdict(blocked, steps)}, handle hole {'blocked' if hole_blocked else 'free'}")
+        hole_word = "blocked" if hole_blocked else "free"
+        row.append(f"collision mesh: axis {verdict(blocked, steps)}, handle hole {hole_word}")
     row.append(f"(the hole's centre is {'inside' if hole_in_true else 'outside'} the true mesh; gap {gap_mm:.0f} mm)")
     print(" | ".join(row))
