@@ -9,6 +9,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 #include "datasets/Npz.hpp"
 
 namespace keyshape {
@@ -58,22 +59,22 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
   DatasetInfo info;
   info.root = dataset;
   try {
-    if (const std::string problem = DatasetVersionProblem(json.at("version").get<int>()); !problem.empty()) {
+    if (const std::string problem = DatasetVersionProblem(JsonInt(json.at("version"))); !problem.empty()) {
       throw InputError(index, std::nullopt, problem);
     }
     const auto& grid = json.at("grid");
-    info.resolution = grid.at("resolution").get<int>();
+    info.resolution = JsonInt(grid.at("resolution"));
     info.extent_m = grid.at("extent_m").get<double>();
     info.front_margin = grid.at("front_margin").get<double>();
     info.distance_band_m = grid.at("distance_band_m").get<double>();
     info.distance_truncation_m = grid.at("distance_truncation_m").get<double>();
-    info.point_samples = grid.at("point_samples").get<int>();
+    info.point_samples = JsonInt(grid.at("point_samples"));
     info.category = json.value("category", "");
     info.keypoint_names = json.value("keypoint_names", std::vector<std::string>{});
     for (const auto& entry : json.at("files")) {
       info.files.push_back({entry.at("path").get<std::string>(), entry.at("scan").get<std::string>(),
                             entry.at("instance").get<std::string>(), entry.at("split").get<std::string>(),
-                            entry.at("crc32").get<std::string>(), entry.at("samples").get<int>()});
+                            entry.at("crc32").get<std::string>(), JsonInt(entry.at("samples"))});
     }
     for (const auto& entry : json.at("failed")) {
       info.failed.emplace_back(entry.at("scan").get<std::string>(), entry.value("reason", ""));

@@ -7,6 +7,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 #include "datasets/Npz.hpp"
 #include "datasets/Text.hpp"
 
@@ -68,7 +69,7 @@ void WriteIndex(const fs::path& dataset, nlohmann::json json) {
   for (const auto& entry : json["files"]) {
     auto& split = splits[entry["split"].get<std::string>()];
     if (std::find(split.begin(), split.end(), entry["instance"]) == split.end()) split.push_back(entry["instance"]);
-    total += entry["samples"].get<int>();
+    total += JsonInt(entry["samples"]);
   }
   json["splits"] = splits;
   json["samples"] = total;

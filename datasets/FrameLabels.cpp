@@ -8,6 +8,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 
 
 namespace keyshape {
@@ -37,7 +38,7 @@ void RequireLabelVersion(const std::filesystem::path& report) {
   const nlohmann::json json =
       std::filesystem::exists(report) ? nlohmann::json::parse(ReadFileBytes(report), nullptr, false) : nlohmann::json();
   const nlohmann::json stated = json.is_object() ? json.value("version", nlohmann::json()) : nlohmann::json();
-  const int version = stated.is_number_integer() ? stated.get<int>() : 0;
+  const int version = stated.is_number_integer() ? JsonInt(stated) : 0;
   if (version >= kLabelVersion) return;
   throw InputError(report, std::nullopt,
                    (version == 1 ? "labels of version 1 keep readings from behind the object's edge in their masks"
@@ -94,14 +95,14 @@ std::vector<FrameLabel> ReadFrameLabels(const std::filesystem::path& path) {
     const int64_t at = static_cast<int64_t>(frames.size());
     try {
       FrameLabel frame;
-      frame.index = entry.at("index").get<int>();
+      frame.index = JsonInt(entry.at("index"));
       for (auto [key, box] : {std::pair{"bbox_obj", &frame.bbox_obj}, std::pair{"bbox_visib", &frame.bbox_visib}}) {
-        const auto values = entry.at(key).get<std::vector<int>>();
+        const auto values = JsonInts(entry.at(key));
         if (values.size() != 4) throw InputError(path, frame.index, std::string(key) + " must hold 4 numbers");
         *box = cv::Rect(values[0], values[1], values[2], values[3]);
       }
-      frame.px_count_all = entry.at("px_count_all").get<int>();
-      frame.px_count_visib = entry.at("px_count_visib").get<int>();
+      frame.px_count_all = JsonInt(entry.at("px_count_all"));
+      frame.px_count_visib = JsonInt(entry.at("px_count_visib"));
       for (const auto& k : entry.at("keypoints")) {
         KeypointView view;
         view.name = k.at("name").get<std::string>();

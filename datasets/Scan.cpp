@@ -12,6 +12,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
@@ -37,7 +38,9 @@ T Field(const json& object, const std::string& key, const std::string& prefix, c
   const auto it = object.find(key);
   if (it == object.end()) throw InputError(path, "missing field '" + prefix + key + "'");
   if constexpr (std::is_same_v<T, int>) {
-    if (!it->is_number_integer() || it->get<int64_t>() > INT32_MAX || it->get<int64_t>() < INT32_MIN) {
+    try {
+      return JsonInt(*it);
+    } catch (const json::exception&) {
       throw InputError(path, "field '" + prefix + key + "' must be an integer, got " + it->dump());
     }
   }

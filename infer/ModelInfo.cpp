@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 
 namespace keyshape::infer {
 
@@ -37,7 +38,7 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
     if (json.at("format").get<std::string>() != "keyshape-model") throw std::runtime_error("format is not keyshape-model");
     info.category = json.value("category", "");
     info.keypoint_names = json.at("keypoint_names").get<std::vector<std::string>>();
-    info.resolution = json.at("grid").at("resolution").get<int>();
+    info.resolution = JsonInt(json.at("grid").at("resolution"));
     info.extent_m = json.at("grid").at("extent_m").get<double>();
     info.front_margin = json.at("grid").at("front_margin").get<double>();
     if (json.contains("target")) {
@@ -55,7 +56,7 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
     if (json.contains("decoder")) {
       info.decoder = json.at("decoder").at("kind").get<std::string>();
       if (info.decoder != "grid" && info.decoder != "points") throw std::runtime_error("unknown decoder " + info.decoder);
-      info.mesh_resolution = json.at("decoder").at("mesh_resolution").get<int>();
+      info.mesh_resolution = JsonInt(json.at("decoder").at("mesh_resolution"));
       if (info.decoder == "points" && info.target != "distance") throw std::runtime_error("a point decoder without a distance target");
     }
     if (json.contains("decode")) {

@@ -28,6 +28,7 @@ keyshape_add_test(test_datasets
   datasets/test_pose.cpp
   datasets/test_mesh.cpp
   datasets/test_scan.cpp
+  datasets/test_json.cpp
   datasets/test_image.cpp
   datasets/test_import.cpp
   datasets/test_rasterizer.cpp

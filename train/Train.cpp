@@ -17,6 +17,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/Json.hpp"
 #include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
@@ -292,7 +293,7 @@ nlohmann::json RowJson(const EpochMetrics& m) {
 EpochMetrics RowFrom(const nlohmann::json& j) {
   const auto number = [&](int i) { return j.at(i).is_number() ? j.at(i).get<double>() : std::nan(""); };
   EpochMetrics m;
-  m.epoch = j.at(0).get<int>();
+  m.epoch = JsonInt(j.at(0));
   m.learning_rate = number(1), m.train_loss = number(2), m.train_occupancy_loss = number(3);
   m.train_keypoint_m = number(4), m.val_loss = number(5), m.val_iou = number(6), m.val_visible_iou = number(7);
   m.val_fscore = number(8), m.val_chamfer_mm = number(9), m.val_keypoint_mm = number(10), m.seconds = number(11);
@@ -330,12 +331,12 @@ Checkpoint LoadState(const fs::path& run) {
   const nlohmann::json json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
   Checkpoint state;
   try {
-    state.epoch = json.at("epoch").get<int>();
-    state.batch = json.at("batch").get<int>();
+    state.epoch = JsonInt(json.at("epoch"));
+    state.batch = JsonInt(json.at("batch"));
     state.loss_sum = json.at("loss_sum").get<double>();
     state.occupancy_sum = json.at("occupancy_sum").get<double>();
     state.keypoint_sum = json.at("keypoint_sum").get<double>();
-    state.samples = json.at("samples").get<int>();
+    state.samples = JsonInt(json.at("samples"));
     state.seconds = json.at("seconds").get<double>();
     state.best_iou = json.at("best_iou").get<double>();
     for (const auto& row : json.at("rows")) state.rows.push_back(RowFrom(row));

@@ -12,6 +12,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/FrameLabels.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Scan.hpp"
 #include "datasets/ShapeMetrics.hpp"
@@ -60,16 +61,10 @@ std::string Fixed(double x, int digits) {
 
 /// The frame of `scan` that sees most of the object (its label's visible pixels).
 int ChooseFrame(const fs::path& scan, int frames) {
-  const fs::path path = scan / "label" / "frames.json";
-  const auto json = nlohmann::json::parse(ReadFileBytes(path), nullptr, false);
   int best = 0;
-  double best_px = -1;
-  if (json.is_object() && json.contains("frames")) {
-    for (const auto& f : json["frames"]) {
-      const double px = f.value("px_count_visib", 0.0);
-      const int index = f.value("index", -1);
-      if (index >= 0 && index < frames && px > best_px) best = index, best_px = px;
-    }
+  int best_px = -1;
+  for (const FrameLabel& f : ReadFrameLabels(scan / "label" / "frames.json")) {
+    if (f.index >= 0 && f.index < frames && f.px_count_visib > best_px) best = f.index, best_px = f.px_count_visib;
   }
   return best;
 }

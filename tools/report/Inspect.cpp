@@ -13,6 +13,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/FrameLabels.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/MarchingCubes.hpp"
 #include "datasets/Pose.hpp"
@@ -307,7 +308,7 @@ InspectResult InspectScan(const fs::path& path, const InspectConfig& config, con
   }
   const fs::path label = path / "label";
   int masks = 0;
-  nlohmann::json label_frames;
+  std::vector<FrameLabel> label_frames;
   if (fs::exists(label / "object.ply")) {
     for (int i = 0; i < frames; ++i) {
       const fs::path mask = label / "masks" / Format("%06d.png", i);
@@ -322,10 +323,7 @@ InspectResult InspectScan(const fs::path& path, const InspectConfig& config, con
         });
       }
     }
-    Try(result.problems, [&] {
-      label_frames = nlohmann::json::parse(ReadFileBytes(label / "frames.json"), nullptr, false);
-      if (!label_frames.is_object()) throw InputError(label / "frames.json", std::nullopt, "not JSON");
-    });
+    Try(result.problems, [&] { label_frames = ReadFrameLabels(label / "frames.json"); });
     if (config.check) Try(result.problems, [&] { ReadMesh(label / "object.ply"); });
     s << "label: object mesh, " << masks << " masks of " << frames << " frames\n";
   } else {
@@ -348,11 +346,9 @@ InspectResult InspectScan(const fs::path& path, const InspectConfig& config, con
     const fs::path mask_path = label / "masks" / Format("%06d.png", i);
     if (fs::exists(mask_path)) Try(result.problems, [&] { mask = ReadMaskImage(mask_path, i); });
     std::vector<Eigen::Vector3d> keypoints;
-    if (label_frames.is_object() && label_frames.contains("frames")) {
-      for (const auto& f : label_frames["frames"]) {
-        if (f.value("index", -1) != i || !f.contains("keypoints")) continue;
-        for (const auto& k : f["keypoints"]) keypoints.emplace_back(k["camera"][0], k["camera"][1], k["camera"][2]);
-      }
+    for (const FrameLabel& f : label_frames) {
+      if (f.index != i) continue;
+      for (const KeypointView& k : f.keypoints) keypoints.push_back(k.camera);
     }
     sheet.rows.push_back({"frame " + std::to_string(i),
                           {FrameTile(frame.color_bgr, mask, scan.info().camera, keypoints, kTile), DepthTile(frame.depth_m, kTile)}});
