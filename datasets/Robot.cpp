@@ -169,7 +169,8 @@ const char* JointTypeName(int type) {
 }
 
 /// T_base_tip at `q`; with `jacobian`, also the geometric Jacobian in the base frame.
-Eigen::Isometry3d Kinematics(const KinematicChain& chain, const Eigen::VectorXd& q, Matrix6X* jacobian) {
+Eigen::Isometry3d Kinematics(const KinematicChain& chain, const Eigen::VectorXd& q, Matrix6X* jacobian,
+                             std::vector<Eigen::Isometry3d>* frames = nullptr) {
   KS_THROW_UNLESS(q.size() == chain.dof(), q.size(), chain.dof());
   Eigen::Isometry3d T_base = Eigen::Isometry3d::Identity();
   for (int i = 0; i < chain.dof(); ++i) {
@@ -183,8 +184,10 @@ Eigen::Isometry3d Kinematics(const KinematicChain& chain, const Eigen::VectorXd&
     } else {
       T_base.rotate(Eigen::AngleAxisd(q[i], joint.axis));
     }
+    if (frames) frames->push_back(T_base);
   }
   T_base = T_base * chain.T_last_tip();
+  if (frames) frames->push_back(T_base);
   if (jacobian) {
     for (int i = 0; i < chain.dof(); ++i) {
       const Eigen::Vector3d origin = jacobian->col(i).head<3>(), axis = jacobian->col(i).tail<3>();
@@ -257,6 +260,13 @@ std::string KinematicChain::BuiltinFlangeLink(const std::string& name) {
 }
 
 Eigen::Isometry3d KinematicChain::Forward(const Eigen::VectorXd& q) const { return Kinematics(*this, q, nullptr); }
+
+std::vector<Eigen::Isometry3d> KinematicChain::LinkFrames(const Eigen::VectorXd& q) const {
+  std::vector<Eigen::Isometry3d> frames;
+  frames.reserve(joints_.size() + 1);
+  Kinematics(*this, q, nullptr, &frames);
+  return frames;
+}
 
 Eigen::Matrix<double, 6, Eigen::Dynamic> KinematicChain::Jacobian(const Eigen::VectorXd& q) const {
   Matrix6X jacobian(6, dof());

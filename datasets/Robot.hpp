@@ -57,6 +57,9 @@ class KinematicChain {
 
   /// T_base_tip at joint positions `q` (size dof(); std::invalid_argument otherwise).
   Eigen::Isometry3d Forward(const Eigen::VectorXd& q) const;
+  /// T_base_joint of every moving joint at `q`, after its own motion (the frame of the link it moves), then T_base_tip:
+  /// dof() + 1 frames, the last equal to Forward(q). A planner places each link's collision shapes with them.
+  std::vector<Eigen::Isometry3d> LinkFrames(const Eigen::VectorXd& q) const;
   /// Geometric Jacobian at `q`, in the base frame: rows 0-2 the tip origin's linear velocity, rows 3-5 the tip's
   /// angular velocity, per unit joint velocity.
   Eigen::Matrix<double, 6, Eigen::Dynamic> Jacobian(const Eigen::VectorXd& q) const;

@@ -89,6 +89,20 @@ TEST(Robot, Iiwa14AtZeroStandsStraightUp) {
   EXPECT_LT((T_base_kuka.linear() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-15);
 }
 
+TEST(Robot, LinkFramesEndAtTheTipAndStackTheIiwasJointOrigins) {
+  const KinematicChain chain = Iiwa14("iiwa_link_ee_kuka");
+  const auto upright = chain.LinkFrames(Eigen::VectorXd::Zero(7));
+  ASSERT_EQ(upright.size(), 8u);
+  // Straight up at zero: joints 1-7 at 0.1575, 0.36, 0.5645, 0.78, 0.9645, 1.18, 1.261 m; the flange at 1.306 m.
+  const double z[8] = {0.1575, 0.36, 0.5645, 0.78, 0.9645, 1.18, 1.261, 1.306};
+  for (int i = 0; i < 8; ++i) EXPECT_LT((upright[i].translation() - Eigen::Vector3d(0, 0, z[i])).norm(), 1e-12) << i;
+  const Eigen::VectorXd q = (Eigen::VectorXd(7) << 0.3, -0.7, 0.2, 1.1, -0.4, 0.9, 1.5).finished();
+  const auto frames = chain.LinkFrames(q);
+  EXPECT_LT((frames.back().matrix() - chain.Forward(q).matrix()).cwiseAbs().maxCoeff(), 1e-15);
+  // Joint 1's frame: turned by q[0] about the base's z axis.
+  EXPECT_NEAR(frames[0].linear().col(0).dot(Eigen::Vector3d(std::cos(0.3), std::sin(0.3), 0)), 1.0, 1e-12);
+}
+
 TEST(Robot, Iiwa14SingleJointMotions) {
   const KinematicChain chain = Iiwa14();
   // A2 at +90 deg lays the arm above axis 2 (0.36 m up) along +x; A4 at +90 deg lays the part above axis 4
