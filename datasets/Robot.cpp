@@ -96,21 +96,9 @@ class CapturedLog : public console_bridge::OutputHandler {
 };
 
 urdf::ModelInterfaceSharedPtr ParseUrdf(const std::string& urdf, const std::filesystem::path& file) {
-  // console_bridge's output handler is process-wide: one parse at a time swaps it.
-  static std::mutex mutex;
-  const std::lock_guard lock(mutex);
-  CapturedLog log;
-  console_bridge::useOutputHandler(&log);
   urdf::ModelInterfaceSharedPtr model;
-  try {
-    model = urdf::parseURDF(urdf);
-  } catch (const std::exception& error) {
-    log.first_error = error.what();
-  }
-  console_bridge::restorePreviousOutputHandler();
-  if (!model) {
-    throw InputError(file, "cannot be parsed as URDF" + (log.first_error.empty() ? "" : ": " + log.first_error));
-  }
+  std::string first_error = WithUrdfLogCaptured([&] { model = urdf::parseURDF(urdf); });
+  if (!model) throw InputError(file, "cannot be parsed as URDF" + (first_error.empty() ? "" : ": " + first_error));
   return model;
 }
 
@@ -202,6 +190,21 @@ Eigen::Isometry3d Kinematics(const KinematicChain& chain, const Eigen::VectorXd&
 }
 
 }  // namespace
+
+std::string WithUrdfLogCaptured(const std::function<void()>& parse) {
+  // console_bridge's output handler is process-wide: one parse at a time swaps it.
+  static std::mutex mutex;
+  const std::lock_guard lock(mutex);
+  CapturedLog log;
+  console_bridge::useOutputHandler(&log);
+  try {
+    parse();
+  } catch (const std::exception& error) {
+    if (log.first_error.empty()) log.first_error = error.what();
+  }
+  console_bridge::restorePreviousOutputHandler();
+  return log.first_error;
+}
 
 KinematicChain KinematicChain::FromUrdfFile(const std::filesystem::path& urdf, const std::string& base_link,
                                             const std::string& tip_link) {

@@ -4,6 +4,7 @@
 /// R820 is built in ("iiwa14").
 
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -71,6 +72,11 @@ class KinematicChain {
   std::vector<ChainJoint> joints_;
   Eigen::Isometry3d T_last_tip_ = Eigen::Isometry3d::Identity();
 };
+
+/// Runs `parse` with urdfdom's console messages (console_bridge's) captured instead of printed, and returns the first
+/// error it logged, or the message of an exception `parse` threw ("" when neither). One such call runs at a time: the
+/// handler is process-wide. libsdformat, which tries a file it cannot read as SDFormat as URDF, parses inside it too.
+std::string WithUrdfLogCaptured(const std::function<void()>& parse);
 
 struct IkConfig {
   int max_iterations = 300;

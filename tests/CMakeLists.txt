@@ -110,6 +110,12 @@ target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOU
   KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_infer keyshape)
 
+keyshape_add_test(test_plan
+  tools/test_plan.cpp
+  common/Fixtures.cpp
+  COST 20
+  LIBS keyshape::plan keyshape::eval)
+
 keyshape_add_test(test_report
   tools/test_report.cpp
   common/Fixtures.cpp

@@ -18,6 +18,18 @@ add_library(keyshape::sim ALIAS keyshape_sim)
 keyshape_target_defaults(keyshape_sim)
 target_link_libraries(keyshape_sim PUBLIC keyshape::datasets nlohmann_json::nlohmann_json)
 
+# keyshape_plan: the planning side. kPAM-SC placements for the IIWA from a bundle: scenes read with libsdformat, the
+# action with Ceres, the grasp, IK and RRT-Connect, collision checks with FCL. Reads bundles with keyshape_infer's
+# reader; never links the trainer.
+find_package(sdformat12 REQUIRED)
+find_package(fcl REQUIRED)
+find_package(Ceres REQUIRED)
+add_library(keyshape_plan plan/Scene.cpp plan/Collision.cpp plan/Arm.cpp plan/Action.cpp plan/Motion.cpp plan/Plan.cpp)
+add_library(keyshape::plan ALIAS keyshape_plan)
+keyshape_target_defaults(keyshape_plan)
+target_link_libraries(keyshape_plan PUBLIC keyshape::datasets fcl
+  PRIVATE keyshape::infer sdformat12::sdformat12 Ceres::ceres nlohmann_json::nlohmann_json)
+
 # keyshape_pipeline: the stages chained over many scans (dataset build).
 add_library(keyshape_pipeline pipeline/Build.cpp)
 add_library(keyshape::pipeline ALIAS keyshape_pipeline)

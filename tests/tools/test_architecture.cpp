@@ -133,6 +133,8 @@ std::string PackageOf(const std::string& item) {
       {std::regex("^octomap/|/liboctoma(p|th)\\.so"), "OctoMap"},
       {std::regex("^torch|^ATen/|^c10|libc10|libtorch|kineto|^caffe2"), "LibTorch"},
       {std::regex("^CLI11::|^CLI/"), "CLI11"},
+      {std::regex("^fcl$|^fcl/"), "FCL"},
+      {std::regex("^sdformat|^sdf/|^ignition"), "SDFormat"},
   };
   for (const auto& [pattern, package] : rules) {
     if (std::regex_search(item, pattern)) return package;
@@ -314,6 +316,13 @@ TEST(Architecture, ThePlannerLibraryCarriesNeitherTrainingNorEvaluationNorTheWho
                                "keyshape_reconstruct", "keyshape_sim", "keyshape_pipeline", "keyshape_report"}) {
     EXPECT_FALSE(reach.contains(kept_out)) << "keyshape_infer reaches " << kept_out;
   }
+  // The planning side reads bundles through infer and links neither the trainer nor eval.
+  ASSERT_TRUE(map.contains("keyshape_plan"));
+  const std::set<std::string> plan_reach = Reach(map, "keyshape_plan");
+  for (const char* kept_out : {"keyshape_train", "keyshape_eval", "keyshape_label", "keyshape_pipeline", "keyshape_report"}) {
+    EXPECT_FALSE(plan_reach.contains(kept_out)) << "keyshape_plan reaches " << kept_out;
+  }
+  EXPECT_TRUE(plan_reach.contains("keyshape_infer"));
   for (const auto& [name, row] : map) {
     if (name != "keyshape_train" && name != "keyshape_infer") {
       EXPECT_FALSE(row.packages.contains("LibTorch")) << name << ": only train and infer see LibTorch";

@@ -1,0 +1,154 @@
+#include "tools/plan/Collision.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace keyshape::plan {
+
+namespace {
+
+fcl::Transform3d ToFcl(const Eigen::Isometry3d& T) {
+  fcl::Transform3d out = fcl::Transform3d::Identity();
+  out.linear() = T.linear();
+  out.translation() = T.translation();
+  return out;
+}
+
+std::shared_ptr<fcl::CollisionGeometryd> MeshGeometry(const TriangleMesh& mesh) {
+  auto model = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+  std::vector<fcl::Vector3d> vertices;
+  vertices.reserve(mesh.vertices.size());
+  for (const auto& v : mesh.vertices) vertices.push_back(v.cast<double>());
+  std::vector<fcl::Triangle> triangles;
+  triangles.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) triangles.emplace_back(t[0], t[1], t[2]);
+  model->beginModel(static_cast<int>(triangles.size()), static_cast<int>(vertices.size()));
+  model->addSubModel(vertices, triangles);
+  model->endModel();
+  model->computeLocalAABB();
+  return model;
+}
+
+bool Overlap(const fcl::AABBd& a, const fcl::AABBd& b, double margin) {
+  return (a.min_.array() - margin <= b.max_.array()).all() && (b.min_.array() - margin <= a.max_.array()).all();
+}
+
+}  // namespace
+
+std::shared_ptr<fcl::CollisionGeometryd> ShapeGeometry(const Shape& shape) {
+  std::shared_ptr<fcl::CollisionGeometryd> geometry;
+  switch (shape.kind) {
+    case Shape::Kind::kBox: geometry = std::make_shared<fcl::Boxd>(shape.size); break;
+    case Shape::Kind::kSphere: geometry = std::make_shared<fcl::Sphered>(shape.radius_m); break;
+    case Shape::Kind::kCylinder: geometry = std::make_shared<fcl::Cylinderd>(shape.radius_m, shape.length_m); break;
+    case Shape::Kind::kCapsule: geometry = std::make_shared<fcl::Capsuled>(shape.radius_m, shape.length_m); break;
+    case Shape::Kind::kMesh: return MeshGeometry(*shape.mesh);
+  }
+  geometry->computeLocalAABB();
+  return geometry;
+}
+
+void Body::AddBox(const std::string& part, const Eigen::Isometry3d& T_body_part, const Eigen::Vector3d& size) {
+  auto box = std::make_shared<fcl::Boxd>(size);
+  box->computeLocalAABB();
+  parts.push_back({part, box, T_body_part, false});
+}
+
+void Body::AddSphere(const std::string& part, const Eigen::Vector3d& centre, double radius_m) {
+  auto sphere = std::make_shared<fcl::Sphered>(radius_m);
+  sphere->computeLocalAABB();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = centre;
+  parts.push_back({part, sphere, T, false});
+}
+
+void Body::AddCapsule(const std::string& part, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius_m) {
+  const Eigen::Vector3d axis = b - a;
+  auto capsule = std::make_shared<fcl::Capsuled>(radius_m, axis.norm());
+  capsule->computeLocalAABB();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = (a + b) / 2;
+  if (axis.norm() > 1e-12) T.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+  parts.push_back({part, capsule, T, false});
+}
+
+void Body::AddMesh(const std::string& part, const TriangleMesh& mesh) {
+  if (mesh.triangles.empty()) return;
+  parts.push_back({part, MeshGeometry(mesh), Eigen::Isometry3d::Identity(), true});
+}
+
+void Body::AddShape(const Shape& shape) {
+  parts.push_back({shape.name, ShapeGeometry(shape), shape.T_world_shape, shape.kind == Shape::Kind::kMesh});
+}
+
+CollisionScene::CollisionScene(const Scene& scene) : scene_(scene) {
+  for (const Shape& shape : scene_.shapes) {
+    Entry entry{.name = shape.name, .support = shape.support, .mesh = shape.kind == Shape::Kind::kMesh,
+                .geometry = ShapeGeometry(shape)};
+    entry.object = std::make_unique<fcl::CollisionObjectd>(entry.geometry, ToFcl(shape.T_world_shape));
+    entry.object->computeAABB();
+    entries_.push_back(std::move(entry));
+  }
+  scene_entries_ = entries_.size();
+}
+
+void CollisionScene::AddObstacle(const Body& body, const Eigen::Isometry3d& T_world_body) {
+  for (const Body::Part& part : body.parts) {
+    Entry entry{.name = body.name + "::" + part.name, .mesh = part.mesh, .geometry = part.geometry};
+    entry.object = std::make_unique<fcl::CollisionObjectd>(entry.geometry, ToFcl(T_world_body * part.T_body_part));
+    entry.object->computeAABB();
+    entries_.push_back(std::move(entry));
+  }
+}
+
+void CollisionScene::ClearObstacles() { entries_.resize(scene_entries_); }
+
+std::optional<Contact> CollisionScene::Collide(const Body& body, const Eigen::Isometry3d& T_world_body,
+                                               const CheckOptions& options) const {
+  std::optional<Contact> deepest;
+  for (const Body::Part& part : body.parts) {
+    fcl::CollisionObjectd moving(part.geometry, ToFcl(T_world_body * part.T_body_part));
+    moving.computeAABB();
+    for (const Entry& entry : entries_) {
+      if (options.skip_supports && entry.support) continue;
+      if (!Overlap(moving.getAABB(), entry.object->getAABB(), 0)) continue;
+      fcl::CollisionRequestd request(1, true);
+      fcl::CollisionResultd result;
+      fcl::collide(&moving, entry.object.get(), request, result);
+      if (!result.isCollision()) continue;
+      Contact contact{part.name, entry.name, result.getContact(0).pos, std::numeric_limits<double>::quiet_NaN()};
+      if (!(part.mesh && entry.mesh)) {
+        // The depth of the deepest point: FCL's signed distance of the overlapping pair.
+        fcl::DistanceRequestd distance_request(true);
+        distance_request.enable_signed_distance = true;
+        fcl::DistanceResultd distance;
+        fcl::distance(&moving, entry.object.get(), distance_request, distance);
+        contact.depth_m = std::max(0.0, -distance.min_distance);
+        if (contact.depth_m <= options.tolerance_m) continue;
+      }
+      if (!deepest || !(contact.depth_m <= deepest->depth_m)) deepest = contact;
+      if (std::isnan(contact.depth_m)) return deepest;
+    }
+  }
+  return deepest;
+}
+
+double CollisionScene::Clearance(const Body& body, const Eigen::Isometry3d& T_world_body, const CheckOptions& options,
+                                 double cap_m) const {
+  double best = cap_m;
+  for (const Body::Part& part : body.parts) {
+    fcl::CollisionObjectd moving(part.geometry, ToFcl(T_world_body * part.T_body_part));
+    moving.computeAABB();
+    for (const Entry& entry : entries_) {
+      if ((options.skip_supports && entry.support) || !Overlap(moving.getAABB(), entry.object->getAABB(), best)) continue;
+      fcl::DistanceRequestd request(true);
+      request.enable_signed_distance = true;
+      fcl::DistanceResultd result;
+      fcl::distance(&moving, entry.object.get(), request, result);
+      best = std::min(best, result.min_distance);
+    }
+  }
+  return best;
+}
+
+}  // namespace keyshape::plan
