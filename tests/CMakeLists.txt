@@ -105,7 +105,7 @@ keyshape_add_test(test_infer
   common/SyntheticDataset.cpp
   COST 50
   LIBS keyshape::infer keyshape::eval keyshape::train keyshape::voxelize keyshape::label keyshape::reconstruct keyshape::sim
-    nlohmann_json::nlohmann_json)
+    keyshape::report nlohmann_json::nlohmann_json)
 target_compile_definitions(test_infer PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   KEYSHAPE_BUILD_DIR="${PROJECT_BINARY_DIR}")
 add_dependencies(test_infer keyshape)

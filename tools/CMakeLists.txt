@@ -46,7 +46,7 @@ target_link_libraries(keyshape_eval PUBLIC keyshape::datasets keyshape::infer
   PRIVATE keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json CGAL::CGAL)
 
 # keyshape_report: pictures (figures, contact sheets, training curves) and the end-to-end demo.
-add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp report/Serve.cpp)
+add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp report/PlanFigure.cpp report/Serve.cpp)
 add_library(keyshape::report ALIAS keyshape_report)
 keyshape_target_defaults(keyshape_report)
 
@@ -82,7 +82,7 @@ install(FILES ${three}/examples/jsm/loaders/PLYLoader.js DESTINATION share/keysh
   OPTIONAL)
 install(FILES ${three}/examples/jsm/controls/OrbitControls.js
   DESTINATION share/keyshape/web/node_modules/three/examples/jsm/controls OPTIONAL)
-target_link_libraries(keyshape_report PUBLIC keyshape::datasets keyshape::train
+target_link_libraries(keyshape_report PUBLIC keyshape::datasets keyshape::train keyshape::plan
   PRIVATE keyshape::sim keyshape::pipeline keyshape::infer keyshape::eval nlohmann_json::nlohmann_json)
 
 add_executable(keyshape
@@ -100,10 +100,11 @@ add_executable(keyshape
   cli/train.cpp
   cli/infer.cpp
   cli/eval.cpp
+  cli/plan.cpp
   cli/voxelize.cpp
 )
 keyshape_target_defaults(keyshape)
-target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer keyshape::eval keyshape::report CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(keyshape PRIVATE keyshape::datasets keyshape::reconstruct keyshape::label keyshape::voxelize keyshape::pipeline keyshape::sim keyshape::train keyshape::infer keyshape::plan keyshape::eval keyshape::report CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS keyshape RUNTIME DESTINATION bin)
 
 # Benchmarks (tools/bench/): measurements, never gates; run by hand, figures go to the issue notes.

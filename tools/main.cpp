@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   keyshape::cli::AddDatasetCommands(app);
   keyshape::cli::AddTrainCommands(app);
   keyshape::cli::AddInferCommand(app);
+  keyshape::cli::AddPlanCommand(app);
   keyshape::cli::AddEvalCommand(app);
   keyshape::cli::AddInspectCommand(app);
   keyshape::cli::AddDemoCommand(app);

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <functional>
 #include <regex>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -32,6 +33,7 @@
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
 #include "tools/eval/Eval.hpp"
+#include "tools/report/PlanFigure.hpp"
 #include "tools/sim/Simulate.hpp"
 #include "train/Train.hpp"
 #include "voxelize/Voxelize.hpp"
@@ -158,6 +160,57 @@ TEST(Perceive, SimulatedMugFrameGivesTheBundleAPlannerLoads) {
                               std::to_string(p.mesh_world.triangles.size()) + " " +
                               std::to_string(p.occupied_world.size());
   EXPECT_EQ(std::system(command.c_str()), 0);
+}
+
+TEST(Plan, TheBundleOfKeyshapeInferIsPlannedThroughLibsdformatAndFcl) {
+  const fs::path dir = test::TempDir();
+  const fs::path scan_path = SimulatedScan(dir);
+  const Perceiver perceiver(SmallModel());
+  const Perception p = PerceiveScanFrame(perceiver, scan_path, 0, scan_path / "truth" / "masks" / "000000.png");
+  WriteBundle(dir / "bundle", p, perceiver.info(), "test");
+  // The planner reads the object through object.sdf (libsdformat, warnings as errors): its collision mesh.
+  const plan::PlanObject object = plan::ReadBundleObject(dir / "bundle");
+  EXPECT_EQ(object.category, "mug");
+  EXPECT_EQ(object.keypoints.size(), 3u);
+  EXPECT_EQ(object.mesh_world.triangles.size(), p.collision_mesh_world.triangles.size());
+  report::PlanCommandConfig config;
+  config.plan.bundle = dir / "bundle";
+  config.plan.builtin.container_radius_m = 0.09;
+  config.truth_scan = scan_path;
+  config.picture_px = 160;
+  const report::PlanCommandResult r = report::RunPlan(config);
+  const auto json = nlohmann::json::parse(ReadFileBytes(dir / "bundle" / "plan" / "plan.json"));
+  EXPECT_EQ(json["format"], "keyshape-plan");
+  EXPECT_EQ(json["outcome"], r.plan.outcome);
+  EXPECT_TRUE(r.has_truth);
+  EXPECT_EQ(json["truth"]["collides"], r.truth_contact.has_value());
+  // The small model's keypoints may tip the mug's axis far enough that the place's orientation is out of the arm's
+  // reach: then the plan says which waypoint, and no path; otherwise the whole path is in plan.json.
+  const std::set<std::string> outcomes = {"success", "ik_failure", "object_collision", "arm_collision",
+                                          "gripper_collision"};
+  EXPECT_TRUE(outcomes.contains(r.plan.outcome)) << r.plan.outcome;
+  EXPECT_LT(r.plan.action.axis_error_deg, 10);
+  if (r.plan.outcome == "ik_failure") {
+    EXPECT_TRUE(json["ik_failure"] == "pre-grasp" || json["ik_failure"] == "pre-place" ||
+                json["ik_failure"].get<std::string>().find("step") != std::string::npos) << json["ik_failure"];
+  } else {
+    EXPECT_GT(r.plan.motion.path.size(), 40u);
+    EXPECT_EQ(json["path"].size(), r.plan.motion.path.size());
+  }
+  std::printf("plan of the small model's bundle: %s, %.1f ms\n", r.plan.outcome.c_str(), r.plan.total_ms);
+  const cv::Mat picture = ReadColorImage(dir / "bundle" / "plan" / "plan.png", 0);
+  EXPECT_EQ(picture.cols, 3 * 160);
+  EXPECT_EQ(picture.rows, 160);
+  // A bundle of another category for this task, or a scene without the task's frame: errors naming the file.
+  auto result = nlohmann::json::parse(ReadFileBytes(dir / "bundle" / "result.json"));
+  result["category"] = "shoe";
+  WriteFileAtomic(dir / "bundle" / "result.json", result.dump());
+  try {
+    report::RunPlan(config);
+    ADD_FAILURE() << "a shoe bundle was planned into the mug container";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("the bundle holds a shoe"), std::string::npos) << error.what();
+  }
 }
 
 TEST(Perceive, APointDecoderMeshesItsFieldOnItsFinerGrid) {

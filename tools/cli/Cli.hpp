@@ -134,6 +134,7 @@ class Progress {
 
 void AddScanCommands(CLI::App& app);
 void AddDemoCommand(CLI::App& app);
+void AddPlanCommand(CLI::App& app);
 void AddInspectCommand(CLI::App& app);
 void AddMeshCommands(CLI::App& app);
 void AddSimulateCommand(CLI::App& app);

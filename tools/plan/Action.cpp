@@ -119,10 +119,11 @@ Task BuiltinTask(const std::string& name, double clearance_m) {
     task.grasp_keypoint = "top_center", task.grasp_from_m = 0.01, task.grasp_to_m = 0.09;
     task.grasp_reference = {"bottom_center", "handle_center"}, task.grasp_turns_deg = {90, -90, 120, -120, 150, -150, 180};
   } else if (name == "mug_on_rack") {
-    // The handle on the peg, the mug hanging from it: its axis across the peg, level; the handle up.
+    // The handle on the peg, the mug hanging from it: its axis across the peg, level, the rim towards the table's
+    // middle (the peg frame's -y: where the arm reaches the rim from); the handle up.
     task.category = "mug", task.frame = "rack::peg";
     task.points = {{"handle_center", Eigen::Vector3d::Zero()}};
-    task.primary = {"bottom_center", "top_center", Eigen::Vector3d::UnitY(), 1};
+    task.primary = {"bottom_center", "top_center", -Eigen::Vector3d::UnitY(), 1};
     task.secondary = {"bottom_center", "handle_center", Eigen::Vector3d::UnitZ(), 1};
     task.approach = -Eigen::Vector3d::UnitX(), task.approach_m = 0.10;
     task.grasp_keypoint = "top_center", task.grasp_from_m = 0.01, task.grasp_to_m = 0.09;

@@ -47,8 +47,8 @@ CollisionScene ObstacleScene(const Body& body, const Eigen::Isometry3d& T_world_
 
 }  // namespace
 
-Grasp ChooseGrasp(const Task& task, const Keypoints& keypoints, const TriangleMesh& mesh_world,
-                  const CollisionScene& scene) {
+std::vector<Grasp> ChooseGrasps(const Task& task, const Keypoints& keypoints, const TriangleMesh& mesh_world,
+                                const CollisionScene& scene) {
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d* rim = FindKeypoint(keypoints, task.grasp_keypoint);
   const Eigen::Vector3d* from = FindKeypoint(keypoints, task.grasp_reference.first);
@@ -64,7 +64,7 @@ Grasp ChooseGrasp(const Task& task, const Keypoints& keypoints, const TriangleMe
   object.name = "object";
   object.AddMesh("mesh", mesh_world);
   const CollisionScene around = ObstacleScene(object, Eigen::Isometry3d::Identity());
-  std::optional<Grasp> first;
+  std::vector<Grasp> good, rest;
   for (const double turn : task.grasp_turns_deg) {
     const Eigen::Vector3d u = Eigen::AngleAxisd(turn * std::numbers::pi / 180, up) * reference;
     const Eigen::Vector3d w = up.cross(u);
@@ -94,10 +94,10 @@ Grasp ChooseGrasp(const Task& task, const Keypoints& keypoints, const TriangleMe
     grasp.T_world_gripper.translation() = pinch + Gripper::kPinch * up;
     const Body open = Gripper::Open(grasp.opening_m);
     const bool clear = !around.Collide(open, grasp.T_world_gripper, {}) && !scene.Collide(open, grasp.T_world_gripper, {});
-    if (clear && (grasp.from_geometry || mesh_world.triangles.empty())) return grasp;
-    if (!first) first = grasp;
+    (clear && (grasp.from_geometry || mesh_world.triangles.empty()) ? good : rest).push_back(grasp);
   }
-  return *first;
+  good.insert(good.end(), rest.begin(), rest.end());
+  return good;
 }
 
 void MotionConfig::Validate() const {

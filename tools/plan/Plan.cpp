@@ -35,8 +35,13 @@ PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task
   PlanResult result;
   result.task = task;
   result.action = SolveAction(task, object.keypoints, object.Penalty(), scene, options.action);
-  result.grasp = ChooseGrasp(task, object.keypoints, object.mesh_world, scene);
-  result.motion = PlanMotion(arm, scene, task, object.CollisionBody(), result.grasp, result.action.action, options.motion);
+  // The grasps in order until one the arm can carry to the place (IK at every waypoint and step).
+  const Body body = object.CollisionBody();
+  for (const Grasp& grasp : ChooseGrasps(task, object.keypoints, object.mesh_world, scene)) {
+    result.grasp = grasp;
+    result.motion = PlanMotion(arm, scene, task, body, grasp, result.action.action, options.motion);
+    if (result.motion.ik_failure.empty()) break;
+  }
   for (const auto& [name, p] : object.keypoints) result.placed_keypoints.emplace_back(name, result.action.action * p);
   const Motion& m = result.motion;
   result.outcome = !m.ik_failure.empty() ? "ik_failure"
