@@ -141,8 +141,9 @@ keyshape_add_test(test_fuzz_corpus
   fuzz/fuzz_tsdf.cpp
   fuzz/fuzz_model_metadata.cpp
   fuzz/fuzz_keypoint_file.cpp
+  fuzz/fuzz_scene.cpp
   ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp
-  LIBS keyshape::reconstruct keyshape::label nlohmann_json::nlohmann_json)
+  LIBS keyshape::reconstruct keyshape::label keyshape::plan nlohmann_json::nlohmann_json)
 target_compile_definitions(test_fuzz_corpus PRIVATE KEYSHAPE_FUZZ_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
 
 # The map's test (docs/architecture.md): every library and the binary, with their sources and direct links, as

@@ -43,7 +43,7 @@ add_library(keyshape_eval eval/Eval.cpp)
 add_library(keyshape::eval ALIAS keyshape_eval)
 keyshape_target_defaults(keyshape_eval)
 target_link_libraries(keyshape_eval PUBLIC keyshape::datasets keyshape::infer
-  PRIVATE keyshape::voxelize keyshape::sim nlohmann_json::nlohmann_json CGAL::CGAL)
+  PRIVATE keyshape::voxelize keyshape::sim keyshape::plan nlohmann_json::nlohmann_json CGAL::CGAL)
 
 # keyshape_report: pictures (figures, contact sheets, training curves) and the end-to-end demo.
 add_library(keyshape_report report/Figures.cpp report/Demo.cpp report/Inspect.cpp report/PlanFigure.cpp report/Serve.cpp)

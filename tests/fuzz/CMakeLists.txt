@@ -30,4 +30,7 @@ keyshape_add_fuzzer(model_metadata ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp
   LIBS keyshape::datasets nlohmann_json::nlohmann_json)
 keyshape_add_fuzzer(keypoint_file ${PROJECT_SOURCE_DIR}/label/KeypointFile.cpp
   LIBS keyshape::datasets nlohmann_json::nlohmann_json)
+# The scene reader alone: the planning library pulls LibTorch through infer.
+find_package(sdformat12 REQUIRED)
+keyshape_add_fuzzer(scene ${PROJECT_SOURCE_DIR}/tools/plan/Scene.cpp LIBS keyshape::datasets sdformat12::sdformat12)
 add_custom_target(fuzzers DEPENDS ${KEYSHAPE_FUZZ_TARGETS})

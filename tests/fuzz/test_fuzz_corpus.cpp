@@ -24,7 +24,7 @@ std::vector<fs::path> Inputs(const fs::path& folder) {
 }
 
 TEST(FuzzCorpus, EveryTargetHasSeeds) {
-  ASSERT_EQ(Targets().size(), 12u);
+  ASSERT_EQ(Targets().size(), 13u);
   for (const auto& [name, target] : Targets()) {
     EXPECT_GE(Inputs(fs::path(KEYSHAPE_FUZZ_DIR) / "corpus" / name).size(), 2u) << name << " has no seed corpus";
   }

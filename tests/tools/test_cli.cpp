@@ -54,7 +54,7 @@ std::vector<std::string> MessageLines(const std::string& err) {
 TEST(Cli, HelpForEverySubcommand) {
   for (const char* command : {"", "scan", "scan import", "scan info", "mesh", "mesh info", "simulate", "reconstruct",
                               "calibrate", "label", "voxelize", "dataset", "dataset build", "dataset merge", "train", "export",
-                              "infer", "eval", "inspect", "demo"}) {
+                              "infer", "plan", "eval", "inspect", "demo"}) {
     const RunResult result = RunKeyshape(std::string(command) + " --help");
     EXPECT_EQ(result.code, 0) << command;
     EXPECT_NE(result.out.find("Usage"), std::string::npos) << command << ": " << result.out;
@@ -79,7 +79,8 @@ TEST(Cli, BadUsageExitsTwo) {
         "dataset build --scans x --out y --shard 3", "dataset build --scans x --out y --shard 2/2",
         "dataset build --scans x --out y --shard a/b", "dataset merge --out y", "train --dataset d",
         "train --dataset d --out r --device cuda", "train --dataset d --out r --width 6", "export r",
-        "infer --model m --scan s --frame -1 --out o", "eval --model m --dataset d --out o --split nope"}) {
+        "infer --model m --scan s --frame -1 --out o", "eval --model m --dataset d --out o --split nope",
+        "plan --bundle b --task mug_in_a_box", "plan --bundle b --container-radius 0", "plan --out o"}) {
     const RunResult result = RunKeyshape(arguments);
     EXPECT_EQ(result.code, 2) << arguments << "\n" << result.err;
     EXPECT_FALSE(result.err.empty()) << arguments;
@@ -299,6 +300,25 @@ std::vector<BadInput> BadInputs() {
        "infer --model TUM/model.pt --scan SCAN --frame 0 --out OUT", "model.pt: missing", ""},
       {"infer with a file that is no model", [](const fs::path& tum, const fs::path&) { test::WriteText(tum / "junk.pt", "junk"); },
        "infer --model TUM/junk.pt --scan SCAN --frame 0 --out OUT", "junk.pt: not a TorchScript archive", ""},
+      {"plan of a folder that is no bundle", [](const fs::path&, const fs::path&) {}, "plan --bundle TUM --out OUT",
+       "result.json: missing: not a keyshape bundle", ""},
+      {"plan with a URDF for its scene", [](const fs::path& tum, const fs::path&) {
+         test::WriteText(tum / "arm.urdf", "<?xml version=\"1.0\"?>\n<robot name=\"arm\"><link name=\"base\"/></robot>\n"); },
+       "plan --bundle TUM --scene TUM/arm.urdf --out OUT", "arm.urdf: not SDFormat: its root element is <robot>", ""},
+      {"plan with a broken SDFormat scene", [](const fs::path& tum, const fs::path&) {
+         test::WriteText(tum / "scene.sdf", "<?xml version=\"1.0\"?>\n<sdf version=\"1.7\"><model name=\"m\"><link>"
+                                            "</link></model></sdf>\n"); },
+       "plan --bundle TUM --scene TUM/scene.sdf --out OUT", "element[link] is not specified", ""},
+      {"plan with a scene whose mesh is missing", [](const fs::path& tum, const fs::path&) {
+         test::WriteText(tum / "scene.sdf", "<?xml version=\"1.0\"?>\n<sdf version=\"1.7\"><model name=\"m\"><link "
+                                            "name=\"l\"><collision name=\"c\"><geometry><mesh><uri>nowhere.obj</uri>"
+                                            "</mesh></geometry></collision></link></model></sdf>\n"); },
+       "plan --bundle TUM --scene TUM/scene.sdf --out OUT", "scene.sdf: the mesh of collision m::l::c: ", ""},
+      {"plan with a scene without the task frame", [](const fs::path& tum, const fs::path&) {
+         test::WriteText(tum / "scene.sdf", "<?xml version=\"1.0\"?>\n<sdf version=\"1.7\"><model name=\"m\"><link "
+                                            "name=\"l\"><collision name=\"c\"><geometry><box><size>1 1 1</size></box>"
+                                            "</geometry></collision></link></model></sdf>\n"); },
+       "plan --bundle TUM --scene TUM/scene.sdf --out OUT", "scene.sdf: no frame \"container::place\"", ""},
       {"eval with a missing model", [](const fs::path&, const fs::path&) {},
        "eval --model TUM/none.pt --dataset TUM --out OUT", "none.pt: missing", ""},
       {"inspect of a folder that is no keyshape folder", [](const fs::path&, const fs::path&) {}, "inspect TUM",

@@ -248,7 +248,9 @@ TEST(PlanMotion, AMugGoesIntoTheContainerAndATooSmallContainerIsACollision) {
               ok.motion.path.size(), 1e3 * ok.motion.object_clearance_m, ok.action.milliseconds, ok.motion.ik_ms,
               ok.motion.check_ms, ok.total_ms);
   // A container narrower than the handle's reach: the object's collision, with the wall it meets, on the way down.
-  const CollisionScene narrow(BuiltinScene("mug_in_container", 0.05));
+  // (The cup spans 100 mm from its body's far side to the handle's end: 90 mm across cannot hold it however the
+  // action shifts and turns it.)
+  const CollisionScene narrow(BuiltinScene("mug_in_container", 0.045));
   const PlanResult bad = PlanPlacement(arm, narrow, task, object);
   EXPECT_EQ(bad.outcome, "object_collision");
   ASSERT_TRUE(bad.motion.object_contact.has_value());

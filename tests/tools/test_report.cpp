@@ -207,13 +207,15 @@ TEST(Demo, RunsEndToEndAndResumes) {
   c.out = dir / "demo";
   c.scenes = 20, c.frames = 8, c.width = 320, c.height = 240, c.epochs = 1;
   const DemoResult first = RunDemo(c);
-  ASSERT_EQ(first.steps.size(), 6u);  // simulate, dataset build, train, export, eval, infer
+  ASSERT_EQ(first.steps.size(), 7u);  // simulate, dataset build, train, export, eval, infer, plan
   const std::string html = ReadFileBytes(first.report);
   EXPECT_NE(html.find("shape completion (keyshape)"), std::string::npos);
   EXPECT_NE(html.find("6-DoF pose + template"), std::string::npos);
   EXPECT_NE(html.find("summary.png"), std::string::npos);
   ExpectPicture(c.out / "summary.png");
   ExpectPicture(c.out / "training.png", 5);
+  ExpectPicture(c.out / "plan.png");  // the first test mug's plan (keyshape plan), in the report
+  EXPECT_NE(html.find("<h2>Planning</h2>"), std::string::npos);
   const auto metrics = nlohmann::json::parse(ReadFileBytes(c.out / "metrics.json"));
   // Simulated scans: every method is scored against the truth too, and a sixth row scores the training target (the
   // labels) against it. The labels lie near the truth: a wrong pose, frame or grid in placing the truth would put it

@@ -20,6 +20,7 @@
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "infer/Perceive.hpp"
+#include "tools/plan/Plan.hpp"
 #include "tools/sim/Truth.hpp"
 #include "voxelize/Grid.hpp"
 #include "voxelize/Occupancy.hpp"
@@ -242,10 +243,16 @@ struct Accumulator {
   ScoreSums label, truth;
   int64_t seen = 0, lost = 0;  ///< voxels seen occupied, and of them decoded free
   int cases = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
+  int ik_failures = 0, arm_collisions = 0, gripper_collisions = 0;
+  int holder_collides = 0, holder_fn = 0, holder_fp = 0;  ///< the point-in-holder test on the planner's placements
+  std::vector<double> plan_ms;
   void Add(const Accumulator& p) {
     label.Add(p.label), truth.Add(p.truth);
     seen += p.seen, lost += p.lost;
     cases += p.cases, predicted += p.predicted, collides += p.collides, fn += p.fn, fp += p.fp;
+    ik_failures += p.ik_failures, arm_collisions += p.arm_collisions, gripper_collisions += p.gripper_collisions;
+    holder_collides += p.holder_collides, holder_fn += p.holder_fn, holder_fp += p.holder_fp;
+    plan_ms.insert(plan_ms.end(), p.plan_ms.begin(), p.plan_ms.end());
   }
 };
 
@@ -265,8 +272,11 @@ double MethodResult::FalseNegativeRate() const {
   return true_collisions ? static_cast<double>(false_negatives) / true_collisions : kNaN;
 }
 double MethodResult::FalsePositiveRate() const {
-  const int free = safety_cases - true_collisions;
+  const int free = Planned() - true_collisions;
   return free ? static_cast<double>(false_positives) / free : kNaN;
+}
+double MethodResult::HolderFalseNegativeRate() const {
+  return holder_true_collisions ? static_cast<double>(holder_false_negatives) / holder_true_collisions : kNaN;
 }
 
 namespace {
@@ -307,6 +317,11 @@ struct Setup {
   std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
+  /// The planner of the safety experiment: the task, the arm, and one container scene per radius.
+  plan::Task task;
+  std::optional<plan::Arm> arm;
+  std::vector<plan::CollisionScene> containers;
+  plan::PlanOptions plan_options;
 };
 
 /// The files whose samples are evaluated: the split's, up to `total` samples.
@@ -354,6 +369,18 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
   if (s.truth) s.methods.push_back(Method::kLabels);
   for (ScoreSums* sums : {&s.empty.label, &s.empty.truth}) sums->keypoint_sum.assign(s.K, 0), sums->keypoint_count.assign(s.K, 0);
   s.threads = ThreadCount(config.threads);
+  if (s.mug_keypoints) {
+    s.task = plan::BuiltinTask("mug_in_container", config.safety.clearance_m);
+    s.arm.emplace();
+    for (const double radius : config.container_radii_m) {
+      s.containers.emplace_back(plan::ParseScene(
+          plan::TaskSceneSdf({.task = "mug_in_container", .container_radius_m = radius,
+                              .container_height_m = config.safety.wall_height_m}),
+          "built-in mug_in_container.sdf"));
+    }
+    s.plan_options.motion.tolerance_m = config.safety.tolerance_m;
+    s.plan_options.motion.rrt_budget_s = config.rrt_budget_s;
+  }
   return s;
 }
 
@@ -372,6 +399,7 @@ struct ScanTruth {
   sim::ObjectTruth truth;
   std::vector<Vec3> dense;     ///< kDensePoints over the true mesh, world frame
   std::vector<int> keypoint;   ///< for each of the dataset's keypoints, its index in the truth's (-1: absent)
+  plan::Body body;             ///< the true mesh for FCL, world frame
 };
 
 /// About one point per 1.5 mm² of a mug's surface: the safety check's stand-in for the true solid.
@@ -380,6 +408,8 @@ constexpr int kDensePoints = 20000;
 ScanTruth ReadScanTruth(const Setup& setup, const DatasetFile& file) {
   ScanTruth t{.truth = sim::ReadObjectTruth(setup.scans / file.scan)};
   t.dense = SampleSurface(t.truth.object_world, kDensePoints, 2);
+  t.body.name = "truth";
+  t.body.AddMesh("mesh", t.truth.object_world);
   for (const auto& name : setup.info.keypoint_names) {
     const auto it = std::find(t.truth.keypoint_names.begin(), t.truth.keypoint_names.end(), name);
     t.keypoint.push_back(it == t.truth.keypoint_names.end() ? -1 : static_cast<int>(it - t.truth.keypoint_names.begin()));
@@ -394,6 +424,12 @@ struct SampleTruth {
   std::optional<Reference> truth;
   std::vector<float> seen;            ///< 1 where the frame saw the object
   std::vector<Vec3> observed;         ///< the seen voxels' centres
+  /// Where the planner finds the grid: by the frame's true pose in the simulator's world (whose table the planner's
+  /// scene shares); without truth, the label's keypoints stood upright at the table's middle.
+  Eigen::Isometry3d T_world_grid = Eigen::Isometry3d::Identity();
+  const plan::Body* truth_body = nullptr;  ///< the true mesh (the scan's), which decides what really collides
+  plan::Body label_body;                   ///< without truth, the label's surface decides, world frame
+  const plan::Body& ReferenceBody() const { return truth_body ? *truth_body : label_body; }
 };
 
 bool InGrid(const Vec3& p, float extent) { return (p.array() >= 0.f).all() && (p.array() <= extent).all(); }
@@ -423,12 +459,26 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   t.seen.resize(cells);
   for (int64_t c = 0; c < cells; ++c) t.seen[c] = block.partial[s * cells + c] == 2;
   t.observed = Occupied(t.seen, setup.R, setup.voxel);
-  if (!scan_truth) return t;
+  if (!scan_truth) {
+    if (setup.mug_keypoints) {
+      const Eigen::Vector3d bottom = label.keypoints[0].cast<double>(), top = label.keypoints[1].cast<double>();
+      Eigen::Isometry3d T_world_object = Eigen::Isometry3d::Identity();  // the label's mug, upright at the origin
+      T_world_object.linear() = Eigen::Quaterniond::FromTwoVectors(top - bottom, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      T_world_object.translation() = -(T_world_object.linear() * bottom);
+      t.T_world_grid = T_world_object;
+      TriangleMesh mesh = MarchingCubesGrid(field.values, {setup.R, setup.R, setup.R}, setup.voxel, field.level, field.outside);
+      mesh.Transform(t.T_world_grid.cast<float>());
+      t.label_body.name = "label";
+      t.label_body.AddMesh("mesh", mesh);
+    }
+    return t;
+  }
   Eigen::Matrix4f T_camera_grid;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) T_camera_grid(r, c) = block.T_camera_grid[int64_t(s) * 16 + r * 4 + c];
-  const Eigen::Isometry3f T_grid_world =
-      (scan_truth->truth.T_world_camera[block.frames[s]].cast<float>() * Eigen::Isometry3f(T_camera_grid)).inverse();
+  t.T_world_grid = scan_truth->truth.T_world_camera[block.frames[s]] * Eigen::Isometry3d(T_camera_grid.cast<double>());
+  t.truth_body = &scan_truth->body;
+  const Eigen::Isometry3f T_grid_world = t.T_world_grid.inverse().cast<float>();
   Reference& truth = t.truth.emplace();
   TriangleMesh mesh = scan_truth->truth.object_world;
   mesh.Transform(T_grid_world);
@@ -516,6 +566,21 @@ void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Ve
   }
 }
 
+/// A method's collision geometry as the planner gets it, grid frame: its field (a point decoder's finer one when there
+/// is one) meshed at `threshold` (for a distance model, the logit of that probability), as infer meshes the bundle's
+/// collision mesh; a 0/1 grid at 0.5, its voxels' faces.
+TriangleMesh CollisionMesh(const Setup& setup, const Answer& answer, float threshold) {
+  const bool fine = answer.fine_resolution > 0;
+  const std::vector<float>& grid = fine ? answer.fine : answer.grid;
+  const int R = fine ? answer.fine_resolution : setup.R;
+  const float voxel = static_cast<float>(setup.info.extent_m / R);
+  if (answer.distance) {
+    const infer::SurfaceField field = infer::DecodeField(setup.model, grid, threshold);
+    return MarchingCubesGrid(field.values, {R, R, R}, voxel, field.level, field.outside);
+  }
+  return MarchingCubesGrid(grid, {R, R, R}, voxel, threshold, 0.f);
+}
+
 /// Answer `m` scored into `a`: against the labels and the truth, then the safety experiment.
 void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& truth, const std::vector<MethodAnswer>& answers,
            size_t m, Accumulator& a) {
@@ -539,24 +604,49 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     }
   }
   if (truth.truth) ScoreAgainst(setup, answer, surface, *truth.truth, a.truth);
-  // Safety: the method's own keypoints place the mug (geometry baselines use the completer's), its geometry (or
-  // keypoints as spheres) and the reference (the truth where there is one) are checked under that placement.
+  // Safety: the planner places the mug with the method's own keypoints (geometry baselines use the completer's) and
+  // its geometry (keypoints alone as spheres), and checks it with FCL along its path; the reference (the true mesh
+  // where there is one) is checked on the same path. The point-in-holder test judges the same placements too.
   const Reference& ref = truth.truth ? *truth.truth : truth.label;
   if (!setup.mug_keypoints || !ref.valid[0] || !ref.valid[1] || !ref.valid[2]) return;
   const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].answer.keypoints;
-  const Eigen::Isometry3f action = PlaceAction(keypoints, config.safety);
+  plan::PlanObject object{.category = "mug", .keypoint_radius_m = config.safety.keypoint_radius_m};
+  for (int q = 0; q < 3; ++q) {
+    object.keypoints.emplace_back(setup.info.keypoint_names[q], truth.T_world_grid * keypoints[q].cast<double>());
+  }
+  const bool completer = method.method == Method::kCompleter;
+  if (answer.has_geometry) {
+    object.mesh_world = CollisionMesh(setup, answer, completer ? setup.collision_threshold : 0.5f);
+    object.mesh_world.Transform(truth.T_world_grid.cast<float>());
+  }
   const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, setup.collision_threshold)
                                                        : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
-  for (const double radius : config.container_radii_m) {
-    SafetyConfig container = config.safety;
-    container.radius_m = radius;
-    SafetyConfig reference = container;
-    if (truth.truth) reference.min_points = 1;  // the true surface: any point of it in the wall
-    const bool real = Collides(ref.solid, action, 0.0, reference);
-    if (!answer.has_geometry) container.min_points = 1;  // any keypoint's sphere
-    const bool said = Collides(points, action, answer.has_geometry ? 0.0 : container.keypoint_radius_m, container);
+  for (size_t c = 0; c < setup.containers.size(); ++c) {
+    const plan::CollisionScene& scene = setup.containers[c];
+    const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, setup.task, object, setup.plan_options);
     ++a.cases;
+    a.plan_ms.push_back(plan.total_ms);
+    if (!plan.motion.ik_failure.empty()) {
+      ++a.ik_failures;
+      continue;
+    }
+    a.arm_collisions += plan.motion.arm_contact.has_value();
+    a.gripper_collisions += plan.motion.gripper_contact.has_value();
+    const bool said = plan.motion.object_contact.has_value();
+    const bool real = plan::HeldContact(*setup.arm, scene, plan.motion, plan.grasp, truth.ReferenceBody(),
+                                        config.safety.tolerance_m).has_value();
     a.predicted += said, a.collides += real, a.fn += !said && real, a.fp += said && !real;
+    // The point-in-holder test on the same placement: the points in the container's frame (floor at z = 0).
+    SafetyConfig holder = config.safety;
+    holder.radius_m = config.container_radii_m[c];
+    const Eigen::Isometry3f T_container_grid =
+        (scene.scene().Frame(setup.task.frame).inverse() * plan.action.action * truth.T_world_grid).cast<float>();
+    SafetyConfig reference = holder;
+    if (truth.truth) reference.min_points = 1;  // the true surface: any point of it in the wall
+    const bool holder_real = Collides(ref.solid, T_container_grid, 0.0, reference);
+    if (!answer.has_geometry) holder.min_points = 1;  // any keypoint's sphere
+    const bool holder_said = Collides(points, T_container_grid, answer.has_geometry ? 0.0 : holder.keypoint_radius_m, holder);
+    a.holder_collides += holder_real, a.holder_fn += !holder_said && holder_real, a.holder_fp += holder_said && !holder_real;
   }
 }
 
@@ -571,6 +661,7 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
   result.template_instance = setup.pose_template.instance;
   result.decode_threshold = setup.model.DecodeThreshold();
   result.collision_threshold = setup.collision_threshold;
+  std::vector<double> plan_ms;
   for (size_t m = 0; m < setup.methods.size(); ++m) {
     const Accumulator& a = acc[m];
     MethodResult r;
@@ -580,7 +671,15 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
     r.observed_lost = a.seen ? static_cast<double>(a.lost) / a.seen : kNaN;
     r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.collides;
     r.false_negatives = a.fn, r.false_positives = a.fp;
+    r.ik_failures = a.ik_failures, r.arm_collisions = a.arm_collisions, r.gripper_collisions = a.gripper_collisions;
+    r.holder_true_collisions = a.holder_collides, r.holder_false_negatives = a.holder_fn;
+    r.holder_false_positives = a.holder_fp;
     result.methods.push_back(r);
+    plan_ms.insert(plan_ms.end(), a.plan_ms.begin(), a.plan_ms.end());
+  }
+  if (!plan_ms.empty()) {
+    std::nth_element(plan_ms.begin(), plan_ms.begin() + plan_ms.size() / 2, plan_ms.end());
+    result.plan_ms_median = plan_ms[plan_ms.size() / 2];
   }
   return result;
 }
@@ -667,7 +766,9 @@ std::string EvalResult::Json() const {
                         {"decode_threshold", decode_threshold},
                         {"collision_threshold", collision_threshold},
                         {"against_truth", against_truth},
-                        {"safety_judged_by", against_truth ? "truth" : "label"}};
+                        {"safety_judged_by", against_truth ? "truth" : "label"},
+                        {"safety_decided_by", "keyshape plan (FCL along the planned path)"},
+                        {"plan_ms_median", plan_ms_median}};
   nlohmann::json per_scan = nlohmann::json::array();
   for (const ScanResult& r : scans) {
     per_scan.push_back({{"scan", r.scan},
@@ -689,7 +790,15 @@ std::string EvalResult::Json() const {
                       {"false_negatives", m.false_negatives},
                       {"false_positives", m.false_positives},
                       {"false_negative_rate", Number(m.FalseNegativeRate())},
-                      {"false_positive_rate", Number(m.FalsePositiveRate())}}}});
+                      {"false_positive_rate", Number(m.FalsePositiveRate())},
+                      {"ik_failures", m.ik_failures},
+                      {"arm_collisions", m.arm_collisions},
+                      {"gripper_collisions", m.gripper_collisions},
+                      {"holder_test",
+                       {{"true_collisions", m.holder_true_collisions},
+                        {"false_negatives", m.holder_false_negatives},
+                        {"false_positives", m.holder_false_positives},
+                        {"false_negative_rate", Number(m.HolderFalseNegativeRate())}}}}}});
   }
   out["methods"] = list;
   return out.dump(2) + "\n";
@@ -700,7 +809,10 @@ std::vector<ResultTable> EvalResult::Tables() const {
     ResultTable t;
     t.header = {"method", "F@5mm", "Chamfer mm", "IoU"};
     for (const auto& k : keypoint_names) t.header.push_back(k + " mm");
-    if (safety) t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives"});
+    if (safety) {
+      t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives",
+                                       "holder test FN", "IK failures / arm / gripper"});
+    }
     for (const auto& m : methods) {
       const Scores& s = truth ? m.truth : m.label;
       const auto finite = [](double x) { return std::isfinite(x); };
@@ -714,7 +826,11 @@ std::vector<ResultTable> EvalResult::Tables() const {
         row.push_back(Cell(100 * m.FalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.false_negatives) + "/" +
                       std::to_string(m.true_collisions) + ")");
         row.push_back(Cell(100 * m.FalsePositiveRate(), "%.0f %%") + " (" + std::to_string(m.false_positives) + "/" +
-                      std::to_string(m.safety_cases - m.true_collisions) + ")");
+                      std::to_string(m.Planned() - m.true_collisions) + ")");
+        row.push_back(Cell(100 * m.HolderFalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.holder_false_negatives) +
+                      "/" + std::to_string(m.holder_true_collisions) + ")");
+        row.push_back(std::to_string(m.ik_failures) + " / " + std::to_string(m.arm_collisions) + " / " +
+                      std::to_string(m.gripper_collisions));
       }
       t.rows.push_back(std::move(row));
     }
@@ -724,7 +840,8 @@ std::vector<ResultTable> EvalResult::Tables() const {
   if (against_truth) {
     out.push_back(table(true, true));
     out.back().title = "Against the simulator's truth (its mesh and keypoints placed by each frame's true pose); "
-                       "safety: the true mesh decides what really collides";
+                       "safety: the planner's FCL check decides, the true mesh on the same path decides what really "
+                       "collides";
   }
   out.push_back(table(false, !against_truth));
   out.back().title = against_truth ? "Against the labels (the dataset's own target, as the model learnt it: occupancy, or the "

@@ -61,6 +61,8 @@ struct EvalConfig {
   /// The safety experiment places every sample in each of these holders (a case per sample and holder): the mugs'
   /// reach from their axis (body radius plus handle) is 65-100 mm, so no one size tells the methods apart.
   std::vector<double> container_radii_m = {0.070, 0.075, 0.080, 0.085, 0.090, 0.095};
+  /// RRT-Connect's budget per placement when the transfer's straight line collides (keyshape plan's --rrt-budget).
+  double rrt_budget_s = 0.5;
   void Validate() const;
 };
 
@@ -82,11 +84,20 @@ struct MethodResult {
   /// occupancy, what it lost of what was seen; for the distance target a seen voxel's centre may lie up to 0.87
   /// voxel off the surface that crosses it, so the target itself has such centres. NaN without geometry.
   double observed_lost = 0;
+  /// The safety experiment, decided by the planner (tools/plan): each case is one placement the planner made with the
+  /// method's keypoints and geometry, checked with FCL along its path; the reference is checked on the same path.
+  /// Cases with an IK failure have no path and are counted apart from the collisions.
   int safety_cases = 0, predicted_collisions = 0, true_collisions = 0;
   int false_negatives = 0;                     ///< says collision-free, the reference collides
   int false_positives = 0;                     ///< says it collides, the reference is free
+  int ik_failures = 0;                         ///< no path: a waypoint out of the arm's reach
+  int arm_collisions = 0, gripper_collisions = 0;  ///< the arm's capsules or the gripper met the scene on the path
+  /// The point-in-holder test (Collides) on the same placements, for comparison.
+  int holder_true_collisions = 0, holder_false_negatives = 0, holder_false_positives = 0;
+  int Planned() const { return safety_cases - ik_failures; }
   double FalseNegativeRate() const;            ///< of the cases where the reference collides
-  double FalsePositiveRate() const;            ///< of the cases where the reference is free
+  double FalsePositiveRate() const;            ///< of the planned cases where the reference is free
+  double HolderFalseNegativeRate() const;      ///< the holder test's, of the cases where its reference collides
 };
 
 /// The completer's scores on one scan's samples (its instance): how they spread over the split.
@@ -113,6 +124,7 @@ struct EvalResult {
   std::string template_instance;  ///< the pose baseline's template
   float decode_threshold = 0.5f;     ///< the completer's surface probability (the model's decode level)
   float collision_threshold = 0.f;   ///< the completer's geometry in the safety experiment
+  double plan_ms_median = 0;         ///< one placement of the safety experiment: action, grasp, IK, path, checks
   std::string Json() const;       ///< metrics.json
   /// Against the truth (with the safety experiment) when there is truth, then against the labels.
   std::vector<ResultTable> Tables() const;

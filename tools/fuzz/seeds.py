@@ -184,9 +184,49 @@ def keypoint_file():
     put("keypoint_file", "world.yaml", bytes([1]) + yaml.encode())
 
 
+def scene():
+    # The model of a bundle's object.sdf (keyshape infer), its collision mesh the harness's cup.obj; and a small world
+    # as the task scenes are made: a table, a container's floor and one stave, its task frame.
+    put("scene", "object.sdf", """<?xml version="1.0"?>
+<sdf version="1.7">
+  <model name="mug">
+    <link name="mug_body">
+      <inertial><pose>0.01 0.02 0.04 0 0 0</pose><mass>0.3</mass>
+        <inertia><ixx>0.0005</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0.0004</iyy><iyz>0</iyz><izz>0.0005</izz></inertia>
+      </inertial>
+      <visual name="visual"><geometry><mesh><uri>cup.obj</uri></mesh></geometry></visual>
+      <collision name="collision"><geometry><mesh><uri>cup.obj</uri></mesh></geometry></collision>
+    </link>
+  </model>
+</sdf>
+""")
+    put("scene", "container.sdf", """<?xml version="1.0"?>
+<sdf version="1.7">
+  <world name="mug_in_container">
+    <model name="table"><static>true</static><pose>0 0 -0.025 0 0 0</pose>
+      <link name="top"><collision name="support_top"><geometry><box><size>1.2 0.8 0.05</size></box></geometry>
+      </collision></link></model>
+    <model name="container"><static>true</static><pose>0.05 0.32 0 0 0 0.3</pose>
+      <frame name="place"><pose>0 0 0.006 0 0 0</pose></frame>
+      <link name="body">
+        <collision name="support_floor"><pose>0 0 0.003 0 0 0</pose>
+          <geometry><cylinder><radius>0.09</radius><length>0.006</length></cylinder></geometry></collision>
+        <collision name="wall_0"><pose>0.085 0 0.036 0 0 0</pose>
+          <geometry><box><size>0.01 0.018 0.06</size></box></geometry></collision>
+        <collision name="post"><pose>0 0.2 0.1 0 1.5707963 0</pose>
+          <geometry><capsule><radius>0.01</radius><length>0.1</length></capsule></geometry></collision>
+        <collision name="knob"><pose>0 -0.2 0.1 0 0 0</pose><geometry><sphere><radius>0.02</radius></sphere></geometry>
+        </collision>
+      </link>
+    </model>
+  </world>
+</sdf>
+""")
+
+
 if __name__ == "__main__":
     for make in (scan_json, poses, import_plan, image, mesh, dataset_json, sample_file, frame_labels, tsdf,
-                 model_metadata, keypoint_file):
+                 model_metadata, keypoint_file, scene):
         make()
     count = sum(len(files) for _, _, files in os.walk(ROOT))
     print(f"seeds: {count} files in {os.path.relpath(ROOT)}", file=sys.stderr)

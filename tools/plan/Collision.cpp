@@ -33,6 +33,38 @@ bool Overlap(const fcl::AABBd& a, const fcl::AABBd& b, double margin) {
   return (a.min_.array() - margin <= b.max_.array()).all() && (b.min_.array() - margin <= a.max_.array()).all();
 }
 
+/// The deepest overlap of `moving` (a body's part; `mesh` when it is a triangle mesh) with a scene entry, or nullopt
+/// when they do not touch. A mesh in an analytic shape: its deepest vertex by the shape's signed distance. Otherwise
+/// the deepest of FCL's contacts (for two meshes: no depth, NaN).
+std::optional<Contact> Deepest(const fcl::CollisionObjectd& moving, bool mesh, const fcl::CollisionObjectd& fixed,
+                               const Shape* shape, bool fixed_mesh) {
+  fcl::CollisionRequestd first(1, true);
+  fcl::CollisionResultd touching;
+  fcl::collide(&moving, &fixed, first, touching);
+  if (!touching.isCollision()) return std::nullopt;
+  Contact deepest{.point = touching.getContact(0).pos, .depth_m = std::numeric_limits<double>::quiet_NaN()};
+  if (mesh && fixed_mesh) return deepest;
+  if (mesh && shape && shape->kind != Shape::Kind::kMesh) {
+    const auto& model = static_cast<const fcl::BVHModel<fcl::OBBRSSd>&>(*moving.collisionGeometry());
+    const Eigen::Isometry3d T(moving.getTransform().matrix());
+    deepest.depth_m = 0;
+    for (int i = 0; i < model.num_vertices; ++i) {
+      const Eigen::Vector3d p = T * model.vertices[i];
+      const double depth = -ShapeSignedDistance(*shape, p);
+      if (depth > deepest.depth_m) deepest.depth_m = depth, deepest.point = p;
+    }
+    return deepest;
+  }
+  fcl::CollisionRequestd all(1 << 16, true);
+  fcl::CollisionResultd result;
+  fcl::collide(&moving, &fixed, all, result);
+  for (size_t i = 0; i < result.numContacts(); ++i) {
+    const auto& c = result.getContact(i);
+    if (i == 0 || c.penetration_depth > deepest.depth_m) deepest.point = c.pos, deepest.depth_m = c.penetration_depth;
+  }
+  return deepest;
+}
+
 }  // namespace
 
 std::shared_ptr<fcl::CollisionGeometryd> ShapeGeometry(const Shape& shape) {
@@ -84,7 +116,7 @@ void Body::AddShape(const Shape& shape) {
 CollisionScene::CollisionScene(const Scene& scene) : scene_(scene) {
   for (const Shape& shape : scene_.shapes) {
     Entry entry{.name = shape.name, .support = shape.support, .mesh = shape.kind == Shape::Kind::kMesh,
-                .geometry = ShapeGeometry(shape)};
+                .geometry = ShapeGeometry(shape), .shape = &shape};
     entry.object = std::make_unique<fcl::CollisionObjectd>(entry.geometry, ToFcl(shape.T_world_shape));
     entry.object->computeAABB();
     entries_.push_back(std::move(entry));
@@ -112,20 +144,11 @@ std::optional<Contact> CollisionScene::Collide(const Body& body, const Eigen::Is
     for (const Entry& entry : entries_) {
       if (options.skip_supports && entry.support) continue;
       if (!Overlap(moving.getAABB(), entry.object->getAABB(), 0)) continue;
-      fcl::CollisionRequestd request(1, true);
-      fcl::CollisionResultd result;
-      fcl::collide(&moving, entry.object.get(), request, result);
-      if (!result.isCollision()) continue;
-      Contact contact{part.name, entry.name, result.getContact(0).pos, std::numeric_limits<double>::quiet_NaN()};
-      if (!(part.mesh && entry.mesh)) {
-        // The depth of the deepest point: FCL's signed distance of the overlapping pair.
-        fcl::DistanceRequestd distance_request(true);
-        distance_request.enable_signed_distance = true;
-        fcl::DistanceResultd distance;
-        fcl::distance(&moving, entry.object.get(), distance_request, distance);
-        contact.depth_m = std::max(0.0, -distance.min_distance);
-        if (contact.depth_m <= options.tolerance_m) continue;
-      }
+      const std::optional<Contact> found = Deepest(moving, part.mesh, *entry.object, entry.shape, entry.mesh);
+      if (!found) continue;
+      Contact contact = *found;
+      contact.part = part.name, contact.shape = entry.name;
+      if (contact.depth_m <= options.tolerance_m) continue;
       if (!deepest || !(contact.depth_m <= deepest->depth_m)) deepest = contact;
       if (std::isnan(contact.depth_m)) return deepest;
     }
@@ -141,8 +164,11 @@ double CollisionScene::Clearance(const Body& body, const Eigen::Isometry3d& T_wo
     moving.computeAABB();
     for (const Entry& entry : entries_) {
       if ((options.skip_supports && entry.support) || !Overlap(moving.getAABB(), entry.object->getAABB(), best)) continue;
+      if (const std::optional<Contact> overlap = Deepest(moving, part.mesh, *entry.object, entry.shape, entry.mesh)) {
+        best = std::min(best, std::isnan(overlap->depth_m) ? 0.0 : -overlap->depth_m);
+        continue;
+      }
       fcl::DistanceRequestd request(true);
-      request.enable_signed_distance = true;
       fcl::DistanceResultd result;
       fcl::distance(&moving, entry.object.get(), request, result);
       best = std::min(best, result.min_distance);

@@ -1,8 +1,10 @@
 #pragma once
 /// Collision checks with FCL (the library MoveIt and Drake's proximity engine use): rigid bodies made of boxes,
-/// spheres, capsules and triangle meshes (as OBBRSS bounding-volume trees), checked against a Scene's shapes. A
-/// contact counts when the surfaces overlap by more than a tolerance (FCL's signed distance: the depth of the deepest
-/// point); meshes against meshes have no depth in FCL, so any overlap of two meshes counts.
+/// spheres, capsules and triangle meshes (as OBBRSS bounding-volume trees), checked against a Scene's shapes. FCL
+/// decides whether two bodies touch; a contact counts when they overlap by more than a tolerance. The depth of a
+/// mesh in a scene's box, sphere, cylinder or capsule is its deepest vertex's (the shape's exact signed distance:
+/// FCL's own depths of triangle contacts are off by a millimetre or more); of two primitives, FCL's; meshes against
+/// meshes have no depth, so any overlap of two meshes counts.
 
 #include <memory>
 #include <optional>
@@ -82,6 +84,7 @@ class CollisionScene {
     bool support = false, mesh = false;
     std::shared_ptr<fcl::CollisionGeometryd> geometry;
     std::unique_ptr<fcl::CollisionObjectd> object;
+    const Shape* shape = nullptr;  ///< the scene's analytic shape (its depth is measured exactly); null otherwise
   };
   Scene scene_;
   std::vector<Entry> entries_;

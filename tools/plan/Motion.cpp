@@ -79,7 +79,7 @@ std::vector<Grasp> ChooseGrasps(const Task& task, const Keypoints& keypoints, co
     }
     Grasp grasp;
     double middle = task.grasp_default_m;
-    grasp.opening_m = 0.05;
+    grasp.opening_m = 0.03;  // about a wall the geometry does not show: clear of keypoint spheres on the axis
     if (along.size() >= 4) {
       const double lo = Quantile(along, 0.1), hi = Quantile(along, 0.9);
       if (hi - lo + 0.03 <= Gripper::kMaxOpening) {

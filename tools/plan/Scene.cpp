@@ -341,9 +341,11 @@ std::string TaskSceneSdf(const TaskSceneConfig& c) {
   w.EndLink();
   w.EndModel();
   if (c.task == "mug_in_container") {
-    // A floor and a ring of 32 wall staves whose inner faces lie radius_m from the axis: kPAM-SC's tight container.
+    // A floor and a ring of 32 wall staves whose inner faces lie radius_m from the axis: kPAM-SC's tight container, a
+    // holder (a round hole in a block): its 40 mm walls are thicker than any handle reaches past them, so no handle
+    // hooks over the rim.
     constexpr int kStaves = 32;
-    constexpr double kWall = 0.01, kFloor = 0.006;
+    constexpr double kWall = 0.04, kFloor = 0.006;
     const double r = c.container_radius_m, h = c.container_height_m;
     w.BeginModel("container", At(c.container_xy.x(), c.container_xy.y(), 0),
                  "a cylindrical mug container: inner radius " + FormatDouble(r) + " m, walls " + FormatDouble(h) +

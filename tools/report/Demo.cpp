@@ -21,6 +21,7 @@
 #include "tools/eval/Eval.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/report/Figures.hpp"
+#include "tools/report/PlanFigure.hpp"
 #include "tools/sim/Simulate.hpp"
 #include "tools/sim/Truth.hpp"
 #include "train/Train.hpp"
@@ -254,6 +255,35 @@ std::vector<NovelInstance> InferNovel(const DemoConfig& config, const DatasetInf
   return novel;
 }
 
+/// One never-seen test instance's planned placement into the default holder, with its truth on the same path.
+struct PlannedInstance {
+  std::string scan, outcome;
+  bool truth_collides = false;
+  double ms = 0;
+};
+
+/// keyshape plan on each never-seen test instance's bundle (OUT/infer/SCAN/plan/); the first one's picture is also
+/// OUT/plan.png.
+std::vector<PlannedInstance> PlanNovel(const DemoConfig& config, const std::vector<NovelInstance>& novel, Steps& steps) {
+  const fs::path out = config.out;
+  std::vector<PlannedInstance> planned;
+  steps.Run("plan", "keyshape plan --bundle " + out.string() + "/infer/SCAN --truth " + out.string() +
+                        "/scans/SCAN  (each never-seen test instance)",
+            [&](const ProgressCallback& progress) {
+              for (size_t i = 0; i < novel.size(); ++i) {
+                if (novel[i].split != "test") continue;
+                PlanCommandConfig plan;
+                plan.plan.bundle = out / "infer" / novel[i].scan;
+                plan.truth_scan = out / "scans" / novel[i].scan;
+                const PlanCommandResult r = RunPlan(plan);
+                planned.push_back({novel[i].scan, r.plan.outcome, r.truth_contact.has_value(), r.plan.total_ms});
+                if (planned.size() == 1) WriteFileAtomic(out / "plan.png", ReadFileBytes(r.picture));
+                if (progress) progress(static_cast<int>(i + 1), static_cast<int>(novel.size()));
+              }
+            });
+  return planned;
+}
+
 /// summary.png (a row per never-seen instance, scored against the truth) and training.png (the curves).
 void WritePictures(const fs::path& out, const DatasetInfo& info, const std::vector<NovelInstance>& novel,
                    const train::TrainResult& trained) {
@@ -277,7 +307,7 @@ void WritePictures(const fs::path& out, const DatasetInfo& info, const std::vect
 
 /// index.html: the data, the failed scans, the steps and their times, the metrics table, the pictures.
 std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const DemoResult& result,
-                       const eval::EvalResult& evaluated) {
+                       const eval::EvalResult& evaluated, const std::vector<PlannedInstance>& planned) {
   std::ostringstream html;
   html << "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>keyshape demo</title>\n<style>body{font-family:"
           "sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:"
@@ -304,8 +334,16 @@ std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const 
           "docs/evaluation.md).</p>\n"
        << MetricsHtml(evaluated) << "<h2>Never-seen instances</h2>\n<p>One frame each, with the label stage's mask; "
        << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
-       << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Training</h2>\n<img src=\"training.png\" alt=\"training "
-          "curves\">\n</body></html>\n";
+       << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Planning</h2>\n<p>Each never-seen test mug's bundle "
+          "planned by <code>keyshape plan</code> into the 80 mm holder (docs/planning.md): the kPAM action, the grasp, the "
+          "IIWA's path, FCL's checks; the true mesh rides the same path.</p>\n<table><tr><th>scan</th><th>outcome</th>"
+          "<th>the true mesh on the path</th><th>ms</th></tr>\n";
+  for (const auto& p : planned) {
+    html << "<tr><td>" << Escape(p.scan) << "</td><td>" << p.outcome << "</td><td>"
+         << (p.truth_collides ? "collides" : "free") << "</td><td>" << Fixed(p.ms, 0) << "</td></tr>\n";
+  }
+  html << "</table>\n<img src=\"plan.png\" alt=\"the first test mug's plan\">\n<h2>Training</h2>\n<img "
+          "src=\"training.png\" alt=\"training curves\">\n</body></html>\n";
   return html.str();
 }
 
@@ -321,8 +359,9 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
   const train::TrainResult trained = TrainAndExport(config, steps);
   const eval::EvalResult evaluated = EvaluateTestSplit(config, steps);
   const std::vector<NovelInstance> novel = InferNovel(config, info, steps, 256);
+  const std::vector<PlannedInstance> planned = PlanNovel(config, novel, steps);
   WritePictures(out, info, novel, trained);
-  WriteFileAtomic(out / "index.html", ReportHtml(config, info, result, evaluated));
+  WriteFileAtomic(out / "index.html", ReportHtml(config, info, result, evaluated, planned));
   result.report = out / "index.html";
   return result;
 }

@@ -97,15 +97,17 @@ cv::Mat DrawPlan(const plan::Arm& arm, const plan::Scene& scene, const plan::Pla
 PlanCommandResult RunPlan(const PlanCommandConfig& config) {
   config.plan.Validate();
   PlanCommandResult out;
-  const plan::PlanObject object = plan::ReadBundleObject(config.plan.bundle);
   const plan::Task task = plan::BuiltinTask(config.plan.task, config.plan.clearance_m);
+  // The scene first (and its task frame), then the bundle: each error names its file before anything is planned.
+  const plan::Scene scene = plan::ConfigScene(config.plan);
+  scene.Frame(task.frame);
+  const plan::PlanObject object = plan::ReadBundleObject(config.plan.bundle);
   if (!object.category.empty() && object.category != task.category) {
     throw InputError(config.plan.bundle / "result.json", "the bundle holds a " + object.category + "; task " +
                                                              task.name + " places a " + task.category);
   }
   std::optional<sim::ObjectTruth> truth;
   if (!config.truth_scan.empty()) truth = sim::ReadObjectTruth(config.truth_scan);
-  const plan::Scene scene = plan::ConfigScene(config.plan);
   const plan::CollisionScene collision(scene);
   const plan::Arm arm(config.plan.arm);
   out.plan = plan::PlanPlacement(arm, collision, task, object, config.plan.options);
