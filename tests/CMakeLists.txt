@@ -114,7 +114,7 @@ keyshape_add_test(test_plan
   tools/test_plan.cpp
   common/Fixtures.cpp
   COST 20
-  LIBS keyshape::plan keyshape::eval)
+  LIBS keyshape::plan keyshape::eval keyshape::sim)
 
 keyshape_add_test(test_report
   tools/test_report.cpp

@@ -14,8 +14,8 @@ KEYSHAPE_FUZZ_TARGET(scene) {
   }();
   (void)mesh_written;
   try {
-    const keyshape::plan::Scene scene =
-        keyshape::plan::ParseScene(std::string(keyshape::fuzz::View(data, size)), keyshape::fuzz::Scratch() / "scene.sdf");
+    const keyshape::plan::Scene scene = keyshape::plan::ParseScene(std::string(keyshape::fuzz::View(data, size)),
+                                                                   keyshape::fuzz::Scratch() / "scene.sdf");
     // A scene that is read has shapes, rigid finite poses and positive sizes.
     if (scene.shapes.empty()) __builtin_trap();
     for (const auto& shape : scene.shapes) {

@@ -535,6 +535,7 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   // A point decoder is scored on its fine mesh grid, and also beats visible-only.
   c.model = SmallModel("points");
   c.baselines = false;
+  c.container_radii_m = {0.08};  // the safety experiment ran above: one holder is enough for what follows
   const EvalResult points = Evaluate(c);
   std::printf("%s", points.Table().c_str());
   EXPECT_TRUE(std::isfinite(points.methods[0].label.fscore));

@@ -10,6 +10,7 @@
 #include "tests/common/Fixtures.hpp"
 #include "tools/eval/Eval.hpp"
 #include "tools/plan/Plan.hpp"
+#include "tools/sim/Shoe.hpp"
 
 namespace keyshape::plan {
 namespace {
@@ -114,8 +115,10 @@ TEST(PlanScene, BadFilesNameTheFileAndTheElement) {
   fails("robot.urdf", "<?xml version=\"1.0\"?>\n<robot name=\"r\"><link name=\"a\"/></robot>\n",
         "its root element is <robot>, not <sdf>");
   fails("text.sdf", "just text", "not SDFormat");
-  fails("nameless.sdf", head + "<model name=\"m\"><link><collision name=\"c\"><geometry><box><size>1 1 1</size></box>"
-                               "</geometry></collision></link></model></sdf>\n",
+  fails("nameless.sdf",
+        head +
+            "<model name=\"m\"><link><collision name=\"c\"><geometry><box><size>1 1 1</size></box>"
+            "</geometry></collision></link></model></sdf>\n",
         "element[link]");
   fails("missing_mesh.sdf", model("<mesh><uri>nowhere.obj</uri></mesh>"), "nowhere.obj");
   fails("package_mesh.sdf", model("<mesh><uri>package://drake/x.obj</uri></mesh>"), "is not a file");
@@ -130,7 +133,8 @@ TEST(PlanScene, BadFilesNameTheFileAndTheElement) {
     table.Frame("container::place");
     ADD_FAILURE();
   } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find("no frame \"container::place\" (the scene's frames: none)"), std::string::npos)
+    EXPECT_NE(std::string(error.what()).find("no frame \"container::place\" (the scene's frames: none)"),
+              std::string::npos)
         << error.what();
   }
   // A mesh next to the file, scaled.
@@ -174,7 +178,8 @@ TEST(PlanCollision, TheFclCheckAgreesWithTheAnalyticHolderTest) {
       for (int step = 0; step <= 12; ++step) {
         Eigen::Isometry3d T = place * T_place_cup;
         T.translation().z() += 0.06 * (12 - step) / 12;
-        fcl_collides = fcl_collides || scene.Collide(body, T, {.skip_supports = true, .tolerance_m = 0.002}).has_value();
+        fcl_collides =
+            fcl_collides || scene.Collide(body, T, {.skip_supports = true, .tolerance_m = 0.002}).has_value();
       }
       EXPECT_EQ(fcl_collides, analytic) << "radius " << radius << " case " << k << " reach " << reach;
       agree += fcl_collides == analytic, collide += analytic, free += !analytic;
@@ -208,15 +213,17 @@ TEST(PlanAction, KeypointsReachTheirTargetsAndThePenaltyKeepsTheShapeOut) {
   const PenaltyPoints surface = SurfacePoints(cup.mesh, 400);
   const ActionResult kept = SolveAction(task, cup.keypoints, surface, scene);
   double before = 0;
-  for (const auto& p : surface.points) before = std::max(before, -scene.SignedDistance<double>(plain.action * p, true, 1));
+  for (const auto& p : surface.points)
+    before = std::max(before, -scene.SignedDistance<double>(plain.action * p, true, 1));
   EXPECT_LT(kept.penetration_m, 0.001) << "from " << before;
   EXPECT_GT(before, 0.0045);
   EXPECT_GT(kept.keypoint_error_m, 0.004);
   EXPECT_LT(kept.keypoint_error_m, 0.03);
   EXPECT_LT(kept.axis_error_deg, 5);
-  std::printf("penalty: %.1f mm into the wall -> %.2f mm, bottom moved %.1f mm, axis %.2f deg, %d iterations, %.1f ms\n",
-              1e3 * before, 1e3 * kept.penetration_m, 1e3 * kept.keypoint_error_m, kept.axis_error_deg,
-              kept.iterations, kept.milliseconds);
+  std::printf(
+      "penalty: %.1f mm into the wall -> %.2f mm, bottom moved %.1f mm, axis %.2f deg, %d iterations, %.1f ms\n",
+      1e3 * before, 1e3 * kept.penetration_m, 1e3 * kept.keypoint_error_m, kept.axis_error_deg, kept.iterations,
+      kept.milliseconds);
   // A missing keypoint is an error naming it.
   auto two = cup.keypoints;
   two.pop_back();
@@ -265,10 +272,52 @@ TEST(PlanMotion, AMugGoesIntoTheContainerAndATooSmallContainerIsACollision) {
   EXPECT_FALSE(HeldContact(arm, wide, ok.motion, ok.grasp, truth, 0.002).has_value());
   // Out of reach: an IK failure, not a collision.
   const Cup far = MakeCup(1.2, 0, 0);
-  const PlanResult unreachable = PlanPlacement(arm, wide, task, {.category = "mug", .keypoints = far.keypoints,
-                                                                 .mesh_world = far.mesh});
+  const PlanResult unreachable =
+      PlanPlacement(arm, wide, task, {.category = "mug", .keypoints = far.keypoints, .mesh_world = far.mesh});
   EXPECT_EQ(unreachable.outcome, "ik_failure");
   EXPECT_EQ(unreachable.motion.ik_failure, "pre-grasp");
+}
+
+TEST(PlanMotion, TheRackAndTheShelfTasksPlaceTheirKeypoints) {
+  const Arm arm;
+  // The cup on the rack: its handle keypoint on the peg's axis, the cup level across the peg, hanging below it.
+  const Cup cup = MakeCup(0.0, -0.05, 2.0);
+  const CollisionScene rack(BuiltinScene("mug_on_rack"));
+  const PlanResult hung = PlanPlacement(arm, rack, BuiltinTask("mug_on_rack"),
+                                        {.category = "mug", .keypoints = cup.keypoints, .mesh_world = cup.mesh});
+  const Eigen::Isometry3d peg = rack.scene().Frame("rack::peg");
+  EXPECT_LT(hung.action.keypoint_error_m, 0.01);
+  const Eigen::Vector3d handle = peg.inverse() * hung.placed_keypoints[2].second;
+  const Eigen::Vector3d axis =
+      peg.linear().transpose() * (hung.placed_keypoints[1].second - hung.placed_keypoints[0].second);
+  EXPECT_LT(handle.norm(), 0.01) << handle.transpose();
+  EXPECT_GT(-axis.normalized().y(), 0.98) << axis.transpose();
+  EXPECT_LT(hung.placed_keypoints[0].second.z(), hung.placed_keypoints[2].second.z());  // the body below the handle
+  EXPECT_NE(hung.outcome, "ik_failure") << PlanJson(hung, arm).substr(0, 600);
+  std::printf("rack: %s, %zu path points, %.1f ms\n", hung.outcome.c_str(), hung.motion.path.size(), hung.total_ms);
+  // The simulator's shoe on the shelf: heel at the slot's stop, toe forward, sole down.
+  sim::ObjectModel shoe = sim::BuildShoe(sim::ShoeParams{});
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.02, -0.05, 0);
+  T.linear() = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  shoe.mesh.Transform(T.cast<float>());
+  PlanObject object{.category = "shoe", .mesh_world = shoe.mesh};
+  for (const auto& k : shoe.keypoints) object.keypoints.emplace_back(k.name, T * k.position);
+  const CollisionScene shelf(BuiltinScene("shoe_on_shelf"));
+  const PlanResult shelved = PlanPlacement(arm, shelf, BuiltinTask("shoe_on_shelf"), object);
+  const Eigen::Isometry3d slot = shelf.scene().Frame("shelf::slot");
+  const auto placed = [&](const std::string& name) {
+    for (const auto& [n, p] : shelved.placed_keypoints) {
+      if (n == name) return Eigen::Vector3d(slot.inverse() * p);
+    }
+    return Eigen::Vector3d(Eigen::Vector3d::Constant(1e9));
+  };
+  EXPECT_LT((placed("heel_bottom") - Eigen::Vector3d(0.01, 0, 0.005)).norm(), 0.01)
+      << placed("heel_bottom").transpose();
+  EXPECT_GT((placed("toe_bottom") - placed("heel_bottom")).normalized().x(), 0.98);
+  EXPECT_NE(shelved.outcome, "ik_failure") << PlanJson(shelved, arm).substr(0, 600);
+  std::printf("shelf: %s (wall %.1f mm, from geometry %d), %zu path points, %.1f ms\n", shelved.outcome.c_str(),
+              1e3 * shelved.grasp.wall_m, shelved.grasp.from_geometry, shelved.motion.path.size(), shelved.total_ms);
 }
 
 TEST(PlanMotion, RrtConnectGoesAroundABarrierTheStraightLineHits) {

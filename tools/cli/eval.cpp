@@ -27,6 +27,10 @@ void RunEval(const EvalFlags& f) {
               f.config.dataset.c_str(),
               result.template_instance.empty() ? "" : (" (pose baseline template: " + result.template_instance + ")").c_str(),
               result.Table().c_str(), f.out.c_str());
+  if (result.plan_ms_median > 0) {
+    std::printf("safety: each placement planned in %.1f ms (median: action, grasp, IK, path, FCL checks)\n",
+                result.plan_ms_median);
+  }
 }
 
 }  // namespace

@@ -34,9 +34,10 @@ void RunPlan(PlanFlags& f) {
   const report::PlanCommandResult r = report::RunPlan(f.config);
   const plan::PlanResult& p = r.plan;
   std::printf("%s: %s, %s\n", f.bundle.c_str(), p.task.name.c_str(), p.outcome.c_str());
-  std::printf("  action: keypoints %.1f mm from their targets, axis %.2f deg, %.1f mm into the scene (penalty), %d "
-              "iterations\n",
-              1e3 * p.action.keypoint_error_m, p.action.axis_error_deg, 1e3 * p.action.penetration_m, p.action.iterations);
+  std::printf(
+      "  action: keypoints %.1f mm from their targets, axis %.2f deg, %.1f mm into the scene (penalty), %d "
+      "iterations\n",
+      1e3 * p.action.keypoint_error_m, p.action.axis_error_deg, 1e3 * p.action.penetration_m, p.action.iterations);
   std::printf("  grasp: opening %.0f mm, wall %.1f mm%s\n", 1e3 * p.grasp.opening_m, 1e3 * p.grasp.wall_m,
               p.grasp.from_geometry ? "" : " (no wall in the geometry there: placed by the keypoints)");
   if (!p.motion.ik_failure.empty()) std::printf("  IK failure: %s\n", p.motion.ik_failure.c_str());
@@ -44,15 +45,17 @@ void RunPlan(PlanFlags& f) {
   PrintContact("arm", p.motion.arm_contact);
   PrintContact("gripper", p.motion.gripper_contact);
   if (p.motion.ik_failure.empty()) {
-    std::printf("  path: %zu points, the object %.1f mm from the scene at the place%s\n", p.motion.path.size(),
-                1e3 * p.motion.object_clearance_m,
-                p.motion.rrt_used ? (p.motion.rrt_solved ? ", transfer by RRT-Connect" : ", RRT-Connect found no way")
-                                  : "");
+    std::printf(
+        "  path: %zu points, the object %.1f mm from the scene at the place%s\n", p.motion.path.size(),
+        1e3 * p.motion.object_clearance_m,
+        p.motion.rrt_used ? (p.motion.rrt_solved ? ", transfer by RRT-Connect" : ", RRT-Connect found no way") : "");
   }
   if (r.has_truth) {
-    std::printf("  the true shape on this path: %s\n",
-                r.truth_contact ? ("collides with " + r.truth_contact->contact.shape + " (" + r.truth_contact->segment + ")").c_str()
-                                : "free");
+    std::printf(
+        "  the true shape on this path: %s\n",
+        r.truth_contact
+            ? ("collides with " + r.truth_contact->contact.shape + " (" + r.truth_contact->segment + ")").c_str()
+            : "free");
   }
   std::printf("  %.1f ms (action %.1f, IK %.1f, checks %.1f, RRT %.1f); %s, %s\n", p.total_ms, p.action.milliseconds,
               p.motion.ik_ms, p.motion.check_ms, p.motion.rrt_ms, r.json.c_str(), r.picture.c_str());
@@ -73,8 +76,9 @@ void AddPlanCommand(CLI::App& app) {
                   "SDFormat scene (a <world> of models, or one <model>) holding the task's frame [default: the task's "
                   "built-in scene; --write-scene writes it]");
   sub->add_option("--out", flags->out, "Folder for plan.json and plan.png [default: BUNDLE/plan]");
-  sub->add_option("--truth", flags->truth, "A simulated scan whose truth/ holds the object: its true shape is checked "
-                                           "on the same path and drawn");
+  sub->add_option("--truth", flags->truth,
+                  "A simulated scan whose truth/ holds the object: its true shape is checked "
+                  "on the same path and drawn");
   sub->add_option("--write-scene", flags->write_scene, "Write the task's built-in scene to FILE (SDFormat) and stop");
   sub->add_option("--container-radius", c.builtin.container_radius_m, "Built-in container's inner radius (m)")
       ->capture_default_str()

@@ -767,8 +767,7 @@ std::string EvalResult::Json() const {
                         {"collision_threshold", collision_threshold},
                         {"against_truth", against_truth},
                         {"safety_judged_by", against_truth ? "truth" : "label"},
-                        {"safety_decided_by", "keyshape plan (FCL along the planned path)"},
-                        {"plan_ms_median", plan_ms_median}};
+                        {"safety_decided_by", "keyshape plan (FCL along the planned path)"}};
   nlohmann::json per_scan = nlohmann::json::array();
   for (const ScanResult& r : scans) {
     per_scan.push_back({{"scan", r.scan},

@@ -124,7 +124,9 @@ struct EvalResult {
   std::string template_instance;  ///< the pose baseline's template
   float decode_threshold = 0.5f;     ///< the completer's surface probability (the model's decode level)
   float collision_threshold = 0.f;   ///< the completer's geometry in the safety experiment
-  double plan_ms_median = 0;         ///< one placement of the safety experiment: action, grasp, IK, path, checks
+  /// One placement of the safety experiment (action, grasp, IK, path, checks), median: printed by keyshape eval, not
+  /// in metrics.json, which holds the same numbers whenever it is rerun.
+  double plan_ms_median = 0;
   std::string Json() const;       ///< metrics.json
   /// Against the truth (with the safety experiment) when there is truth, then against the labels.
   std::vector<ResultTable> Tables() const;

@@ -117,7 +117,8 @@ Task BuiltinTask(const std::string& name, double clearance_m) {
     task.secondary = {"bottom_center", "handle_center", Eigen::Vector3d::UnitX(), 0};
     task.approach = -Eigen::Vector3d::UnitZ(), task.approach_m = 0.12;
     task.grasp_keypoint = "top_center", task.grasp_from_m = 0.01, task.grasp_to_m = 0.09;
-    task.grasp_reference = {"bottom_center", "handle_center"}, task.grasp_turns_deg = {90, -90, 120, -120, 150, -150, 180};
+    task.grasp_reference = {"bottom_center", "handle_center"},
+    task.grasp_turns_deg = {90, -90, 120, -120, 150, -150, 180};
   } else if (name == "mug_on_rack") {
     // The handle on the peg, the mug hanging from it: its axis across the peg, level, the rim towards the table's
     // middle (the peg frame's -y: where the arm reaches the rim from); the handle up.
@@ -192,11 +193,12 @@ ActionResult SolveAction(const Task& task, const std::vector<std::pair<std::stri
   const Eigen::Vector3d primary = at(task.primary.to) - at(task.primary.from);
   const Eigen::Vector3d secondary = at(task.secondary.to) - at(task.secondary.from);
   // Directions of the task are in the task frame, the object's in the world: R0 maps world directions to task ones.
-  const Eigen::Matrix3d R0 = FrameOf(task.primary.direction, task.secondary.direction) *
-                             FrameOf(primary, secondary).transpose();
+  const Eigen::Matrix3d R0 =
+      FrameOf(task.primary.direction, task.secondary.direction) * FrameOf(primary, secondary).transpose();
   double delta[3] = {0, 0, 0};
-  Eigen::Vector3d t = task.points.empty() ? Eigen::Vector3d::Zero()
-                                          : Eigen::Vector3d(task.points[0].target - R0 * (at(task.points[0].keypoint) - centre));
+  Eigen::Vector3d t = task.points.empty()
+                          ? Eigen::Vector3d::Zero()
+                          : Eigen::Vector3d(task.points[0].target - R0 * (at(task.points[0].keypoint) - centre));
 
   const Eigen::Vector3d a = primary.normalized();
   Eigen::Vector3d b = secondary - secondary.dot(a) * a;
@@ -251,9 +253,9 @@ ActionResult SolveAction(const Task& task, const std::vector<std::pair<std::stri
           near.push_back({shape, shape->T_world_shape.inverse() * T_world_task});
           seen[i].push_back(shape);
         }
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PenaltyCost, 1, 3, 3>(new PenaltyCost{
-                                     geometry.points[i] - centre, geometry.radii[i] + config.margin_m,
-                                     std::sqrt(config.penalty_weight), R0, std::move(near)}),
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PenaltyCost, 1, 3, 3>(
+                                     new PenaltyCost{geometry.points[i] - centre, geometry.radii[i] + config.margin_m,
+                                                     std::sqrt(config.penalty_weight), R0, std::move(near)}),
                                  nullptr, delta, t.data());
       }
     }
@@ -286,7 +288,8 @@ ActionResult SolveAction(const Task& task, const std::vector<std::pair<std::stri
   placed_in_task.translation() = t - R * centre;
   result.action = T_world_task * placed_in_task;
   double squared = 0;
-  for (const PointTarget& target : task.points) squared += (placed_in_task * at(target.keypoint) - target.target).squaredNorm();
+  for (const PointTarget& target : task.points)
+    squared += (placed_in_task * at(target.keypoint) - target.target).squaredNorm();
   result.keypoint_error_m = task.points.empty() ? 0 : std::sqrt(squared / task.points.size());
   const double cosine = std::clamp((R * a).dot(task_frame.col(0)), -1.0, 1.0);
   result.axis_error_deg = std::acos(cosine) * 180 / std::numbers::pi;

@@ -53,9 +53,9 @@ struct Task {
 Task BuiltinTask(const std::string& name, double clearance_m = 0.005);
 
 struct ActionConfig {
-  double axis_length_m = 0.1;     ///< an axis residual is this times the difference of unit vectors
-  double penalty_weight = 1e3;    ///< per point, on the squared depth within the margin
-  double margin_m = 0.001;        ///< points nearer the scene than this are pushed away
+  double axis_length_m = 0.1;   ///< an axis residual is this times the difference of unit vectors
+  double penalty_weight = 1e3;  ///< per point, on the squared depth within the margin
+  double margin_m = 0.001;      ///< points nearer the scene than this are pushed away
   int max_iterations = 60;
   void Validate() const;
 };
@@ -72,9 +72,9 @@ PenaltyPoints SurfacePoints(const TriangleMesh& mesh, int count = 300);
 
 struct ActionResult {
   Eigen::Isometry3d action = Eigen::Isometry3d::Identity();  ///< placed = action * seen, world frame
-  double keypoint_error_m = 0;       ///< root mean square over the point targets
-  double axis_error_deg = 0;         ///< of the primary axis
-  double penetration_m = 0;          ///< the deepest penalty point within the scene's shapes (0 when none)
+  double keypoint_error_m = 0;                               ///< root mean square over the point targets
+  double axis_error_deg = 0;                                 ///< of the primary axis
+  double penetration_m = 0;  ///< the deepest penalty point within the scene's shapes (0 when none)
   int iterations = 0;
   double milliseconds = 0;
 };

@@ -15,7 +15,8 @@ Body Gripper::Open(double opening_m) {
   body.AddBox("palm", T, Eigen::Vector3d(0.146, 0.049521, 0.0725));
   for (const double side : {-1.0, 1.0}) {
     T.translation() = Eigen::Vector3d(side * (opening_m / 2 + kFingerThickness / 2), 0, kFingerCentre);
-    body.AddBox(side < 0 ? "left_finger" : "right_finger", T, Eigen::Vector3d(kFingerThickness, kFingerWidth, kFingerLength));
+    body.AddBox(side < 0 ? "left_finger" : "right_finger", T,
+                Eigen::Vector3d(kFingerThickness, kFingerWidth, kFingerLength));
   }
   return body;
 }
@@ -27,7 +28,9 @@ Eigen::Isometry3d Gripper::T_flange_gripper() {
   return T;
 }
 
-void ArmConfig::Validate() const { KS_THROW_UNLESS(base_world.allFinite() && std::isfinite(base_yaw_rad), "finite base pose"); }
+void ArmConfig::Validate() const {
+  KS_THROW_UNLESS(base_world.allFinite() && std::isfinite(base_yaw_rad), "finite base pose");
+}
 
 const std::vector<double>& Arm::LinkRadii() {
   // Links 1-7 of the iiwa 14: its housings are 0.14-0.16 m across near the base and narrow towards the flange.

@@ -17,15 +17,15 @@ namespace keyshape::plan {
 
 /// The WSG 50 in its own frame G: z the approach (out of the palm, along the fingers), x the closing direction, the
 /// origin where Drake's model frame lies (the fingers' roots). The palm is a box 0.146 (x) x 0.0495 (y) x 0.0725 (z)
-/// centred 0.049 m behind the origin; each finger a box 0.016 x 0.02 x 0.075 centred 0.025 m ahead of it, its inner face
-/// half the opening from the axis. Mounted 0.069 m out of the iiwa's flange (Drake's 0.114 m from link 7), x along
+/// centred 0.049 m behind the origin; each finger a box 0.016 x 0.02 x 0.075 centred 0.025 m ahead of it, its inner
+/// face half the opening from the axis. Mounted 0.069 m out of the iiwa's flange (Drake's 0.114 m from link 7), x along
 /// the flange's y.
 struct Gripper {
   static constexpr double kMaxOpening = 0.110;  ///< between the finger pads
   static constexpr double kFingerLength = 0.075, kFingerThickness = 0.016, kFingerWidth = 0.02;
-  static constexpr double kFingerCentre = 0.025;   ///< along z
-  static constexpr double kPinch = 0.045;          ///< along z: where the fingers hold an object (17.5 mm from the tips)
-  static constexpr double kFlangeOffset = 0.069;   ///< along the flange's z
+  static constexpr double kFingerCentre = 0.025;  ///< along z
+  static constexpr double kPinch = 0.045;         ///< along z: where the fingers hold an object (17.5 mm from the tips)
+  static constexpr double kFlangeOffset = 0.069;  ///< along the flange's z
   /// The gripper open by `opening_m` between its pads.
   static Body Open(double opening_m);
   static Eigen::Isometry3d T_flange_gripper();

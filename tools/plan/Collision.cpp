@@ -70,11 +70,20 @@ std::optional<Contact> Deepest(const fcl::CollisionObjectd& moving, bool mesh, c
 std::shared_ptr<fcl::CollisionGeometryd> ShapeGeometry(const Shape& shape) {
   std::shared_ptr<fcl::CollisionGeometryd> geometry;
   switch (shape.kind) {
-    case Shape::Kind::kBox: geometry = std::make_shared<fcl::Boxd>(shape.size); break;
-    case Shape::Kind::kSphere: geometry = std::make_shared<fcl::Sphered>(shape.radius_m); break;
-    case Shape::Kind::kCylinder: geometry = std::make_shared<fcl::Cylinderd>(shape.radius_m, shape.length_m); break;
-    case Shape::Kind::kCapsule: geometry = std::make_shared<fcl::Capsuled>(shape.radius_m, shape.length_m); break;
-    case Shape::Kind::kMesh: return MeshGeometry(*shape.mesh);
+    case Shape::Kind::kBox:
+      geometry = std::make_shared<fcl::Boxd>(shape.size);
+      break;
+    case Shape::Kind::kSphere:
+      geometry = std::make_shared<fcl::Sphered>(shape.radius_m);
+      break;
+    case Shape::Kind::kCylinder:
+      geometry = std::make_shared<fcl::Cylinderd>(shape.radius_m, shape.length_m);
+      break;
+    case Shape::Kind::kCapsule:
+      geometry = std::make_shared<fcl::Capsuled>(shape.radius_m, shape.length_m);
+      break;
+    case Shape::Kind::kMesh:
+      return MeshGeometry(*shape.mesh);
   }
   geometry->computeLocalAABB();
   return geometry;
@@ -100,7 +109,8 @@ void Body::AddCapsule(const std::string& part, const Eigen::Vector3d& a, const E
   capsule->computeLocalAABB();
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() = (a + b) / 2;
-  if (axis.norm() > 1e-12) T.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
+  if (axis.norm() > 1e-12)
+    T.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), axis).toRotationMatrix();
   parts.push_back({part, capsule, T, false});
 }
 
@@ -115,8 +125,11 @@ void Body::AddShape(const Shape& shape) {
 
 CollisionScene::CollisionScene(const Scene& scene) : scene_(scene) {
   for (const Shape& shape : scene_.shapes) {
-    Entry entry{.name = shape.name, .support = shape.support, .mesh = shape.kind == Shape::Kind::kMesh,
-                .geometry = ShapeGeometry(shape), .shape = &shape};
+    Entry entry{.name = shape.name,
+                .support = shape.support,
+                .mesh = shape.kind == Shape::Kind::kMesh,
+                .geometry = ShapeGeometry(shape),
+                .shape = &shape};
     entry.object = std::make_unique<fcl::CollisionObjectd>(entry.geometry, ToFcl(shape.T_world_shape));
     entry.object->computeAABB();
     entries_.push_back(std::move(entry));
@@ -163,7 +176,8 @@ double CollisionScene::Clearance(const Body& body, const Eigen::Isometry3d& T_wo
     fcl::CollisionObjectd moving(part.geometry, ToFcl(T_world_body * part.T_body_part));
     moving.computeAABB();
     for (const Entry& entry : entries_) {
-      if ((options.skip_supports && entry.support) || !Overlap(moving.getAABB(), entry.object->getAABB(), best)) continue;
+      if ((options.skip_supports && entry.support) || !Overlap(moving.getAABB(), entry.object->getAABB(), best))
+        continue;
       if (const std::optional<Contact> overlap = Deepest(moving, part.mesh, *entry.object, entry.shape, entry.mesh)) {
         best = std::min(best, std::isnan(overlap->depth_m) ? 0.0 : -overlap->depth_m);
         continue;

@@ -65,7 +65,8 @@ class CollisionScene {
   void ClearObstacles();
 
   /// The first contact of `body` at `T_world_body` deeper than options.tolerance_m, or nullopt.
-  std::optional<Contact> Collide(const Body& body, const Eigen::Isometry3d& T_world_body, const CheckOptions& options) const;
+  std::optional<Contact> Collide(const Body& body, const Eigen::Isometry3d& T_world_body,
+                                 const CheckOptions& options) const;
   /// The smallest signed distance between `body` and the shapes the options keep (negative: the depth of overlap),
   /// capped at `cap_m` (shapes farther than that are not measured).
   double Clearance(const Body& body, const Eigen::Isometry3d& T_world_body, const CheckOptions& options,
@@ -112,7 +113,8 @@ T LocalSignedDistance(const Shape& shape, const Eigen::Matrix<T, 3, 1>& p) {
       const T outside = length(max(q.x(), zero), max(q.y(), zero), max(q.z(), zero));
       return outside + min(max(q.x(), max(q.y(), q.z())), zero);
     }
-    case Shape::Kind::kSphere: return length(p.x(), p.y(), p.z()) - T(shape.radius_m);
+    case Shape::Kind::kSphere:
+      return length(p.x(), p.y(), p.z()) - T(shape.radius_m);
     case Shape::Kind::kCapsule: {
       const T h(shape.length_m / 2);
       const T z = p.z() > h ? p.z() - h : (p.z() < -h ? p.z() + h : T(0));
@@ -123,7 +125,8 @@ T LocalSignedDistance(const Shape& shape, const Eigen::Matrix<T, 3, 1>& p) {
       const T zero(0);
       return min(max(radial, axial), zero) + length(max(radial, zero), max(axial, zero), zero);
     }
-    case Shape::Kind::kMesh: break;
+    case Shape::Kind::kMesh:
+      break;
   }
   return T(1e9);
 }

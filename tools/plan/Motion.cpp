@@ -93,7 +93,8 @@ std::vector<Grasp> ChooseGrasps(const Task& task, const Keypoints& keypoints, co
     grasp.T_world_gripper.linear().col(1) = (-up).cross(u);
     grasp.T_world_gripper.translation() = pinch + Gripper::kPinch * up;
     const Body open = Gripper::Open(grasp.opening_m);
-    const bool clear = !around.Collide(open, grasp.T_world_gripper, {}) && !scene.Collide(open, grasp.T_world_gripper, {});
+    const bool clear =
+        !around.Collide(open, grasp.T_world_gripper, {}) && !scene.Collide(open, grasp.T_world_gripper, {});
     (clear && (grasp.from_geometry || mesh_world.triangles.empty()) ? good : rest).push_back(grasp);
   }
   good.insert(good.end(), rest.begin(), rest.end());
@@ -142,7 +143,8 @@ struct Checker {
     if (!holding) record(out.gripper, obstacle.Collide(gripper, T_world_gripper, all), "gripper");
     if (holding) {
       const Eigen::Isometry3d T_world_object = T_world_gripper * grasp.T_world_gripper.inverse();
-      record(out.object, scene.Collide(object, T_world_object, {.skip_supports = true, .tolerance_m = config.tolerance_m}),
+      record(out.object,
+             scene.Collide(object, T_world_object, {.skip_supports = true, .tolerance_m = config.tolerance_m}),
              "object");
     }
     return out;
@@ -160,8 +162,9 @@ struct Checker {
 
 /// RRT-Connect (Kuffner and LaValle 2000) between two free configurations, within the limits, for at most budget_s;
 /// the path shortcut afterwards. Empty when the budget runs out.
-std::vector<Eigen::VectorXd> RrtConnect(const Checker& checker, const KinematicChain& chain, const Eigen::VectorXd& start,
-                                        const Eigen::VectorXd& goal, const MotionConfig& config) {
+std::vector<Eigen::VectorXd> RrtConnect(const Checker& checker, const KinematicChain& chain,
+                                        const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                        const MotionConfig& config) {
   struct Node {
     Eigen::VectorXd q;
     int parent;
@@ -257,12 +260,13 @@ Motion PlanMotion(const Arm& arm, const CollisionScene& scene, const Task& task,
   // A straight segment of the gripper from the last path point to `goal`, solved step by step.
   const auto straight = [&](const Eigen::Isometry3d& from, const Eigen::Isometry3d& goal, const std::string& name,
                             bool holding) {
-    const int steps = std::max(1, static_cast<int>(std::ceil((goal.translation() - from.translation()).norm() /
-                                                             config.cartesian_step_m)));
+    const int steps = std::max(
+        1, static_cast<int>(std::ceil((goal.translation() - from.translation()).norm() / config.cartesian_step_m)));
     for (int i = 1; i <= steps; ++i) {
       const auto q = solve(Interpolate(from, goal, double(i) / steps), motion.path.back());
       if (!q) {
-        motion.ik_failure = name + (i == steps ? "" : " (step " + std::to_string(i) + " of " + std::to_string(steps) + ")");
+        motion.ik_failure =
+            name + (i == steps ? "" : " (step " + std::to_string(i) + " of " + std::to_string(steps) + ")");
         return false;
       }
       motion.path.push_back(*q), motion.segment.push_back(name), motion.holding.push_back(holding);
@@ -276,7 +280,8 @@ Motion PlanMotion(const Arm& arm, const CollisionScene& scene, const Task& task,
     return motion;
   }
   motion.path = {*first}, motion.segment = {"approach"}, motion.holding = {false};
-  if (!straight(pregrasp, grasp.T_world_gripper, "approach", false) || !straight(grasp.T_world_gripper, lift, "lift", true)) {
+  if (!straight(pregrasp, grasp.T_world_gripper, "approach", false) ||
+      !straight(grasp.T_world_gripper, lift, "lift", true)) {
     motion.ik_ms = Ms(start_ik);
     return motion;
   }
@@ -288,7 +293,8 @@ Motion PlanMotion(const Arm& arm, const CollisionScene& scene, const Task& task,
     return motion;
   }
   const size_t transfer_begin = motion.path.size();
-  const int steps = std::max(1, static_cast<int>(std::ceil((*q_preplace - q_lift).cwiseAbs().maxCoeff() / config.joint_step_rad)));
+  const int steps =
+      std::max(1, static_cast<int>(std::ceil((*q_preplace - q_lift).cwiseAbs().maxCoeff() / config.joint_step_rad)));
   for (int i = 1; i <= steps; ++i) {
     motion.path.push_back(q_lift + (*q_preplace - q_lift) * (double(i) / steps));
     motion.segment.push_back("transfer"), motion.holding.push_back(true);
@@ -299,7 +305,13 @@ Motion PlanMotion(const Arm& arm, const CollisionScene& scene, const Task& task,
 
   const auto start_check = Clock::now();
   const CollisionScene obstacle = ObstacleScene(object, Eigen::Isometry3d::Identity());
-  Checker checker{arm, scene, obstacle, object, grasp, config, Gripper::Open(grasp.opening_m),
+  Checker checker{arm,
+                  scene,
+                  obstacle,
+                  object,
+                  grasp,
+                  config,
+                  Gripper::Open(grasp.opening_m),
                   Gripper::Open(std::min(grasp.opening_m, std::max(grasp.wall_m, 0.0)))};
   const auto check_all = [&] {
     ConfigContacts first_contacts;
@@ -323,7 +335,8 @@ Motion PlanMotion(const Arm& arm, const CollisionScene& scene, const Task& task,
       motion.rrt_solved = true;
       std::vector<Eigen::VectorXd> dense;
       for (size_t k = 1; k < way.size(); ++k) {
-        const int n = std::max(1, static_cast<int>(std::ceil((way[k] - way[k - 1]).cwiseAbs().maxCoeff() / config.joint_step_rad)));
+        const int n = std::max(
+            1, static_cast<int>(std::ceil((way[k] - way[k - 1]).cwiseAbs().maxCoeff() / config.joint_step_rad)));
         for (int i = 1; i <= n; ++i) dense.push_back(way[k - 1] + (way[k] - way[k - 1]) * (double(i) / n));
       }
       const size_t transfer_end = transfer_begin + steps;

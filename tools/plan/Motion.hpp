@@ -20,9 +20,9 @@ namespace keyshape::plan {
 /// Where the gripper holds the object, fixed from grasp to place.
 struct Grasp {
   Eigen::Isometry3d T_world_gripper = Eigen::Isometry3d::Identity();  ///< at the grasp, where the object was seen
-  double opening_m = 0.04;       ///< the fingers' opening as they close in
-  double wall_m = 0;             ///< the wall's thickness between the pads, as the geometry shows it (0: not seen)
-  bool from_geometry = false;    ///< false: the geometry shows no wall there; placed by the keypoints alone
+  double opening_m = 0.04;                                            ///< the fingers' opening as they close in
+  double wall_m = 0;           ///< the wall's thickness between the pads, as the geometry shows it (0: not seen)
+  bool from_geometry = false;  ///< false: the geometry shows no wall there; placed by the keypoints alone
 };
 
 /// Top-down antipodal grasps of the wall or rim below `task.grasp_keypoint`: the pads close along the wall's normal
@@ -33,8 +33,8 @@ std::vector<Grasp> ChooseGrasps(const Task& task, const std::vector<std::pair<st
                                 const TriangleMesh& mesh_world, const CollisionScene& scene);
 
 struct MotionConfig {
-  double pregrasp_m = 0.10;     ///< the gripper comes down onto the grasp over this distance
-  double lift_m = 0.10;         ///< and lifts the object straight up by this much
+  double pregrasp_m = 0.10;         ///< the gripper comes down onto the grasp over this distance
+  double lift_m = 0.10;             ///< and lifts the object straight up by this much
   double cartesian_step_m = 0.005;  ///< IK step along the straight segments
   double joint_step_rad = 0.02;     ///< collision-check step of joint-space segments
   double tolerance_m = 0.002;       ///< overlaps up to this depth are not collisions
@@ -48,18 +48,18 @@ struct MotionConfig {
 /// The first contact of one kind along a path: which body, where, and when (the segment and the path index).
 struct PathContact {
   Contact contact;
-  std::string body;      ///< "object", "gripper", "iiwa_link_N"
+  std::string body;  ///< "object", "gripper", "iiwa_link_N"
   std::string segment;
-  int index = 0;         ///< into Motion::path
+  int index = 0;  ///< into Motion::path
 };
 
 struct Motion {
-  std::vector<Eigen::VectorXd> path;      ///< joint positions, pre-grasp first, place last
-  std::vector<std::string> segment;       ///< per path point: approach, lift, transfer, place
-  std::vector<bool> holding;              ///< per path point: the object is in the gripper
-  std::string ik_failure;                 ///< the waypoint IK could not reach ("" when none)
+  std::vector<Eigen::VectorXd> path;  ///< joint positions, pre-grasp first, place last
+  std::vector<std::string> segment;   ///< per path point: approach, lift, transfer, place
+  std::vector<bool> holding;          ///< per path point: the object is in the gripper
+  std::string ik_failure;             ///< the waypoint IK could not reach ("" when none)
   std::optional<PathContact> object_contact, arm_contact, gripper_contact;
-  double object_clearance_m = 0;          ///< the held object's least distance to the non-support shapes
+  double object_clearance_m = 0;  ///< the held object's least distance to the non-support shapes
   bool rrt_used = false, rrt_solved = false;
   double rrt_ms = 0, ik_ms = 0, check_ms = 0;
   bool ok() const { return ik_failure.empty() && !object_contact && !arm_contact && !gripper_contact; }

@@ -77,9 +77,10 @@ nlohmann::json ContactJson(const std::optional<PathContact>& c) {
 std::string PlanJson(const PlanResult& r, const Arm& arm) {
   nlohmann::json path = nlohmann::json::array();
   for (size_t i = 0; i < r.motion.path.size(); ++i) {
-    path.push_back({{"q", std::vector<double>(r.motion.path[i].data(), r.motion.path[i].data() + r.motion.path[i].size())},
-                    {"segment", r.motion.segment[i]},
-                    {"holding", static_cast<bool>(r.motion.holding[i])}});
+    path.push_back(
+        {{"q", std::vector<double>(r.motion.path[i].data(), r.motion.path[i].data() + r.motion.path[i].size())},
+         {"segment", r.motion.segment[i]},
+         {"holding", static_cast<bool>(r.motion.holding[i])}});
   }
   nlohmann::json placed = nlohmann::json::object();
   for (const auto& [name, p] : r.placed_keypoints) placed[name] = {p.x(), p.y(), p.z()};
@@ -110,7 +111,8 @@ std::string PlanJson(const PlanResult& r, const Arm& arm) {
        {{"name", "iiwa14"},
         {"T_world_base", Matrix(arm.T_world_base())},
         {"flange", arm.chain().tip_link()},
-        {"joints", [&] {
+        {"joints",
+         [&] {
            std::vector<std::string> names;
            for (const auto& j : arm.chain().joints()) names.push_back(j.name);
            return names;
@@ -118,7 +120,10 @@ std::string PlanJson(const PlanResult& r, const Arm& arm) {
       {"path", path},
       {"rrt", {{"used", r.motion.rrt_used}, {"solved", r.motion.rrt_solved}, {"ms", r.motion.rrt_ms}}},
       {"timings_ms",
-       {{"action", r.action.milliseconds}, {"ik", r.motion.ik_ms}, {"check", r.motion.check_ms}, {"total", r.total_ms}}}};
+       {{"action", r.action.milliseconds},
+        {"ik", r.motion.ik_ms},
+        {"check", r.motion.check_ms},
+        {"total", r.total_ms}}}};
   return json.dump(1) + "\n";
 }
 
@@ -161,8 +166,8 @@ PlanResult PlanBundle(const PlanConfig& config) {
   const PlanObject object = ReadBundleObject(config.bundle);
   const Task task = BuiltinTask(config.task, config.clearance_m);
   if (!object.category.empty() && object.category != task.category) {
-    throw InputError(config.bundle / "result.json", "the bundle holds a " + object.category + "; task " + task.name +
-                                                        " places a " + task.category);
+    throw InputError(config.bundle / "result.json",
+                     "the bundle holds a " + object.category + "; task " + task.name + " places a " + task.category);
   }
   const CollisionScene scene(ConfigScene(config));
   return PlanPlacement(Arm(config.arm), scene, task, object, config.options);

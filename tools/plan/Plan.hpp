@@ -21,7 +21,7 @@ namespace keyshape::plan {
 struct PlanObject {
   std::string category;
   std::vector<std::pair<std::string, Eigen::Vector3d>> keypoints;
-  TriangleMesh mesh_world;        ///< its collision geometry; empty: keypoints only
+  TriangleMesh mesh_world;          ///< its collision geometry; empty: keypoints only
   double keypoint_radius_m = 0.01;  ///< without a mesh: spheres of this radius about the keypoints stand for it
   /// The body FCL checks and the points the action's penalty keeps out of the scene.
   Body CollisionBody() const;
@@ -57,8 +57,8 @@ std::string PlanJson(const PlanResult& result, const Arm& arm);
 struct PlanConfig {
   std::filesystem::path bundle;  ///< a folder `keyshape infer` wrote
   std::string task = "mug_in_container";
-  std::filesystem::path scene;   ///< an SDFormat scene; empty: the task's built-in one (TaskSceneSdf)
-  TaskSceneConfig builtin;       ///< the built-in scene's dimensions (its task is `task`)
+  std::filesystem::path scene;  ///< an SDFormat scene; empty: the task's built-in one (TaskSceneSdf)
+  TaskSceneConfig builtin;      ///< the built-in scene's dimensions (its task is `task`)
   double clearance_m = 0.005;
   ArmConfig arm;
   PlanOptions options;

@@ -51,7 +51,8 @@ std::string RootElement(const std::string& text) {
 [[noreturn]] void FailWith(const fs::path& path, const sdf::Error& error) {
   std::string what = "SDFormat: " + error.Message();
   if (error.XmlPath()) what += " (at " + *error.XmlPath();
-  if (error.LineNumber()) what += std::string(error.XmlPath() ? ", " : " (at ") + "line " + std::to_string(*error.LineNumber());
+  if (error.LineNumber())
+    what += std::string(error.XmlPath() ? ", " : " (at ") + "line " + std::to_string(*error.LineNumber());
   if (error.XmlPath() || error.LineNumber()) what += ")";
   throw InputError(path, what);
 }
@@ -92,7 +93,8 @@ struct Reader {
     const sdf::Geometry& geometry = *collision.Geom();
     const auto positive = [&](double value, const char* what) {
       if (!(value > 0) || !std::isfinite(value)) {
-        throw InputError(path, std::string(what) + " of collision " + name + " must be positive, got " + FormatDouble(value));
+        throw InputError(path,
+                         std::string(what) + " of collision " + name + " must be positive, got " + FormatDouble(value));
       }
       return value;
     };
@@ -128,15 +130,17 @@ struct Reader {
           throw InputError(path, "the mesh of collision " + name + ": " + error.what());
         }
         const Eigen::Vector3f scale(mesh.Scale().X(), mesh.Scale().Y(), mesh.Scale().Z());
-        if (!scale.allFinite() || (scale.array() <= 0).any()) throw InputError(path, "mesh scale of collision " + name + " must be positive");
+        if (!scale.allFinite() || (scale.array() <= 0).any())
+          throw InputError(path, "mesh scale of collision " + name + " must be positive");
         for (auto& v : triangles.vertices) v = v.cwiseProduct(scale);
         shape.kind = Shape::Kind::kMesh;
         shape.mesh = std::make_shared<const TriangleMesh>(std::move(triangles));
         break;
       }
       default:
-        throw InputError(path, "collision " + name + " has a geometry keyshape does not check (it reads box, sphere, "
-                               "cylinder, capsule and mesh)");
+        throw InputError(path, "collision " + name +
+                                   " has a geometry keyshape does not check (it reads box, sphere, "
+                                   "cylinder, capsule and mesh)");
     }
     scene.shapes.push_back(std::move(shape));
   }
@@ -180,8 +184,9 @@ const Eigen::Isometry3d& Scene::Frame(const std::string& name) const {
 Scene ParseScene(const std::string& sdf_text, const fs::path& path) {
   const std::string root_element = RootElement(sdf_text);
   if (root_element != "sdf") {
-    throw InputError(path, root_element.empty() ? std::string("not SDFormat: no XML element")
-                                                : "not SDFormat: its root element is <" + root_element + ">, not <sdf>");
+    throw InputError(path, root_element.empty()
+                               ? std::string("not SDFormat: no XML element")
+                               : "not SDFormat: its root element is <" + root_element + ">, not <sdf>");
   }
   // libsdformat prints its errors too (and, for a broken file, urdfdom's as it tries the file as URDF): keyshape
   // reports the first one itself, naming the file.
@@ -210,7 +215,9 @@ Scene ParseScene(const std::string& sdf_text, const fs::path& path) {
       reader.AddModel(model, ToEigen(pose), "");
     }
   }
-  if (reader.scene.shapes.empty()) throw InputError(path, "no collision geometry: neither a <model> nor a <world> of models with <collision> elements");
+  if (reader.scene.shapes.empty())
+    throw InputError(path,
+                     "no collision geometry: neither a <model> nor a <world> of models with <collision> elements");
   return reader.scene;
 }
 
@@ -314,8 +321,8 @@ struct SdfWriter {
         << radius << "</radius><length>" << length << "</length></cylinder></geometry></collision>\n";
   }
   void BeginModel(const std::string& name, const Eigen::Isometry3d& T, const std::string& comment) {
-    out << "    <!-- " << comment << " -->\n    <model name=\"" << name << "\">\n      <static>true</static>\n      <pose>"
-        << PoseText(T) << "</pose>\n";
+    out << "    <!-- " << comment << " -->\n    <model name=\"" << name
+        << "\">\n      <static>true</static>\n      <pose>" << PoseText(T) << "</pose>\n";
   }
   void Frame(const std::string& name, const Eigen::Isometry3d& T) {
     out << "      <frame name=\"" << name << "\"><pose>" << PoseText(T) << "</pose></frame>\n";
@@ -356,8 +363,8 @@ std::string TaskSceneSdf(const TaskSceneConfig& c) {
     const double chord = 2 * (r + kWall) * std::tan(std::numbers::pi / kStaves);
     for (int i = 0; i < kStaves; ++i) {
       const double a = 2 * std::numbers::pi * i / kStaves;
-      w.Box("wall_" + std::to_string(i), At((r + kWall / 2) * std::cos(a), (r + kWall / 2) * std::sin(a), kFloor + h / 2, a),
-            kWall, chord, h);
+      w.Box("wall_" + std::to_string(i),
+            At((r + kWall / 2) * std::cos(a), (r + kWall / 2) * std::sin(a), kFloor + h / 2, a), kWall, chord, h);
     }
     w.EndLink();
     w.EndModel();
@@ -386,17 +393,18 @@ std::string TaskSceneSdf(const TaskSceneConfig& c) {
     // open front (-x, towards the robot).
     constexpr double kBoardHeight = 0.12, kBoard = 0.02, kLength = 0.40, kDepth = 0.32, kWallHeight = 0.05;
     const double half = c.shelf_slot_width_m / 2;
-    w.BeginModel("shelf", At(c.shelf_xy.x(), c.shelf_xy.y(), 0), "a shoe shelf with a slot " +
-                                                                     FormatDouble(c.shelf_slot_width_m) + " m wide");
+    w.BeginModel("shelf", At(c.shelf_xy.x(), c.shelf_xy.y(), 0),
+                 "a shoe shelf with a slot " + FormatDouble(c.shelf_slot_width_m) + " m wide");
     Eigen::Isometry3d T_slot = At(-0.01, 0, kBoardHeight, std::numbers::pi);  // x to the front, at the stop's face
     w.Frame("slot", T_slot);
     w.BeginLink("body");
     w.Box("support_board", At(-kLength / 2, 0, kBoardHeight - kBoard / 2), kLength, kDepth, kBoard);
     for (const double side : {-1.0, 1.0}) {
-      w.Box(side < 0 ? "panel_right" : "panel_left", At(-kLength / 2, side * (kDepth / 2 - 0.01), (kBoardHeight - kBoard) / 2),
-            kLength, 0.02, kBoardHeight - kBoard);
-      w.Box(side < 0 ? "slot_right" : "slot_left", At(-kLength / 2, side * (half + 0.005), kBoardHeight + kWallHeight / 2),
-            kLength, 0.01, kWallHeight);
+      w.Box(side < 0 ? "panel_right" : "panel_left",
+            At(-kLength / 2, side * (kDepth / 2 - 0.01), (kBoardHeight - kBoard) / 2), kLength, 0.02,
+            kBoardHeight - kBoard);
+      w.Box(side < 0 ? "slot_right" : "slot_left",
+            At(-kLength / 2, side * (half + 0.005), kBoardHeight + kWallHeight / 2), kLength, 0.01, kWallHeight);
     }
     w.Box("stop", At(0.005, 0, kBoardHeight + kWallHeight / 2), 0.01, 2 * half + 0.02, kWallHeight);
     w.EndLink();

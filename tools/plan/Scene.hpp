@@ -59,9 +59,9 @@ struct TaskSceneConfig {
   /// mug_in_container: the container's inner radius and wall height (the kPAM-SC holder), and where it stands.
   double container_radius_m = 0.08, container_height_m = 0.06;
   Eigen::Vector2d container_xy{0.05, 0.32};
-  Eigen::Vector2d rack_xy{0.05, -0.34};   ///< mug_on_rack: the rack's post
-  Eigen::Vector2d shelf_xy{0.12, 0.30};   ///< shoe_on_shelf: the slot's back
-  double shelf_slot_width_m = 0.13;       ///< between the slot's side walls
+  Eigen::Vector2d rack_xy{0.05, -0.34};  ///< mug_on_rack: the rack's post
+  Eigen::Vector2d shelf_xy{0.12, 0.30};  ///< shoe_on_shelf: the slot's back
+  double shelf_slot_width_m = 0.13;      ///< between the slot's side walls
   void Validate() const;
 };
 

@@ -103,8 +103,8 @@ PlanCommandResult RunPlan(const PlanCommandConfig& config) {
   scene.Frame(task.frame);
   const plan::PlanObject object = plan::ReadBundleObject(config.plan.bundle);
   if (!object.category.empty() && object.category != task.category) {
-    throw InputError(config.plan.bundle / "result.json", "the bundle holds a " + object.category + "; task " +
-                                                             task.name + " places a " + task.category);
+    throw InputError(config.plan.bundle / "result.json",
+                     "the bundle holds a " + object.category + "; task " + task.name + " places a " + task.category);
   }
   std::optional<sim::ObjectTruth> truth;
   if (!config.truth_scan.empty()) truth = sim::ReadObjectTruth(config.truth_scan);
@@ -132,7 +132,8 @@ PlanCommandResult RunPlan(const PlanCommandConfig& config) {
   fs::create_directories(dir);
   out.json = dir / "plan.json", out.picture = dir / "plan.png";
   WriteFileAtomic(out.json, json.dump(1) + "\n");
-  WritePng(out.picture, DrawPlan(arm, scene, object, out.plan, truth ? &truth->object_world : nullptr, config.picture_px));
+  WritePng(out.picture,
+           DrawPlan(arm, scene, object, out.plan, truth ? &truth->object_world : nullptr, config.picture_px));
   return out;
 }
 
