@@ -161,16 +161,4 @@ Scene ConfigScene(const PlanConfig& config) {
   return ParseScene(TaskSceneSdf(scene_config), "built-in " + config.task + ".sdf");
 }
 
-PlanResult PlanBundle(const PlanConfig& config) {
-  config.Validate();
-  const PlanObject object = ReadBundleObject(config.bundle);
-  const Task task = BuiltinTask(config.task, config.clearance_m);
-  if (!object.category.empty() && object.category != task.category) {
-    throw InputError(config.bundle / "result.json",
-                     "the bundle holds a " + object.category + "; task " + task.name + " places a " + task.category);
-  }
-  const CollisionScene scene(ConfigScene(config));
-  return PlanPlacement(Arm(config.arm), scene, task, object, config.options);
-}
-
 }  // namespace keyshape::plan

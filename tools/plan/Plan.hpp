@@ -72,8 +72,4 @@ PlanObject ReadBundleObject(const std::filesystem::path& bundle);
 /// The scene of `config`: its SDFormat file, or the built-in one of its task.
 Scene ConfigScene(const PlanConfig& config);
 
-/// Reads the bundle and the scene and plans. Throws InputError naming the file for a bad bundle or scene, and when
-/// the bundle's category is not the task's.
-PlanResult PlanBundle(const PlanConfig& config);
-
 }  // namespace keyshape::plan
