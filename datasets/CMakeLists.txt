@@ -11,11 +11,13 @@ add_library(keyshape_datasets
   AtomicFile.cpp
   Associate.cpp
   Camera.cpp
+  Category.cpp
   Dataset.cpp
   DatasetIndex.cpp
   Error.cpp
   Image.cpp
   Import.cpp
+  KeypointFile.cpp
   MarchingCubes.cpp
   Mesh.cpp
   Npz.cpp

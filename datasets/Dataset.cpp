@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Category.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Json.hpp"
 #include "datasets/Npz.hpp"
@@ -71,6 +72,11 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
     info.point_samples = JsonInt(grid.at("point_samples"));
     info.category = json.value("category", "");
     info.keypoint_names = json.value("keypoint_names", std::vector<std::string>{});
+    info.keypoint_mirror = KeypointMirror(info.keypoint_names);
+    if (json.contains("keypoint_mirror")) {
+      info.keypoint_mirror.clear();
+      for (const auto& m : json.at("keypoint_mirror")) info.keypoint_mirror.push_back(JsonInt(m));
+    }
     for (const auto& entry : json.at("files")) {
       info.files.push_back({entry.at("path").get<std::string>(), entry.at("scan").get<std::string>(),
                             entry.at("instance").get<std::string>(), entry.at("split").get<std::string>(),
@@ -81,6 +87,10 @@ DatasetInfo ReadDatasetInfo(const fs::path& dataset) {
     }
   } catch (const nlohmann::json::exception& error) {
     throw InputError(index, std::nullopt, std::string("malformed: ") + error.what());
+  }
+  if (const std::string problem = KeypointMirrorProblem(info.keypoint_mirror, info.keypoint_names.size());
+      !problem.empty()) {
+    throw InputError(index, std::nullopt, problem);
   }
   if (info.resolution < 2 || info.resolution > 512 || !(info.extent_m > 0)) {
     throw InputError(index, std::nullopt, "bad grid: resolution " + std::to_string(info.resolution));

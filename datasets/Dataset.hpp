@@ -4,9 +4,9 @@
 /// eval, inspect). voxelize encodes the sample files and adds them through AddSampleFile.
 ///
 /// DS/dataset.json   {"format": "keyshape-dataset", "version": 3, "grid": {"resolution", "extent_m", "front_margin",
-///                    "distance_band_m", "distance_truncation_m", "point_samples", "encoding", "axes"}, "category", "keypoint_names",
-///                    "splits": {"train": [instances], "val", "test"}, "samples", "files": [{"path", "scan",
-///                    "instance", "split", "samples", "crc32"}], "failed": [{"scan", "reason"}]}
+///                    "distance_band_m", "distance_truncation_m", "point_samples", "encoding", "axes"}, "category",
+///                    "keypoint_names", "keypoint_mirror", "splits": {"train": [instances], "val", "test"}, "samples",
+///                    "files": [{"path", "scan", "instance", "split", "samples", "crc32"}], "failed": [{"scan", "reason"}]}
 /// DS/samples/NAME.npz  one file per scan, leading frame axis N: partial uint8 [N,R,R,R], occupancy uint8 [N,R,R,R],
 ///                    distance float16 [N,R,R,R] (metres: the hybrid distance target of voxelize/Occupancy.hpp),
 ///                    points float16 [N,P,3] (the point decoder's training points, metres in the grid frame),
@@ -46,6 +46,9 @@ struct DatasetInfo {
   int point_samples = 0;  ///< P: the point decoder's training points per sample
   std::string category;
   std::vector<std::string> keypoint_names;
+  /// For each keypoint, its image under the grid's x mirror (datasets/Category.hpp); from the names when the file
+  /// has none.
+  std::vector<int> keypoint_mirror;
   std::vector<DatasetFile> files;
   std::vector<std::pair<std::string, std::string>> failed;  ///< scan, why
   int samples = 0;
@@ -74,7 +77,8 @@ struct DatasetGrid {
 
 /// A scan's sample file, as its entry in dataset.json names it.
 struct SampleFileEntry {
-  std::string scan;  ///< the scan folder's name: the file is samples/SCAN.npz, the instance is the scan
+  std::string scan;      ///< the scan folder's name: the file is samples/SCAN.npz
+  std::string instance;  ///< the object instance, whose split the scan takes; empty: the scan
   std::string category;
   std::vector<std::string> keypoint_names;
   int samples = 0;

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Category.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Json.hpp"
@@ -93,6 +94,7 @@ void AddSampleFile(const fs::path& dataset, const DatasetGrid& grid, const Sampl
   if (!json.contains("category")) {
     json["category"] = entry.category;
     json["keypoint_names"] = entry.keypoint_names;
+    json["keypoint_mirror"] = KeypointMirror(entry.keypoint_names);
   }
   if (json.value("category", "") != entry.category) {
     throw InputError(index, std::nullopt, "the dataset holds category " + json.value("category", std::string()) +
@@ -105,8 +107,9 @@ void AddSampleFile(const fs::path& dataset, const DatasetGrid& grid, const Sampl
   const std::string file = "samples/" + entry.scan + ".npz", bytes = encode();
   WriteFileAtomic(dataset / file, bytes);
   Forget(json, entry.scan);
-  json["files"].push_back({{"path", file}, {"scan", entry.scan}, {"instance", entry.scan},
-                           {"split", SplitOf(entry.scan)}, {"samples", entry.samples}, {"crc32", Crc32Hex(bytes)}});
+  const std::string instance = entry.instance.empty() ? entry.scan : entry.instance;
+  json["files"].push_back({{"path", file}, {"scan", entry.scan}, {"instance", instance},
+                           {"split", SplitOf(instance)}, {"samples", entry.samples}, {"crc32", Crc32Hex(bytes)}});
   WriteIndex(dataset, json);
 }
 

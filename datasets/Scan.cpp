@@ -95,6 +95,7 @@ void ScanInfo::Validate() const {
   camera.Validate();
   KS_THROW_UNLESS(std::isfinite(depth_scale) && depth_scale > 0, depth_scale);
   KS_THROW_UNLESS(frames >= 0, frames);
+  KS_THROW_UNLESS(grid_extent_m == 0 || (grid_extent_m > 0 && grid_extent_m < 10), grid_extent_m);
   KS_THROW_UNLESS(kPoseSources.count(pose_source) == 1, pose_source);
   KS_THROW_UNLESS(!robot || (pose_source == "kinematics" && !robot->model.empty()), pose_source);
 }
@@ -109,6 +110,9 @@ std::string FormatScanJson(const ScanInfo& info) {
                {"frames", info.frames}, {"pose_source", info.pose_source}};
   if (!info.category.empty()) scan["category"] = info.category;
   if (!info.source.empty()) scan["source"] = info.source;
+  if (!info.instance.empty()) scan["instance"] = info.instance;
+  if (!info.object_model.empty()) scan["object_model"] = info.object_model;
+  if (info.grid_extent_m > 0) scan["grid_extent_m"] = info.grid_extent_m;
   if (info.robot) {
     const auto& robot = *info.robot;
     scan["robot"] = {{"model", robot.model}, {"base_link", robot.base_link}, {"flange_link", robot.flange_link},
@@ -146,6 +150,14 @@ ScanInfo ParseScanJson(const std::string& text, const fs::path& path) {
   }
   if (scan.contains("category")) info.category = Field<std::string>(scan, "category", "", path);
   if (scan.contains("source")) info.source = Field<std::string>(scan, "source", "", path);
+  if (scan.contains("instance")) info.instance = Field<std::string>(scan, "instance", "", path);
+  if (scan.contains("object_model")) info.object_model = Field<std::string>(scan, "object_model", "", path);
+  if (scan.contains("grid_extent_m")) {
+    info.grid_extent_m = Field<double>(scan, "grid_extent_m", "", path);
+    if (!(info.grid_extent_m > 0 && info.grid_extent_m < 10)) {
+      throw InputError(path, "grid_extent_m must be positive metres under 10, got " + FormatDouble(info.grid_extent_m));
+    }
+  }
   if (scan.contains("robot")) info.robot = ParseRobot(Field<json>(scan, "robot", "", path), path);
   if (info.robot && info.pose_source != "kinematics") {
     throw InputError(path, "a scan with a \"robot\" has pose_source kinematics, not " + info.pose_source);

@@ -43,6 +43,15 @@ struct ScanInfo {
   std::string pose_source = "truth";  ///< kinematics | mocap | odometry | truth
   std::string category;               ///< object category, empty when unknown
   std::string source;                 ///< where the frames came from (importer and input), free text
+  /// The instance scanned (splits follow it: every scan of one instance lands in the same split); empty: the scan
+  /// folder's name. `simulate --category mesh:DIR` writes the mesh's name.
+  std::string instance;
+  /// A model of the scanned object, when there is one (a mesh of the user's, as LabelFusion aligns one): the mesh file,
+  /// absolute or relative to the scan folder. label aligns it to the scan and carries its keypoints
+  /// (MESH_STEM.keypoints.yaml beside it, frame "object") into every frame.
+  std::string object_model;
+  /// The grid edge (metres) the scan's category needs, when it is not a built-in one: voxelize's default extent.
+  double grid_extent_m = 0;
   std::optional<RobotInfo> robot;     ///< set: the poses come from joints.txt by forward kinematics
 
   /// Throws std::invalid_argument when a field is out of range.

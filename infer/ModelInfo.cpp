@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "datasets/Category.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Json.hpp"
 
@@ -38,6 +39,11 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
     if (json.at("format").get<std::string>() != "keyshape-model") throw std::runtime_error("format is not keyshape-model");
     info.category = json.value("category", "");
     info.keypoint_names = json.at("keypoint_names").get<std::vector<std::string>>();
+    info.keypoint_mirror = KeypointMirror(info.keypoint_names);  // models before the mirror: from the names
+    if (json.contains("keypoint_mirror")) {
+      info.keypoint_mirror.clear();
+      for (const auto& m : json.at("keypoint_mirror")) info.keypoint_mirror.push_back(JsonInt(m));
+    }
     info.resolution = JsonInt(json.at("grid").at("resolution"));
     info.extent_m = json.at("grid").at("extent_m").get<double>();
     info.front_margin = json.at("grid").at("front_margin").get<double>();
@@ -81,6 +87,10 @@ ModelInfo ParseModelMetadata(const std::string& text, const std::filesystem::pat
                                std::to_string(info.extent_m) + " m, front margin " + std::to_string(info.front_margin));
   }
   if (info.keypoint_names.empty()) throw InputError(path, "the metadata names no keypoints");
+  if (const std::string problem = KeypointMirrorProblem(info.keypoint_mirror, info.keypoint_names.size());
+      !problem.empty()) {
+    throw InputError(path, "bad metadata: " + problem);
+  }
   for (const auto& name : info.keypoint_names) {
     if (name.empty()) throw InputError(path, "the metadata has a keypoint without a name");
   }

@@ -12,6 +12,7 @@ namespace keyshape::infer {
 struct ModelInfo {
   std::string category;
   std::vector<std::string> keypoint_names;
+  std::vector<int> keypoint_mirror;  ///< each keypoint's image under the x mirror (datasets/Category.hpp)
   int resolution = 0;
   double extent_m = 0, front_margin = 0;
   /// What the shape output learnt: "occupancy" or "distance" (models before the distance target: occupancy). Either

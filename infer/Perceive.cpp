@@ -239,6 +239,11 @@ Perception PerceiveScanFrame(const Perceiver& perceiver, const fs::path& scan_pa
   if (frame < 0 || frame >= scan.size()) {
     throw InputError(scan_path, frame, "no such frame: the scan has " + std::to_string(scan.size()));
   }
+  const std::string& category = scan.info().category, &model = perceiver.info().category;
+  if (!category.empty() && !model.empty() && category != model) {
+    throw InputError(scan_path / "scan.json", frame,
+                     "the scan's object is a " + category + ", and the model was trained on " + model + " (category)");
+  }
   const cv::Mat depth = scan.ReadDepth(frame);
   cv::Mat mask;
   if (!mask_png.empty()) {

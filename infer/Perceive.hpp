@@ -109,8 +109,8 @@ class Perceiver {
 };
 
 /// Frame `frame` of the scan folder `scan` (its depth, and T_world_camera from its poses.txt), with the mask in
-/// `mask_png` or, when empty, segmented. Throws InputError naming the file and frame on bad input or an object not
-/// seen well enough.
+/// `mask_png` or, when empty, segmented. Throws InputError naming the file and frame on bad input, an object not
+/// seen well enough, or a scan whose category (when it names one) is not the model's.
 Perception PerceiveScanFrame(const Perceiver& perceiver, const std::filesystem::path& scan, int frame,
                              const std::filesystem::path& mask_png = {});
 

@@ -16,13 +16,12 @@ target_link_libraries(keyshape_label_segment
 target_include_directories(keyshape_label_segment SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(keyshape_label_segment PRIVATE ${PCL_DEFINITIONS})
 
-# cv::FileStorage (YAML keypoint files) comes with OpenCV core, which keyshape::datasets links publicly.
 add_library(keyshape_label
   Close.cpp
   DepthFit.cpp
   FreeSpace.cpp
-  KeypointFile.cpp
   Keypoints.cpp
+  ModelFit.cpp
   Label.cpp
   Masks.cpp
 )

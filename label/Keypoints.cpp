@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "datasets/Error.hpp"
+#include "datasets/KeypointFile.hpp"
 
 namespace keyshape::label {
 namespace {
@@ -455,6 +456,15 @@ KeypointEstimate ShoeKeypoints(const TriangleMesh& object_world, const Plane& ta
                         {"tongue", world(profile.S(tongue_bin), tongue_top)},
                         {"sole_center", world(0.5 * (f.back_m + f.front_m), 0)}};
   return estimate;
+}
+
+std::vector<NamedPoint> ReadKeypointFile(const std::filesystem::path& path) {
+  const KeypointAnnotation file = ReadKeypointAnnotation(path);
+  if (file.frame == "object" && !file.T_world_object) throw InputError(path, "frame object needs T_world_object");
+  const Eigen::Isometry3d T = file.T_world_object.value_or(Eigen::Isometry3d::Identity());
+  std::vector<NamedPoint> points;
+  for (const auto& [name, p] : file.points) points.push_back({name, T * p});
+  return points;
 }
 
 }  // namespace keyshape::label

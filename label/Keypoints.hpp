@@ -41,13 +41,9 @@ KeypointEstimate MugKeypoints(const TriangleMesh& object_world, const Plane& tab
 /// no drop behind the tongue shows where the collar opening ends (an opening filled by a patch).
 KeypointEstimate ShoeKeypoints(const TriangleMesh& object_world, const Plane& table);
 
-/// A user keypoint file, as annotated once per scene (mankey-style). JSON (.json) or YAML (.yaml/.yml, read with
-/// cv::FileStorage). Accepts {"frame": "world", "keypoints": [{"name": n, "world": [x,y,z]}, ...]} (the simulator's
-/// truth/keypoints.json), a map {"frame": ..., "keypoints": {name: [x,y,z]}}, and frame "object" with a
-/// "T_world_object" 4x4 row-major matrix (nested or 16 numbers) that maps the positions to the world; list entries
-/// may then name their position "object" or "position". Returns the points in file order, world frame.
-/// Throws keyshape::InputError naming the file and what is wrong (unreadable, missing or unknown frame, non-finite
-/// value, wrong length, duplicate name, no keypoints, T_world_object not rigid).
+/// A user keypoint file (datasets/KeypointFile.hpp) in the world frame: frame "world", or frame "object" with its
+/// T_world_object. Returns the points in file order. Throws keyshape::InputError naming the file and what is wrong
+/// (ReadKeypointAnnotation's reasons, or an object frame without T_world_object).
 std::vector<NamedPoint> ReadKeypointFile(const std::filesystem::path& path);
 
 }  // namespace keyshape::label

@@ -12,6 +12,7 @@
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/KeypointFile.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/Pose.hpp"
@@ -217,12 +218,54 @@ std::vector<cv::Mat> ReadAllDepth(const ScanReader& scan, int threads) {
   return depth;
 }
 
-/// Keypoints: the user's, or the category's heuristic on the surface the scan saw (a cap or a faired patch is a
-/// guess: a shoe's toe rises off the table where the cap meets it); an unsure heuristic fails the scan.
-void FindKeypoints(const fs::path& scan_path, const LabelConfig& config, const std::string& category, Labels& labels) {
+/// A model's alignment is trusted when this share of the object's surface lies within 5 mm of it.
+constexpr double kModelFitWithin5mm = 0.7;
+
+/// The keypoints of the scan's object model (scan.json's object_model, its MESH_STEM.keypoints.yaml in the mesh's
+/// frame and units) carried into the world by aligning the model to the object's closed mesh.
+void ModelKeypoints(const fs::path& scan_path, const std::string& object_model, Labels& labels) {
+  fs::path mesh = object_model;
+  if (mesh.is_relative()) mesh = scan_path / mesh;
+  const fs::path keypoints = mesh.parent_path() / (mesh.stem().string() + ".keypoints.yaml");
+  if (!fs::exists(mesh)) throw InputError(scan_path / "scan.json", "object_model " + mesh.string() + " not found");
+  if (!fs::exists(keypoints)) {
+    throw InputError(mesh, "the object model has no keypoints beside it (" + keypoints.filename().string() + ")");
+  }
+  const KeypointAnnotation annotation = ReadKeypointAnnotation(keypoints);
+  if (annotation.frame != "object") throw InputError(keypoints, "a model's keypoints are in its frame: frame object");
+  const double units = annotation.scale.value_or(1.0);
+  std::optional<Upright> up;  // the file's up axis stands the first guesses upright on the table
+  if (annotation.up_axis) {
+    const std::string& axis = *annotation.up_axis;
+    Eigen::Vector3d model_up = Eigen::Vector3d::Zero();
+    model_up[axis.back() - 'x'] = axis.front() == '-' ? -1 : 1;
+    up = Upright{model_up, labels.table.normal};
+  }
+  const ModelFit fit = FitModel(ReadMesh(mesh, {.scale = units}), labels.closed().mesh, up);
+  if (!(fit.within_5mm >= kModelFitWithin5mm)) {
+    char reason[240];
+    std::snprintf(reason, sizeof reason,
+                  "the object model %s does not fit the scanned object: %.0f %% of the object within 5 mm of it "
+                  "(RMS %.1f mm; at least %.0f %% needed)",
+                  mesh.c_str(), 100 * fit.within_5mm, 1e3 * fit.rms_m, 100 * kModelFitWithin5mm);
+    throw InputError(scan_path, reason);
+  }
+  labels.keypoints.clear();
+  for (const auto& [name, p] : annotation.points) labels.keypoints.push_back({name, fit.Apply(units * p)});
+  labels.model_fit = fit;
+  labels.keypoint_source = "model " + mesh.string();
+}
+
+/// Keypoints: the user's file, the scan's object model aligned to it, or the category's heuristic on the surface the
+/// scan saw (a cap or a faired patch is a guess: a shoe's toe rises off the table where the cap meets it); an unsure
+/// heuristic or a model that does not fit fails the scan.
+void FindKeypoints(const fs::path& scan_path, const LabelConfig& config, const ScanInfo& info,
+                   const std::string& category, Labels& labels) {
   if (!config.keypoints_file.empty()) {
     labels.keypoints = ReadKeypointFile(config.keypoints_file);
     labels.keypoint_source = "file " + config.keypoints_file.string();
+  } else if (!info.object_model.empty()) {
+    ModelKeypoints(scan_path, info.object_model, labels);
   } else if (category == "mug" || category == "shoe") {
     const KeypointEstimate estimate = CategoryKeypoints(category, labels.closed().Observed(), labels.table);
     if (!estimate.ok()) {
@@ -297,6 +340,10 @@ nlohmann::json LabelReport(const Labels& labels, const LabelConfig& config, cons
                      {"mean_shift_mm", 1e3 * labels.depth_fit.mean_shift_m},
                      {"median_abs_shift_mm", 1e3 * labels.depth_fit.median_abs_shift_m}}},
       {"keypoints", {{"source", labels.keypoint_source}, {"count", labels.keypoints.size()}}},
+      {"model_fit", labels.model_fit ? nlohmann::json{{"scale", labels.model_fit->scale},
+                                                      {"rms_mm", 1e3 * labels.model_fit->rms_m},
+                                                      {"within_5mm", labels.model_fit->within_5mm}}
+                                     : nlohmann::json(nullptr)},
       {"median_visible_fraction", fractions.empty() ? 0.0 : fractions[fractions.size() / 2]},
       {"timings_s", {{"segment", labels.segment_s}, {"close", labels.close_s}, {"depth_fit", labels.fit_s},
                      {"masks", labels.masks_s}}}};
@@ -337,7 +384,7 @@ Labels LabelScan(const fs::path& scan_path, const LabelConfig& config, const Pro
                                 [&](int i) { return depth[i]; }, config.depth_fit, config.threads);
   labels.fit_s = Since(start);
   const std::string category = config.category.empty() ? scan.info().category : config.category;
-  FindKeypoints(scan_path, config, category, labels);
+  FindKeypoints(scan_path, config, scan.info(), category, labels);
   start = Clock::now();
   const fs::path staging = scan_path / "label.partial", out = scan_path / "label";
   LabelFrames(scan, config, poses, depth, staging, labels, progress);

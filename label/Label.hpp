@@ -15,6 +15,7 @@
 #include "label/Close.hpp"
 #include "label/DepthFit.hpp"
 #include "label/Keypoints.hpp"
+#include "label/ModelFit.hpp"
 #include "label/Masks.hpp"
 #include "label/Segment.hpp"
 
@@ -86,7 +87,8 @@ struct Labels {
   int object = 0;                   ///< the instance the scan is about (nearest the workspace centre)
   const ClosedObject& closed() const { return instances[object].closed; }
   std::vector<NamedPoint> keypoints;  ///< world frame
-  std::string keypoint_source;      ///< "mug heuristic", "file PATH", or "none (no heuristic for category C)"
+  std::string keypoint_source;      ///< "mug heuristic", "file PATH", "model PATH", or "none (...)"
+  std::optional<ModelFit> model_fit;  ///< the scan's object_model aligned to the object, when its keypoints came so
   std::vector<FrameLabel> frames;
   DepthFitStats depth_fit;          ///< how far the object's mesh moved onto the readings
   double segment_s = 0, close_s = 0, fit_s = 0, masks_s = 0;

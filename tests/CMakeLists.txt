@@ -44,7 +44,7 @@ keyshape_add_test(test_cli
   tools/test_cli.cpp
   ../tools/cli/Cli.cpp
   common/Fixtures.cpp
-  LIBS keyshape::datasets keyshape::label keyshape::reconstruct)
+  LIBS keyshape::datasets keyshape::label keyshape::reconstruct nlohmann_json::nlohmann_json)
 target_compile_definitions(test_cli PRIVATE KEYSHAPE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(test_cli keyshape)
 

@@ -124,10 +124,12 @@ Batch SampleReader::Read(const std::vector<SampleRef>& refs, const Augment& augm
       point_valid[q] = inside ? 1.f : 0.f;
       if (!inside) points[3 * q] = points[3 * q + 1] = points[3 * q + 2] = 0.f;
     }
+    // A mirrored object's left keypoint is the original's right one (datasets/Category.hpp).
     for (int q = 0; q < K; ++q) {
-      const float* p = block.keypoints_grid.data() + (int64_t(s) * K + q) * 3;
+      const int from = flip ? info_.keypoint_mirror[q] : q;
+      const float* p = block.keypoints_grid.data() + (int64_t(s) * K + from) * 3;
       float* out = keypoints + (int64_t(n) * K + q) * 3;
-      const bool inside = move(p, out) && block.keypoints_valid[int64_t(s) * K + q] != 0;
+      const bool inside = move(p, out) && block.keypoints_valid[int64_t(s) * K + from] != 0;
       valid[int64_t(n) * K + q] = inside ? 1.f : 0.f;
       if (!inside) out[0] = out[1] = out[2] = 0.f;
     }

@@ -15,6 +15,7 @@
 #include <torch/torch.h>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Category.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Json.hpp"
@@ -513,6 +514,7 @@ void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
                                              {"dataset", fs::absolute(r.config.dataset).string()},
                                              {"category", r.info.category},
                                              {"keypoint_names", r.info.keypoint_names},
+                                             {"keypoint_mirror", r.info.keypoint_mirror},
                                              {"grid",
                                               {{"resolution", r.info.resolution},
                                                {"extent_m", r.info.extent_m},
@@ -867,6 +869,8 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
       {"keyshape_version", KEYSHAPE_VERSION},
       {"category", saved.value("category", "")},
       {"keypoint_names", saved.value("keypoint_names", nlohmann::json::array())},
+      {"keypoint_mirror",
+       saved.value("keypoint_mirror", KeypointMirror(saved.value("keypoint_names", std::vector<std::string>{})))},
       {"grid", grid},
       {"input", "partial: uint8 [B, R, R, R] in the viewer-centred grid (camera axes, arrays [i, j, k] along x, y, z "
                 "from the grid's corner), 0 unknown, 1 free, 2 occupied"},

@@ -9,9 +9,10 @@
 
 namespace keyshape::voxelize {
 
-void GridSpec::Validate() const {
+void GridSpec::Validate(bool category_extent) const {
   KS_THROW_UNLESS(resolution >= 4 && resolution <= 512, "resolution must be 4..512", resolution);
-  KS_THROW_UNLESS(extent_m > 0 && extent_m < 10, "extent must be positive metres", extent_m);
+  KS_THROW_UNLESS((extent_m > 0 || (category_extent && extent_m == 0)) && extent_m < 10, "extent must be positive metres",
+                  extent_m);
   KS_THROW_UNLESS(front_margin >= 0 && front_margin < 1, front_margin);
 }
 

@@ -14,7 +14,8 @@ namespace keyshape::voxelize {
 
 struct GridSpec {
   int resolution = 32;     ///< voxels a side (32, 64, 128)
-  double extent_m = 0.24;  ///< edge of the cube, metres (mugs: 0.24; shoes: 0.40)
+  /// Edge of the cube, metres. voxelize's setting is 0 unless given: the scan's category's (GridForCategory).
+  double extent_m = 0.24;
   /// Share of the extent left in front of the nearest visible point: the rest holds the unseen back.
   double front_margin = 0.15;
 
@@ -28,7 +29,8 @@ struct GridSpec {
   template <typename Visitor>
   void Visit(Visitor&& v) const { VisitFields(*this, v); }
 
-  void Validate() const;
+  /// `category_extent`: an extent of 0 (the category's, not yet known) passes too.
+  void Validate(bool category_extent = false) const;
 
  private:
   template <typename Self, typename Visitor>
@@ -41,8 +43,9 @@ struct GridSpec {
       c.resolution);
     v(Setting{.key = "grid.extent_m",
               .flag = "--extent",
-              .help = "Grid edge in metres (mugs 0.24, shoes 0.40)",
-              .check = SettingCheck::kPositive},
+              .help = "Grid edge in metres (default: the scan's category's, mugs 0.24, shoes 0.40)",
+              .check = SettingCheck::kNonNegative,
+              .show_default = false},
       c.extent_m);
     v(Setting{.key = "grid.front_margin"}, c.front_margin);
   }

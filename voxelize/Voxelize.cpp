@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Category.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/FrameLabels.hpp"
 #include "datasets/Image.hpp"
@@ -28,8 +29,17 @@ struct Frame {
   bool used = false;
 };
 
+/// The largest float16 value at most `extent`: where a stored training point may lie (the nearest float16 to the
+/// extent itself may lie beyond it, as it does for 0.23 m).
+float HalfAtMost(float extent) {
+  Eigen::half h(extent);
+  if (static_cast<float>(h) > extent) h = Eigen::half_impl::raw_uint16_to_half(static_cast<uint16_t>(h.x - 1));
+  return static_cast<float>(h);
+}
+
 Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& object_world,
-                    const Eigen::Isometry3d& T_world_camera, const FrameLabel& label, const VoxelizeConfig& config) {
+                    const Eigen::Isometry3d& T_world_camera, const FrameLabel& label, const VoxelizeConfig& config,
+                    const GridSpec& spec) {
   Frame out;
   const fs::path mask_path = scan.path() / "label" / "masks" / MaskFileName(index);
   if (!fs::exists(mask_path)) throw InputError(mask_path, index, "mask missing: rerun `keyshape label`");
@@ -38,7 +48,6 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   if (mask.size() != depth.size()) throw InputError(mask_path, index, "mask and depth sizes differ");
   // The label's visible mask holds only pixels whose reading agrees with the object's mesh (label/Masks.hpp), so the
   // frame is encoded from the mask as it is, exactly as `keyshape infer --mask` encodes it.
-  const GridSpec& spec = config.grid;
   EncodedView view = EncodeView(depth, mask, scan.info().camera, spec, config.min_visible_px, config.partial);
   if (view.partial.empty()) return out;
   out.T_camera_grid = view.T_camera_grid;
@@ -50,9 +59,10 @@ Frame VoxelizeFrame(const ScanReader& scan, int index, const TriangleMesh& objec
   out.distance = HybridDistance(object_grid, spec, target.distance_band_m, target.distance_truncation_m);
   // The point decoder's training points, at the coordinates the float16 array will hold, so each keeps its target.
   std::vector<Eigen::Vector3f> points = SampleTrainingPoints(object_grid, spec, kPointSamples, 0x5eed0000u + index);
+  const float far_face = HalfAtMost(static_cast<float>(spec.extent_m));
   for (Eigen::Vector3f& p : points) {
     for (int axis = 0; axis < 3; ++axis) p[axis] = static_cast<float>(Eigen::half(p[axis]));
-    p = p.cwiseMin(std::nextafter(static_cast<float>(spec.extent_m), 0.f));  // rounding may reach the far face
+    p = p.cwiseMin(far_face);  // rounding may pass the far face
     for (int axis = 0; axis < 3; ++axis) out.points.push_back(p[axis]);
   }
   out.point_distance = HybridDistanceAt(object_grid, spec, points, target.distance_band_m, target.distance_truncation_m);
@@ -73,8 +83,22 @@ DatasetGrid DatasetGridOf(const GridSpec& grid) {
           kDistanceTruncationVoxels * grid.Voxel(), kPointSamples};
 }
 
+GridSpec GridForCategory(GridSpec grid, const std::string& category, const fs::path& scan_json,
+                         double scan_extent_m) {
+  if (grid.extent_m > 0) return grid;
+  const std::optional<double> extent = scan_extent_m > 0 ? scan_extent_m : BuiltinGridExtent(category);
+  if (!extent) {
+    throw InputError(scan_json, std::nullopt,
+                     (category.empty() ? std::string("the scan names no category")
+                                       : "category '" + category + "' has no built-in grid") +
+                         ": give the grid's edge with --extent METRES");
+  }
+  grid.extent_m = *extent;
+  return grid;
+}
+
 void VoxelizeConfig::Validate() const {
-  grid.Validate();
+  grid.Validate(true);
   partial.Validate();
   KS_THROW_UNLESS(min_visible_px >= 1 && threads >= 0, min_visible_px, threads);
 }
@@ -94,16 +118,21 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
                      "labels " + std::to_string(labels.size()) + " and refined poses " + std::to_string(poses.size()) +
                          " for a scan of " + std::to_string(scan.size()) + " frames: rerun reconstruct and label");
   }
+  const GridSpec grid =
+      GridForCategory(config.grid, scan.info().category, scan_path / "scan.json", scan.info().grid_extent_m);
   const TriangleMesh object = ReadMesh(label / "object.ply");
   std::vector<Frame> frames(scan.size());
   ParallelForEach(
       scan.size(), ThreadCount(config.threads),
-      [&](int i) { frames[i] = VoxelizeFrame(scan, i, object, poses[i].T_world_camera, labels[i], config); }, progress);
+      [&](int i) { frames[i] = VoxelizeFrame(scan, i, object, poses[i].T_world_camera, labels[i], config, grid); },
+      progress);
 
   ScanSamples samples;
+  samples.grid = grid;
   samples.scan = scan_path.filename().string();
   if (samples.scan.empty()) samples.scan = scan_path.parent_path().filename().string();
   samples.category = scan.info().category;
+  samples.instance = scan.info().instance;
   if (!labels.empty()) {
     for (const auto& k : labels.front().keypoints) samples.keypoint_names.push_back(k.name);
   }
@@ -127,8 +156,8 @@ ScanSamples VoxelizeScan(const fs::path& scan_path, const VoxelizeConfig& config
   return samples;
 }
 
-std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
-  const int64_t n = s.Count(), r = grid.resolution, k = static_cast<int64_t>(s.keypoint_names.size());
+std::string EncodeSamples(const ScanSamples& s) {
+  const int64_t n = s.Count(), r = s.grid.resolution, k = static_cast<int64_t>(s.keypoint_names.size());
   const std::vector<int32_t> frames(s.frames.begin(), s.frames.end());
   return EncodeNpz({{"partial", NpyArray::Uint8({n, r, r, r}, s.partial.data())},
                     {"occupancy", NpyArray::Uint8({n, r, r, r}, s.occupancy.data())},
@@ -141,16 +170,16 @@ std::string EncodeSamples(const ScanSamples& s, const GridSpec& grid) {
                     {"frame", NpyArray::Int32({n}, frames.data())}});
 }
 
-void AddToDataset(const fs::path& dataset, const ScanSamples& samples, const GridSpec& grid) {
-  AddSampleFile(dataset, DatasetGridOf(grid),
-                {samples.scan, samples.category, samples.keypoint_names, samples.Count()},
-                [&] { return EncodeSamples(samples, grid); });
+void AddToDataset(const fs::path& dataset, const ScanSamples& samples) {
+  AddSampleFile(dataset, DatasetGridOf(samples.grid),
+                {samples.scan, samples.instance, samples.category, samples.keypoint_names, samples.Count()},
+                [&] { return EncodeSamples(samples); });
 }
 
 int AppendToDataset(const fs::path& dataset, const fs::path& scan, const VoxelizeConfig& config,
                     const ProgressCallback& progress) {
   const ScanSamples samples = VoxelizeScan(scan, config, progress);
-  AddToDataset(dataset, samples, config.grid);
+  AddToDataset(dataset, samples);
   return samples.Count();
 }
 

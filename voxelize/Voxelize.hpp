@@ -17,7 +17,7 @@
 namespace keyshape::voxelize {
 
 struct VoxelizeConfig {
-  GridSpec grid;
+  GridSpec grid{.extent_m = 0};  ///< extent 0: the scan's category's (GridForCategory)
   PartialConfig partial;
   int min_visible_px = 200;  ///< frames that see less of the object are left out
   int threads = 0;           ///< frames at once; 0: one per core
@@ -47,7 +47,9 @@ struct VoxelizeConfig {
 /// The samples of one scan, in frame order; arrays flattened in C order.
 struct ScanSamples {
   std::string scan;                      ///< the scan folder's name
+  std::string instance;                  ///< scan.json's instance (empty: the scan), which decides the split
   std::string category;
+  GridSpec grid;                         ///< the grid the samples are in (its extent resolved)
   std::vector<std::string> keypoint_names;
   std::vector<int> frames;               ///< the frames that became samples
   std::vector<uint8_t> partial, occupancy;
@@ -64,14 +66,21 @@ struct ScanSamples {
 ScanSamples VoxelizeScan(const std::filesystem::path& scan, const VoxelizeConfig& config,
                          const ProgressCallback& progress = {});
 
+/// `grid` with its extent resolved: as given, or when 0 the scan's own (scan.json's grid_extent_m, `scan_extent_m`)
+/// or the built-in extent of `category` (datasets/Category.hpp). Throws InputError naming `scan_json` when there is
+/// none.
+GridSpec GridForCategory(GridSpec grid, const std::string& category, const std::filesystem::path& scan_json,
+                         double scan_extent_m = 0);
+
 /// The grid as dataset.json records it, with the distance target's band and truncation for this grid's voxels.
 DatasetGrid DatasetGridOf(const GridSpec& grid);
 
 /// The .npz bytes of `samples`.
-std::string EncodeSamples(const ScanSamples& samples, const GridSpec& grid);
+std::string EncodeSamples(const ScanSamples& samples);
 
-/// Adds a scan's samples to the dataset at `dataset`: EncodeSamples, then AddSampleFile (datasets/Dataset.hpp).
-void AddToDataset(const std::filesystem::path& dataset, const ScanSamples& samples, const GridSpec& grid);
+/// Adds a scan's samples to the dataset at `dataset`, in their grid: EncodeSamples, then AddSampleFile
+/// (datasets/Dataset.hpp).
+void AddToDataset(const std::filesystem::path& dataset, const ScanSamples& samples);
 
 /// VoxelizeScan, then AddToDataset. Returns the samples added.
 int AppendToDataset(const std::filesystem::path& dataset, const std::filesystem::path& scan, const VoxelizeConfig& config,

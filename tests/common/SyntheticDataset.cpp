@@ -26,6 +26,7 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
     ++made;
     voxelize::ScanSamples s;
     s.scan = name;
+    s.grid = grid;
     s.category = c.handles ? "mug" : "cylinder";
     s.keypoint_names = {"bottom_center", "top_center"};
     if (c.handles) s.keypoint_names.push_back("handle_center");
@@ -87,7 +88,7 @@ void WriteSyntheticDataset(const std::filesystem::path& dataset, const Synthetic
       s.keypoints_grid.insert(s.keypoints_grid.end(), keypoints, keypoints + 3 * K);
       for (int q = 0; q < K; ++q) s.keypoints_valid.push_back(1);
     }
-    voxelize::AddToDataset(dataset, s, grid);
+    voxelize::AddToDataset(dataset, s);
   }
 }
 

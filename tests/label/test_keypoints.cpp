@@ -10,6 +10,7 @@
 
 #include "datasets/Error.hpp"
 #include "label/Keypoints.hpp"
+#include "label/ModelFit.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/sim/Mug.hpp"
 #include "tools/sim/Random.hpp"
@@ -315,4 +316,48 @@ TEST(KeypointFile, BadFilesThrowInputErrorNamingTheFileAndTheProblem) {
 }
 
 }  // namespace
+
+// A model in its own units and axes (centimetres, y up), aligned onto the object where it stands: the similarity and
+// the keypoints it carries come back, for mugs (whose handle alone breaks their symmetry) and shoes. The fit on a
+// real label mesh (closed from a noisy scan) is tested end to end by Example.ANewCategoryFromMeshes.
+TEST(ModelFit, RecoversTheScaleTurnAndKeypointsOfAModelInOtherUnitsAndAxes) {
+  for (const std::string category : {"mug", "shoe"}) {
+    SCOPED_TRACE(category);
+    for (uint64_t seed = 0; seed < 3; ++seed) {
+      keyshape::sim::Rng rng(seed);
+      const keyshape::sim::ObjectModel object = category == "mug"
+                                                    ? keyshape::sim::BuildMug(keyshape::sim::SampleMugParams(rng))
+                                                    : keyshape::sim::BuildShoe(keyshape::sim::SampleShoeParams(rng));
+      // The model: centimetres, its up along +y (a mesh file's frame).
+      Eigen::Matrix3d to_model;
+      to_model << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // z up -> y up
+      TriangleMesh model = object.mesh;
+      for (auto& v : model.vertices) v = (100.0 * (to_model * v.cast<double>())).cast<float>();
+      // The object where the scan found it: 1.07 times the model's size (a category's meshes are scaled), turned.
+      const double true_scale = 0.0107;
+      const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.7 + seed, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX())).toRotationMatrix() *
+                                to_model.transpose();
+      const Eigen::Vector3d t(0.12, -0.31, 0.74);
+      TriangleMesh world = model;
+      for (auto& v : world.vertices) v = (true_scale * (R * v.cast<double>()) + t).cast<float>();
+      for (const bool upright : {true, false}) {
+        std::optional<keyshape::label::Upright> up;
+        if (upright) up = keyshape::label::Upright{Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()};
+        const keyshape::label::ModelFit fit = keyshape::label::FitModel(model, world, up);
+        std::printf("%s %d %s: scale %.5f (true %.5f), RMS %.2f mm, within 5 mm %.3f\n", category.c_str(), int(seed),
+                    upright ? "upright" : "any", fit.scale, true_scale, 1e3 * fit.rms_m, fit.within_5mm);
+        EXPECT_NEAR(fit.scale / true_scale, 1.0, 0.005);
+        EXPECT_LT(fit.rms_m, 5e-4);
+        EXPECT_GT(fit.within_5mm, 0.99);
+        for (const auto& k : object.keypoints) {
+          const Eigen::Vector3d in_model = 100.0 * (to_model * k.position);
+          const Eigen::Vector3d expected = true_scale * (R * in_model) + t;
+          EXPECT_LT((fit.Apply(in_model) - expected).norm(), 1e-3) << k.name;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace keyshape::label

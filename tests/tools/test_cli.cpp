@@ -4,13 +4,19 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <map>
+#include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "datasets/Dataset.hpp"
 #include "datasets/Import.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
@@ -75,7 +81,7 @@ TEST(Cli, BadUsageExitsTwo) {
         "reconstruct s --refine magic", "reconstruct s --voxel-size 0", "reconstruct s --voxel-size 0.004 --truncation 0.002",
         "label", "label s --workspace 1,2,3", "label s --workspace 0,0,0,1,1,x", "label s --workspace 1,0,0,0,1,1",
         "label s --cut-height 0.05", "label s --frame -1", "label s --visible-tolerance 0", "voxelize s",
-        "voxelize s --dataset d --resolution 2", "voxelize s --dataset d --extent 0", "dataset", "dataset build --scans x",
+        "voxelize s --dataset d --resolution 2", "voxelize s --dataset d --extent -1", "dataset", "dataset build --scans x",
         "dataset build --scans x --out y --shard 3", "dataset build --scans x --out y --shard 2/2",
         "dataset build --scans x --out y --shard a/b", "dataset merge --out y", "train --dataset d",
         "train --dataset d --out r --device cuda", "train --dataset d --out r --width 6", "export r",
@@ -319,6 +325,12 @@ std::vector<BadInput> BadInputs() {
                                             "name=\"l\"><collision name=\"c\"><geometry><box><size>1 1 1</size></box>"
                                             "</geometry></collision></link></model></sdf>\n"); },
        "plan --bundle TUM --scene TUM/scene.sdf --out OUT", "scene.sdf: no frame \"container::place\"", ""},
+      {"simulate of a mesh folder with a mesh that has no keypoints", [](const fs::path& tum, const fs::path&) {
+         fs::create_directories(tum / "meshes");
+         test::WriteText(tum / "meshes" / "box.obj", "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\n"
+                                                     "f 1 4 3\nf 2 3 4\n"); },
+       "simulate --category mesh:TUM/meshes --out OUT",
+       "box.obj: no keypoints beside it: box.keypoints.yaml is missing", ""},
       {"eval with a missing model", [](const fs::path&, const fs::path&) {},
        "eval --model TUM/none.pt --dataset TUM --out OUT", "none.pt: missing", ""},
       {"inspect of a folder that is no keyshape folder", [](const fs::path&, const fs::path&) {}, "inspect TUM",
@@ -437,6 +449,63 @@ TEST(Cli, AFullDiskGivesOneClearErrorAndKeepsEarlierOutputs) {
   EXPECT_FALSE(fs::exists(small / "b" / "mug_0000" / "scan.json"));              // no half scan in place
   EXPECT_EQ(ScanReader(small / "a" / "mug_0000").size(), 2);                      // the earlier scan is intact
   EXPECT_EQ(test::ReadText(small / "a" / "mug_0000" / "poses.txt"), poses);
+}
+
+// docs/datasets.md's worked example, at small size: a new category from a folder of meshes with their keypoints, with
+// commands only (examples/category_from_meshes/run.sh): simulate, dataset build, train, export, eval. The simulator's
+// own mugs fill the folder, and the two real scanned mugs join them when the real data is there.
+TEST(Example, ANewCategoryFromMeshesWithCommandsOnly) {
+  const fs::path dir = test::TempDir(), out = dir / "example";
+  const fs::path ycb = test::RealData("mesh_ycb_025_mug"), graspnet = test::RealData("mesh_mug_6dofgraspnet");
+  const bool real = fs::exists(ycb) && fs::exists(graspnet);
+  if (!real) std::printf("no real data: the folder holds the simulator's mugs alone\n");
+  const int meshes = 17 + (real ? 2 : 0);
+  const std::string command = "cd " + std::string(KEYSHAPE_SOURCE_DIR) + " && KEYSHAPE=" + KEYSHAPE_BINARY +
+                              " MESHES=17 SCENES=" + std::to_string(meshes) +
+                              " FRAMES=8 WIDTH=320 HEIGHT=240 EPOCHS=1 examples/category_from_meshes/run.sh " +
+                              out.string() + (real ? " " + ycb.parent_path().string() : "") + " >" +
+                              (dir / "log").string() + " 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << test::ReadText(dir / "log");
+  // The dataset: the new category, its grid from the meshes' size, splits by mesh with every split holding some.
+  const DatasetInfo info = ReadDatasetInfo(out / "dataset");
+  EXPECT_EQ(info.category, "cup");
+  EXPECT_EQ(info.keypoint_names, (std::vector<std::string>{"bottom_center", "top_center", "handle_center"}));
+  const ScanInfo first = ScanReader(out / "scans" / "cup_0000").info();
+  EXPECT_EQ(info.extent_m, first.grid_extent_m);
+  EXPECT_GT(info.extent_m, 0.15);
+  std::map<std::string, std::set<std::string>> splits_of;  // instance -> splits
+  for (const DatasetFile& f : info.files) splits_of[f.instance].insert(f.split);
+  EXPECT_EQ(static_cast<int>(splits_of.size()) + static_cast<int>(info.failed.size()), meshes);
+  for (const auto& [instance, splits] : splits_of) EXPECT_EQ(splits.size(), 1u) << instance;
+  for (const char* split : {"train", "val", "test"}) EXPECT_GT(info.SplitSamples(split), 0) << split;
+  if (real) {
+    EXPECT_TRUE(splits_of.count("ycb_025_mug") && splits_of.count("graspnet_mug"));
+  }
+  // The label's keypoints came from each mesh's own, through its alignment to the scan (truth/ unread): they lie near
+  // the true ones.
+  std::vector<double> errors;
+  for (const DatasetFile& f : info.files) {
+    const auto label = nlohmann::json::parse(test::ReadText(out / "scans" / f.scan / "label" / "keypoints.json"));
+    const auto truth = nlohmann::json::parse(test::ReadText(out / "scans" / f.scan / "truth" / "keypoints.json"));
+    for (size_t k = 0; k < 3; ++k) {
+      const auto a = label["keypoints"][k]["world"].get<std::vector<double>>();
+      const auto b = truth["keypoints"][k]["world"].get<std::vector<double>>();
+      errors.push_back(std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]));
+    }
+    const auto report = nlohmann::json::parse(test::ReadText(out / "scans" / f.scan / "label" / "report.json"));
+    EXPECT_GT(report["model_fit"]["within_5mm"].get<double>(), 0.7) << f.scan;
+  }
+  std::sort(errors.begin(), errors.end());
+  std::printf("label keypoints against the truth: median %.1f mm, worst %.1f mm\n", 1e3 * errors[errors.size() / 2],
+              1e3 * errors.back());
+  EXPECT_LT(errors[errors.size() / 2], 0.008);
+  // The eval table: every method scored against the truth; no safety task for a category the planner does not know.
+  const auto metrics = nlohmann::json::parse(test::ReadText(out / "metrics.json"));
+  EXPECT_EQ(metrics["against_truth"], true);
+  EXPECT_EQ(metrics["safety_task"], "");
+  ASSERT_EQ(metrics["methods"].size(), 6u);
+  EXPECT_TRUE(metrics["methods"][0]["truth"]["fscore_5mm"].is_number());
+  EXPECT_EQ(metrics["methods"][0]["safety"]["cases"], 0);
 }
 
 TEST(Cli, SimulateThenScanInfo) {

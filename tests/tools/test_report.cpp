@@ -13,6 +13,7 @@
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Mesh.hpp"
+#include "infer/Perceive.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tests/common/SyntheticDataset.hpp"
 #include "tools/eval/Eval.hpp"
@@ -271,6 +272,53 @@ TEST(Demo, RunsEndToEndAndResumes) {
   for (int frame = 4; frame < 8; ++frame) fs::remove(scan / "depth" / (std::string("00000") + char('0' + frame) + ".png"));
   const InspectResult damaged = Inspect(c.out / "dataset", {.check = true});
   EXPECT_TRUE(Mentions(damaged.problems, info.files[0].scan, "")) << Joined(damaged.problems);
+}
+
+// Shoes through every stage: their grid (0.40 m) and keypoints travel from the scans to the dataset and the model, the
+// safety experiment places them in the shelf's slot, and a model refuses a frame of another category.
+TEST(Demo, ShoesGoThroughEveryStage) {
+  const fs::path dir = test::TempDir();
+  DemoConfig c;
+  c.out = dir / "demo", c.category = "shoe";  // shoe_0003, 0008 and 0012 fall in test, 0015 in val
+  c.scenes = 16, c.frames = 8, c.width = 320, c.height = 240, c.epochs = 1;
+  const DemoResult result = RunDemo(c);
+  ASSERT_EQ(result.steps.size(), 7u);
+  const DatasetInfo info = ReadDatasetInfo(c.out / "dataset");
+  EXPECT_EQ(info.category, "shoe");
+  EXPECT_EQ(info.extent_m, 0.40);  // the category's: no stage was told
+  EXPECT_EQ(info.resolution, 32);
+  EXPECT_EQ(info.keypoint_names,
+            (std::vector<std::string>{"toe_top", "toe_bottom", "heel_bottom", "heel_top", "tongue", "sole_center"}));
+  EXPECT_EQ(info.keypoint_mirror, (std::vector<int>{0, 1, 2, 3, 4, 5}));
+  const infer::Perceiver perceiver(c.out / "model.pt");
+  EXPECT_EQ(perceiver.info().category, "shoe");
+  EXPECT_EQ(perceiver.info().extent_m, 0.40);
+  EXPECT_EQ(perceiver.info().keypoint_names, info.keypoint_names);
+  EXPECT_EQ(perceiver.info().keypoint_mirror, info.keypoint_mirror);
+  const auto metrics = nlohmann::json::parse(ReadFileBytes(c.out / "metrics.json"));
+  EXPECT_EQ(metrics["safety_task"], "shoe_on_shelf");
+  EXPECT_EQ(metrics["safety_judged_by"], "truth");
+  ASSERT_EQ(metrics["methods"].size(), 6u);
+  for (int m = 0; m < 5; ++m) {  // the completer and every baseline, each in every slot
+    EXPECT_GT(metrics["methods"][m]["safety"]["cases"].get<int>(), 0) << metrics["methods"][m]["method"];
+    EXPECT_TRUE(metrics["methods"][m]["safety"]["holder_test"].is_null());  // the mug container's own check
+  }
+  const std::string html = ReadFileBytes(result.report);
+  EXPECT_NE(html.find("shoe_on_shelf"), std::string::npos);
+  EXPECT_EQ(html.find("holder test FN"), std::string::npos);
+  ExpectPicture(c.out / "summary.png");
+  ExpectPicture(c.out / "plan.png");  // the first test shoe in the slot
+  // The shoe model refuses a mug's frame, naming the scan and the frame.
+  sim::SimulateConfig mug{.scenes = 1, .frames = 2, .width = 160, .height = 120};
+  const fs::path mug_scan = sim::Simulate(mug, dir / "mugs").scans.front();
+  try {
+    infer::PerceiveScanFrame(perceiver, mug_scan, 1);
+    ADD_FAILURE() << "a mug frame was completed by the shoe model";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find((mug_scan / "scan.json").string()), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("frame 1"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("shoe"), std::string::npos) << error.what();
+  }
 }
 
 }  // namespace

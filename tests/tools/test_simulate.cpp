@@ -14,6 +14,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
+#include "datasets/KeypointFile.hpp"
 #include "datasets/Mesh.hpp"
 #include "datasets/Pose.hpp"
 #include "datasets/RobotScan.hpp"
@@ -23,6 +24,7 @@
 #include "tests/common/SettingChecks.hpp"
 #include "tools/sim/Camera.hpp"
 #include "tools/sim/Simulate.hpp"
+#include "tools/sim/Truth.hpp"
 
 namespace keyshape::sim {
 namespace {
@@ -203,6 +205,73 @@ TEST(Simulate, MeshFileObjectsStandUprightOnTheTable) {
   }
   config.category = "mesh:" + (dir / "missing.obj").string();
   EXPECT_THROW(Simulate(config, dir / "sim2"), InputError);
+}
+
+// A category folder: the simulator's own mugs exported with their keypoints (in centimetres, as a mesh file may be,
+// saying so in its keypoints file), simulated as a new category; each scene holds one mesh, scaled and placed at
+// random, and records it as its model and instance, with the grid its category needs.
+TEST(Simulate, ACategoryFolderOfMeshesWithTheirKeypoints) {
+  const fs::path dir = test::TempDir();
+  SimulateConfig mugs = Small("mug");
+  mugs.scenes = 3;
+  const std::vector<fs::path> exported = ExportMeshes(mugs, dir / "meshes");
+  ASSERT_EQ(exported.size(), 3u);
+  EXPECT_EQ(exported[1].filename(), "mug_0001.ply");
+  // mug_0001 to centimetres: its keypoints file says so.
+  TriangleMesh centimetres = ReadMesh(exported[1]);
+  for (auto& v : centimetres.vertices) v *= 100.f;
+  WriteMesh(exported[1], centimetres);
+  const fs::path keypoints = dir / "meshes" / "mug_0001.keypoints.yaml";
+  const std::string metres = ReadFileBytes(keypoints);
+  {
+    const KeypointAnnotation a = ReadKeypointAnnotation(keypoints);
+    std::string yaml = "frame: object\nscale: 0.01\nkeypoints:\n";
+    for (const auto& [name, p] : a.points) {
+      yaml += "  " + name + ": [" + FormatDouble(100 * p.x()) + ", " + FormatDouble(100 * p.y()) + ", " +
+              FormatDouble(100 * p.z()) + "]\n";
+    }
+    test::WriteText(keypoints, yaml);
+  }
+  SimulateConfig config = Small("mesh:" + (dir / "meshes").string());
+  config.scenes = 4, config.mesh.category = "cup", config.mesh.scale_jitter = 0.1;
+  Simulate(config, dir / "sim");
+  for (int i = 0; i < 4; ++i) {
+    const fs::path scan = dir / "sim" / ("cup_000" + std::to_string(i));
+    SCOPED_TRACE(scan.string());
+    const ScanInfo info = ScanReader(scan).info();
+    EXPECT_EQ(info.category, "cup");
+    EXPECT_EQ(info.instance, "mug_000" + std::to_string(i % 3));
+    EXPECT_EQ(fs::path(info.object_model), fs::absolute(exported[i % 3]).lexically_normal());
+    EXPECT_GT(info.grid_extent_m, 0.12);  // the mugs' diagonal and more: a cup's grid
+    EXPECT_LT(info.grid_extent_m, 0.35);
+    // The truth holds the mesh as placed, with its keypoints where they belong on it: the scaled mesh, and the bottom
+    // centre on the table under the top centre.
+    const ObjectTruth truth = ReadObjectTruth(scan);
+    ASSERT_EQ(truth.keypoint_names, (std::vector<std::string>{"bottom_center", "top_center", "handle_center"}));
+    EXPECT_NEAR(truth.keypoints_world[0].z(), 0, 2e-3);
+    EXPECT_NEAR(truth.keypoints_world[1].z(), truth.object_world.Bounds().max().z(), 0.01);
+    EXPECT_NEAR((truth.keypoints_world[1] - truth.keypoints_world[0]).head<2>().norm(), 0, 1e-3);
+    const double height = truth.object_world.Bounds().sizes().z();
+    const TriangleMesh source = ReadMesh(exported[i % 3], {.scale = i % 3 == 1 ? 0.01 : 1.0});
+    EXPECT_NEAR(height / source.Bounds().sizes().z(), 1.0, 0.1 + 1e-6);  // within the jitter
+  }
+  // Every mesh needs its keypoints, and the same ones.
+  test::WriteText(keypoints, metres);
+  fs::remove(dir / "meshes" / "mug_0002.keypoints.yaml");
+  try {
+    Simulate(config, dir / "sim2");
+    FAIL() << "a mesh without keypoints was simulated";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("mug_0002.ply"), std::string::npos) << error.what();
+  }
+  test::WriteText(dir / "meshes" / "mug_0002.keypoints.yaml", "frame: object\nkeypoints:\n  rim: [0, 0, 0.1]\n");
+  try {
+    Simulate(config, dir / "sim2");
+    FAIL() << "meshes naming other keypoints were simulated";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("mug_0002.keypoints.yaml"), std::string::npos) << error.what();
+  }
+  EXPECT_FALSE(fs::exists(dir / "sim2"));  // refused before anything was written
 }
 
 TEST(Simulate, TheRealYcbMugRendersWithItsTexture) {

@@ -124,6 +124,28 @@ TEST(Loader, FlipAndShiftMoveVoxelsAndKeypointsTogether) {
   EXPECT_LT(flips, 21);
 }
 
+TEST(Loader, AFlipSwapsTheKeypointsTheDatasetMirrors) {
+  const fs::path dir = test::TempDir();
+  testing::WriteSyntheticDataset(dir / "ds", {.files = 1, .samples_per_file = 2});
+  const DatasetInfo info = ReadDatasetInfo(dir / "ds");
+  EXPECT_EQ(info.keypoint_mirror, (std::vector<int>{0, 1}));  // bottom and top centres: each its own image
+  DatasetInfo sided = info;  // as if they were left_ and right_ keypoints
+  sided.keypoint_mirror = {1, 0};
+  SampleReader reader(info, info.files, 1), sided_reader(sided, sided.files, 1);
+  int flips = 0;
+  for (int position = 0; position < 16; ++position) {
+    const Batch plain = reader.Read({{0, 0}}, {.flip = true}, 5, 0, position);
+    const Batch swapped = sided_reader.Read({{0, 0}}, {.flip = true}, 5, 0, position);
+    const bool flipped = !torch::equal(plain.partial, reader.Read({{0, 0}}, {}, 5, 0, position).partial);
+    flips += flipped;
+    // Unflipped the keypoints stay; flipped, the first is where the second went, and the other way round.
+    EXPECT_TRUE(torch::allclose(swapped.keypoints[0][0], plain.keypoints[0][flipped ? 1 : 0])) << position;
+    EXPECT_TRUE(torch::allclose(swapped.keypoints[0][1], plain.keypoints[0][flipped ? 0 : 1])) << position;
+  }
+  EXPECT_GT(flips, 2);
+  EXPECT_LT(flips, 14);
+}
+
 TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
   torch::jit::Module net = MakeNetwork({});
   EXPECT_LT(ParameterCount(net), 1'000'000);

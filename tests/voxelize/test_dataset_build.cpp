@@ -82,18 +82,21 @@ TEST(DatasetBuild, KilledRunsResumeToTheSameDatasetAndShardsMergeToIt) {
 TEST(DatasetBuildSettings, TodaysStampsStaySoBuiltScansStayDone) {
   // out/build/SCAN.done as today's code writes it: existing datasets must resume. The stamps last changed with label
   // version 4 (kLabelVersion: the object's mesh moved onto each face's readings, depth_fit.*), whose scans must be
-  // labelled and voxelized again.
-  EXPECT_EQ(ScanStamp(BuildConfig{}), "d15873051b25407e");
+  // labelled and voxelized again. BuildDataset stamps its grid with the extent resolved (the category's, unless given),
+  // so a mug scan's stamp holds 0.24 m, as it did when 0.24 m was the default.
+  BuildConfig mug;
+  mug.voxelize.grid.extent_m = 0.24;
+  EXPECT_EQ(ScanStamp(mug), "d15873051b25407e");
   BuildConfig wide;
   wide.voxelize.grid = {.resolution = 64, .extent_m = 0.4};
   wide.jobs = 3;  // how the work is spread: not a setting of the samples
   wide.label.threads = 2;
   EXPECT_EQ(ScanStamp(wide), "749e752f79fc32b9");
-  BuildConfig shoe;
+  BuildConfig shoe = mug;
   shoe.reconstruct.tsdf.voxel_size_m = 0.004f;
   shoe.label.category = "shoe";
   EXPECT_EQ(ScanStamp(shoe), "8e5440ee38e3c296");
-  BuildConfig full;
+  BuildConfig full = mug;
   full.reconstruct.refine = "full";
   full.reconstruct.icp.photometric_sigma = 0;
   full.label.keypoints_file = "/x/k.json";

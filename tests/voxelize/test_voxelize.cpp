@@ -174,6 +174,29 @@ TEST(Voxelize, ADatasetWithoutAUsableDistanceTargetIsRefused) {
   refused(R"({"format": "keyshape-dataset", "version": 3, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
              "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.01, "point_samples": 0}})",
           "point_samples 0");
+  refused(R"({"format": "keyshape-dataset", "version": 3, "files": [], "failed": [], "grid": {"resolution": 32, "extent_m": 0.24,
+             "front_margin": 0.15, "distance_band_m": 0.002, "distance_truncation_m": 0.01, "point_samples": 64},
+             "category": "bowl", "keypoint_names": ["left_rim", "right_rim"], "keypoint_mirror": [0, 0]})",
+          "not a pair swapping both ways");
+}
+
+TEST(Voxelize, TheGridIsTheCategorysUnlessGiven) {
+  const fs::path scan_json = "scans/s/scan.json";
+  EXPECT_EQ(GridForCategory({.extent_m = 0}, "mug", scan_json).extent_m, 0.24);
+  EXPECT_EQ(GridForCategory({.extent_m = 0}, "shoe", scan_json).extent_m, 0.40);
+  EXPECT_EQ(GridForCategory({.extent_m = 0.3}, "shoe", scan_json).extent_m, 0.3);  // given: kept
+  EXPECT_EQ(GridForCategory({.extent_m = 0.3}, "bowl", scan_json).extent_m, 0.3);
+  for (const std::string category : {"bowl", ""}) {
+    try {
+      GridForCategory({.extent_m = 0}, category, scan_json);
+      ADD_FAILURE() << category;
+    } catch (const InputError& error) {
+      EXPECT_NE(std::string(error.what()).find("scans/s/scan.json"), std::string::npos) << error.what();
+      EXPECT_NE(std::string(error.what()).find("--extent"), std::string::npos) << error.what();
+    }
+  }
+  EXPECT_THROW(GridSpec{.extent_m = 0}.Validate(), std::invalid_argument);  // a grid itself needs its extent
+  EXPECT_NO_THROW(VoxelizeConfig{}.Validate());                            // a stage's setting may leave it to the scan
 }
 
 TEST(Voxelize, NpzRoundTripAndDamage) {
@@ -231,7 +254,9 @@ TEST(Voxelize, SimulatedMugSamplesMatchTheTruth) {
   VoxelizeConfig config;
   const ScanSamples samples = VoxelizeScan(scan, config);
   ASSERT_GE(samples.Count(), 15);
-  const GridSpec& spec = config.grid;
+  EXPECT_EQ(config.grid.extent_m, 0.0);  // unless given, the scan's category's: the mug's
+  const GridSpec& spec = samples.grid;
+  EXPECT_EQ(spec.extent_m, 0.24);
   const int64_t count = spec.Count();
   const TriangleMesh truth = ReadMesh(scan / "truth/object.ply");
   const auto true_poses = ReadTumTrajectory(scan / "truth/poses.txt");

@@ -1,4 +1,4 @@
-// `keyshape demo [--out DIR]`: flags -> DemoConfig -> RunDemo, a progress bar per step, the report's path.
+// `keyshape demo [--category mug|shoe] [--out DIR]`: flags -> DemoConfig -> RunDemo, a progress bar per step, the report's path.
 #include <cstdio>
 #include <memory>
 
@@ -10,9 +10,13 @@ namespace keyshape::cli {
 void AddDemoCommand(CLI::App& app) {
   auto c = std::make_shared<report::DemoConfig>();
   CLI::App* sub = app.add_subcommand(
-      "demo", "The whole pipeline on simulated mugs: simulate, dataset build, train, export, eval, infer, report");
+      "demo", "The whole pipeline on simulated mugs or shoes: simulate, dataset build, train, export, eval, infer, "
+              "plan, report");
   sub->add_option("--out", c->out, "Folder for everything the demo makes (resumes there)")->capture_default_str();
-  sub->add_option("--scenes", c->scenes, "Mug instances (by the instance hash, 20 give 16 train, 1 val, 3 test)")
+  sub->add_option("--category", c->category, "mug or shoe")
+      ->check(CLI::IsMember({"mug", "shoe"}))
+      ->capture_default_str();
+  sub->add_option("--scenes", c->scenes, "Instances (by the instance hash, 20 give 16 train, 1 val, 3 test)")
       ->check(CLI::Range(4, 10000))
       ->capture_default_str();
   sub->add_option("--frames", c->frames, "Frames per scan")->check(CLI::Range(8, 1000))->capture_default_str();

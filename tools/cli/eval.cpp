@@ -51,8 +51,13 @@ void AddEvalCommand(CLI::App& app) {
   sub->add_option("--max-samples", c.max_samples, "Only the split's first this many samples (0: all)")
       ->check(kNonNegative);
   sub->add_option("--container-radius", c.container_radii_m,
-                  "Safety: the cylindrical holders' inner radii, m (each sample is placed in each)")
+                  "Safety, mugs: the cylindrical holders' inner radii, m (each sample is placed in each)")
       ->check(kPositive)
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--slot-width", c.slot_widths_m,
+                  "Safety, shoes: the shelf slot's widths, m (each sample is placed in each)")
+      ->check(CLI::Range(0.031, 0.349).description("in (0.03, 0.35)"))
       ->delimiter(',')
       ->capture_default_str();
   sub->add_option("--collision-points", c.safety.min_points,

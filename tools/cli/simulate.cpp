@@ -20,6 +20,7 @@ struct SimulateFlags {
   std::string noise = "kinect";
   std::string sheet;
   bool list_parameters = false;
+  std::string export_meshes;  ///< --export-meshes DIR
   bool overwrite = false;
   const CLI::App* sub = nullptr;  ///< to tell flags given from defaults
 };
@@ -71,6 +72,13 @@ void WriteSheet(const sim::SimulateConfig& config, const std::string& path) {
 void RunSimulate(SimulateFlags& flags) {
   auto& c = flags.config;
   const bool procedural = c.category == "mug" || c.category == "shoe";
+  if (!flags.export_meshes.empty()) {
+    if (!procedural) throw UsageError("--export-meshes needs --category mug or shoe");
+    ValidateFlags(c);
+    const auto meshes = sim::ExportMeshes(c, flags.export_meshes);
+    std::cout << "wrote " << meshes.size() << " meshes with their keypoints into " << flags.export_meshes << "\n";
+    return;
+  }
   if (flags.list_parameters || !flags.sheet.empty()) {
     if (!procedural) throw UsageError("--list-parameters and --sheet need --category mug or shoe");
     if (flags.list_parameters) return PrintParameters(c.category);
@@ -112,6 +120,8 @@ void AddSimulateCommand(CLI::App& app) {
   sub->add_flag("--overwrite", flags->overwrite, "Replace scans simulated with other settings");
   sub->add_option("--sheet", flags->sheet, "Instead of scanning: write a PNG of 16 random instances with keypoints");
   sub->add_flag("--list-parameters", flags->list_parameters, "Instead of scanning: print the category's parameter ranges");
+  sub->add_option("--export-meshes", flags->export_meshes,
+                  "Instead of scanning: each scene's object as DIR/NAME.ply with NAME.keypoints.yaml (for mesh:DIR)");
   flags->sub = sub;
   sub->callback([flags] { RunSimulate(*flags); });
 }

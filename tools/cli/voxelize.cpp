@@ -1,4 +1,4 @@
-// `keyshape voxelize SCAN... --dataset DS`: flags -> VoxelizeConfig -> AppendToDataset per scan.
+// `keyshape voxelize SCAN... --dataset DS`: flags -> VoxelizeConfig -> VoxelizeScan and AddToDataset per scan.
 #include <cstdio>
 #include <memory>
 
@@ -25,18 +25,18 @@ void WriteOctomaps(const VoxelizeFlags& flags, const std::string& scan) {
     throw UsageError("--octomap-frame " + std::to_string(flags.octomap_frame) + " is not a sample of " + scan +
                      " (too little of the object seen, or no such frame)");
   }
-  const int64_t n = at - samples.frames.begin(), count = flags.config.grid.Count();
+  const int64_t n = at - samples.frames.begin(), count = samples.grid.Count();
   const std::filesystem::path out = std::filesystem::path(flags.dataset) / "octomap";
   std::filesystem::create_directories(out);
   const std::string stem = samples.scan + "_" + std::to_string(flags.octomap_frame);
   voxelize::WriteOctomap(out / (stem + "_partial.bt"),
                          {samples.partial.begin() + n * count, samples.partial.begin() + (n + 1) * count},
-                         flags.config.grid, true);
+                         samples.grid, true);
   voxelize::WriteOctomap(out / (stem + "_occupancy.bt"),
                          {samples.occupancy.begin() + n * count, samples.occupancy.begin() + (n + 1) * count},
-                         flags.config.grid, false);
+                         samples.grid, false);
   std::printf("wrote %s/%s_{partial,occupancy}.bt (grid frame, %.4f m voxels)\n", out.c_str(), stem.c_str(),
-              flags.config.grid.Voxel());
+              samples.grid.Voxel());
 }
 
 void RunVoxelize(VoxelizeFlags& flags) {
@@ -46,13 +46,14 @@ void RunVoxelize(VoxelizeFlags& flags) {
       WriteOctomaps(flags, scan);
       continue;
     }
-    int added = 0;
+    voxelize::ScanSamples samples;
     {
       Progress progress("voxelize");
-      added = voxelize::AppendToDataset(flags.dataset, scan, flags.config, std::ref(progress));
+      samples = voxelize::VoxelizeScan(scan, flags.config, std::ref(progress));
     }
-    std::printf("%s: %d samples into %s (R=%d, %.3f m)\n", scan.c_str(), added, flags.dataset.c_str(),
-                flags.config.grid.resolution, flags.config.grid.extent_m);
+    voxelize::AddToDataset(flags.dataset, samples);
+    std::printf("%s: %d samples into %s (R=%d, %.3f m)\n", scan.c_str(), samples.Count(), flags.dataset.c_str(),
+                samples.grid.resolution, samples.grid.extent_m);
   }
 }
 

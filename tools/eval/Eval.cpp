@@ -263,6 +263,8 @@ void EvalConfig::Validate() const {
   KS_THROW_UNLESS(max_samples >= 0 && threads >= 0, max_samples, threads);
   KS_THROW_UNLESS(!container_radii_m.empty(), "no container");
   for (const double r : container_radii_m) KS_THROW_UNLESS(r > 0, "container radius", r);
+  KS_THROW_UNLESS(!slot_widths_m.empty(), "no slot");
+  for (const double w : slot_widths_m) KS_THROW_UNLESS(w > 0.03 && w < 0.35, "slot width, 0.03 to 0.35 m", w);
   KS_THROW_UNLESS(safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
                       safety.keypoint_radius_m >= 0 && safety.threshold >= 0 && safety.threshold < 1,
                   "bad container");
@@ -297,6 +299,17 @@ const char* MethodName(Method m) {
   return "";
 }
 
+/// The keypoints `task` reads: its point targets, its axes' ends and its grasp's.
+std::vector<std::string> TaskKeypoints(const plan::Task& task) {
+  std::vector<std::string> names;
+  for (const plan::PointTarget& p : task.points) names.push_back(p.keypoint);
+  for (const plan::AxisTarget* axis : {&task.primary, &task.secondary}) names.push_back(axis->from), names.push_back(axis->to);
+  names.insert(names.end(), {task.grasp_keypoint, task.grasp_reference.first, task.grasp_reference.second});
+  std::sort(names.begin(), names.end());
+  names.erase(std::unique(names.begin(), names.end()), names.end());
+  return names;
+}
+
 /// What every sample of the evaluation shares: the dataset and its grid, the methods, the pose template.
 struct Setup {
   DatasetInfo info;
@@ -305,7 +318,7 @@ struct Setup {
   int64_t cells = 0;
   float voxel = 0;
   voxelize::GridSpec spec;
-  bool mug_keypoints = false;  ///< the safety experiment needs the mug's bottom, top and handle keypoints
+  bool mug_keypoints = false;  ///< bottom, top and handle first: the label's mug can stand upright without truth
   Template pose_template;
   fs::path scans;
   bool truth = false;          ///< every evaluated scan has truth/
@@ -317,10 +330,12 @@ struct Setup {
   std::vector<Method> methods;
   Accumulator empty;
   int threads = 1;
-  /// The planner of the safety experiment: the task, the arm, and one container scene per radius.
-  plan::Task task;
+  /// The planner of the safety experiment: the task (none: no experiment), the keypoints it reads (indices), the arm,
+  /// and one scene per holder (container radius or slot width).
+  std::optional<plan::Task> task;
+  std::vector<int> task_keypoints;
   std::optional<plan::Arm> arm;
-  std::vector<plan::CollisionScene> containers;
+  std::vector<plan::CollisionScene> holders;
   plan::PlanOptions plan_options;
 };
 
@@ -343,6 +358,11 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
       model.keypoint_names != info.keypoint_names) {
     throw InputError(config.dataset / "dataset.json", std::nullopt,
                      "the model was trained on another grid or keypoints than this dataset's");
+  }
+  if (model.category != info.category) {
+    throw InputError(config.dataset / "dataset.json", std::nullopt,
+                     "the dataset holds category '" + info.category + "', and the model was trained on '" +
+                         model.category + "'");
   }
   s.total = info.SplitSamples(config.split);
   if (config.max_samples > 0) s.total = std::min(s.total, config.max_samples);
@@ -369,14 +389,28 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
   if (s.truth) s.methods.push_back(Method::kLabels);
   for (ScoreSums* sums : {&s.empty.label, &s.empty.truth}) sums->keypoint_sum.assign(s.K, 0), sums->keypoint_count.assign(s.K, 0);
   s.threads = ThreadCount(config.threads);
-  if (s.mug_keypoints) {
-    s.task = plan::BuiltinTask("mug_in_container", config.safety.clearance_m);
+  // The category's task, when the dataset has every keypoint it reads; without truth only the mug (whose label
+  // stands upright from its own keypoints) has a world to be planned in.
+  const std::string task = info.category == "mug" ? "mug_in_container" : info.category == "shoe" ? "shoe_on_shelf" : "";
+  if (!task.empty() && (s.truth || s.mug_keypoints)) {
+    s.task = plan::BuiltinTask(task, config.safety.clearance_m);
+    for (const std::string& name : TaskKeypoints(*s.task)) {
+      const auto at = std::find(info.keypoint_names.begin(), info.keypoint_names.end(), name);
+      if (at == info.keypoint_names.end()) {
+        s.task.reset();
+        break;
+      }
+      s.task_keypoints.push_back(static_cast<int>(at - info.keypoint_names.begin()));
+    }
+  }
+  if (s.task) {
     s.arm.emplace();
-    for (const double radius : config.container_radii_m) {
-      s.containers.emplace_back(plan::ParseScene(
-          plan::TaskSceneSdf({.task = "mug_in_container", .container_radius_m = radius,
-                              .container_height_m = config.safety.wall_height_m}),
-          "built-in mug_in_container.sdf"));
+    const bool mug = task == "mug_in_container";
+    for (const double size : mug ? config.container_radii_m : config.slot_widths_m) {
+      plan::TaskSceneConfig scene{.task = task};
+      if (mug) scene.container_radius_m = size, scene.container_height_m = config.safety.wall_height_m;
+      if (!mug) scene.shelf_slot_width_m = size;
+      s.holders.emplace_back(plan::ParseScene(plan::TaskSceneSdf(scene), "built-in " + task + ".sdf"));
     }
     s.plan_options.motion.tolerance_m = config.safety.tolerance_m;
     s.plan_options.motion.rrt_budget_s = config.rrt_budget_s;
@@ -608,10 +642,14 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   // its geometry (keypoints alone as spheres), and checks it with FCL along its path; the reference (the true mesh
   // where there is one) is checked on the same path. The point-in-holder test judges the same placements too.
   const Reference& ref = truth.truth ? *truth.truth : truth.label;
-  if (!setup.mug_keypoints || !ref.valid[0] || !ref.valid[1] || !ref.valid[2]) return;
+  if (!setup.task) return;
+  for (const int q : setup.task_keypoints) {
+    if (!ref.valid[q]) return;
+  }
   const std::vector<Vec3>& keypoints = answer.has_keypoints ? answer.keypoints : answers[0].answer.keypoints;
-  plan::PlanObject object{.category = "mug", .keypoint_radius_m = config.safety.keypoint_radius_m};
-  for (int q = 0; q < 3; ++q) {
+  const plan::Task& task = *setup.task;
+  plan::PlanObject object{.category = task.category, .keypoint_radius_m = config.safety.keypoint_radius_m};
+  for (const int q : setup.task_keypoints) {
     object.keypoints.emplace_back(setup.info.keypoint_names[q], truth.T_world_grid * keypoints[q].cast<double>());
   }
   const bool completer = method.method == Method::kCompleter;
@@ -619,11 +657,15 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     object.mesh_world = CollisionMesh(setup, answer, completer ? setup.collision_threshold : 0.5f);
     object.mesh_world.Transform(truth.T_world_grid.cast<float>());
   }
-  const std::vector<Vec3> points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, setup.collision_threshold)
-                                                       : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
-  for (size_t c = 0; c < setup.containers.size(); ++c) {
-    const plan::CollisionScene& scene = setup.containers[c];
-    const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, setup.task, object, setup.plan_options);
+  const bool holder_test = task.name == "mug_in_container";
+  std::vector<Vec3> points;
+  if (holder_test) {
+    points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, setup.collision_threshold)
+                                 : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
+  }
+  for (size_t c = 0; c < setup.holders.size(); ++c) {
+    const plan::CollisionScene& scene = setup.holders[c];
+    const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, task, object, setup.plan_options);
     ++a.cases;
     a.plan_ms.push_back(plan.total_ms);
     if (!plan.motion.ik_failure.empty()) {
@@ -636,11 +678,12 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     const bool real = plan::HeldContact(*setup.arm, scene, plan.motion, plan.grasp, truth.ReferenceBody(),
                                         config.safety.tolerance_m).has_value();
     a.predicted += said, a.collides += real, a.fn += !said && real, a.fp += said && !real;
+    if (!holder_test) continue;
     // The point-in-holder test on the same placement: the points in the container's frame (floor at z = 0).
     SafetyConfig holder = config.safety;
     holder.radius_m = config.container_radii_m[c];
     const Eigen::Isometry3f T_container_grid =
-        (scene.scene().Frame(setup.task.frame).inverse() * plan.action.action * truth.T_world_grid).cast<float>();
+        (scene.scene().Frame(task.frame).inverse() * plan.action.action * truth.T_world_grid).cast<float>();
     SafetyConfig reference = holder;
     if (truth.truth) reference.min_points = 1;  // the true surface: any point of it in the wall
     const bool holder_real = Collides(ref.solid, T_container_grid, 0.0, reference);
@@ -655,6 +698,7 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
   EvalResult result;
   result.scans = std::move(scans);
   result.split = config.split;
+  result.safety_task = setup.task ? setup.task->name : "";
   result.samples = done;
   result.against_truth = setup.truth;
   result.keypoint_names = setup.info.keypoint_names;
@@ -766,6 +810,7 @@ std::string EvalResult::Json() const {
                         {"decode_threshold", decode_threshold},
                         {"collision_threshold", collision_threshold},
                         {"against_truth", against_truth},
+                        {"safety_task", safety_task},
                         {"safety_judged_by", against_truth ? "truth" : "label"},
                         {"safety_decided_by", "keyshape plan (FCL along the planned path)"}};
   nlohmann::json per_scan = nlohmann::json::array();
@@ -794,23 +839,27 @@ std::string EvalResult::Json() const {
                       {"arm_collisions", m.arm_collisions},
                       {"gripper_collisions", m.gripper_collisions},
                       {"holder_test",
-                       {{"true_collisions", m.holder_true_collisions},
-                        {"false_negatives", m.holder_false_negatives},
-                        {"false_positives", m.holder_false_positives},
-                        {"false_negative_rate", Number(m.HolderFalseNegativeRate())}}}}}});
+                       safety_task != "mug_in_container"
+                           ? nlohmann::json(nullptr)
+                           : nlohmann::json{{"true_collisions", m.holder_true_collisions},
+                                            {"false_negatives", m.holder_false_negatives},
+                                            {"false_positives", m.holder_false_positives},
+                                            {"false_negative_rate", Number(m.HolderFalseNegativeRate())}}}}}});
   }
   out["methods"] = list;
   return out.dump(2) + "\n";
 }
 
 std::vector<ResultTable> EvalResult::Tables() const {
+  const bool holder_test = safety_task == "mug_in_container";
   const auto table = [&](bool truth, bool safety) {
     ResultTable t;
     t.header = {"method", "F@5mm", "Chamfer mm", "IoU"};
     for (const auto& k : keypoint_names) t.header.push_back(k + " mm");
     if (safety) {
-      t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives",
-                                       "holder test FN", "IK failures / arm / gripper"});
+      t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives"});
+      if (holder_test) t.header.push_back("holder test FN");
+      t.header.push_back("IK failures / arm / gripper");
     }
     for (const auto& m : methods) {
       const Scores& s = truth ? m.truth : m.label;
@@ -826,8 +875,10 @@ std::vector<ResultTable> EvalResult::Tables() const {
                       std::to_string(m.true_collisions) + ")");
         row.push_back(Cell(100 * m.FalsePositiveRate(), "%.0f %%") + " (" + std::to_string(m.false_positives) + "/" +
                       std::to_string(m.Planned() - m.true_collisions) + ")");
-        row.push_back(Cell(100 * m.HolderFalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.holder_false_negatives) +
-                      "/" + std::to_string(m.holder_true_collisions) + ")");
+        if (holder_test) {
+          row.push_back(Cell(100 * m.HolderFalseNegativeRate(), "%.0f %%") + " (" +
+                        std::to_string(m.holder_false_negatives) + "/" + std::to_string(m.holder_true_collisions) + ")");
+        }
         row.push_back(std::to_string(m.ik_failures) + " / " + std::to_string(m.arm_collisions) + " / " +
                       std::to_string(m.gripper_collisions));
       }
@@ -837,12 +888,13 @@ std::vector<ResultTable> EvalResult::Tables() const {
   };
   std::vector<ResultTable> out;
   if (against_truth) {
-    out.push_back(table(true, true));
+    out.push_back(table(true, !safety_task.empty()));
     out.back().title = "Against the simulator's truth (its mesh and keypoints placed by each frame's true pose); "
-                       "safety: the planner's FCL check decides, the true mesh on the same path decides what really "
+                       "safety (" + (safety_task.empty() ? std::string("none for this category") : safety_task) +
+                       "): the planner's FCL check decides, the true mesh on the same path decides what really "
                        "collides";
   }
-  out.push_back(table(false, !against_truth));
+  out.push_back(table(false, !against_truth && !safety_task.empty()));
   out.back().title = against_truth ? "Against the labels (the dataset's own target, as the model learnt it: occupancy, or the "
                                      "distance target decoded at 0; and keypoints, which have errors)"
                                    : "Against the labels (the dataset's own occupancy and keypoints: the scans have no "

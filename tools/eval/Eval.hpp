@@ -1,7 +1,7 @@
 #pragma once
 /// `keyshape eval`: the completer against the baselines on a dataset split, and the safety experiment of kPAM-SC's
-/// Table II (placing a mug upright in a tight container, checked for collision with each method's geometry and with
-/// the true geometry). This header does not include LibTorch.
+/// Table II (placing a mug upright in a tight container, or a shoe in a shelf's slot, checked for collision with each
+/// method's geometry and with the true geometry). This header does not include LibTorch.
 
 #include <filesystem>
 #include <string>
@@ -61,6 +61,9 @@ struct EvalConfig {
   /// The safety experiment places every sample in each of these holders (a case per sample and holder): the mugs'
   /// reach from their axis (body radius plus handle) is 65-100 mm, so no one size tells the methods apart.
   std::vector<double> container_radii_m = {0.070, 0.075, 0.080, 0.085, 0.090, 0.095};
+  /// Shoes go into the shelf's slot (shoe_on_shelf) between walls this far apart, each sample into each: the shoes'
+  /// ball width is 73-134 mm (docs/evaluation.md).
+  std::vector<double> slot_widths_m = {0.090, 0.100, 0.110, 0.120, 0.130, 0.140};
   /// RRT-Connect's budget per placement when the transfer's straight line collides (keyshape plan's --rrt-budget).
   double rrt_budget_s = 0.5;
   void Validate() const;
@@ -118,6 +121,9 @@ struct EvalResult {
   std::string split;
   int samples = 0;
   bool against_truth = false;  ///< every sample was also scored against the truth; safety was judged by it
+  /// The safety experiment's task: mug_in_container (mugs), shoe_on_shelf (shoes), or empty: none (another category,
+  /// or its keypoints missing).
+  std::string safety_task;
   std::vector<std::string> keypoint_names;
   std::vector<MethodResult> methods;
   std::vector<ScanResult> scans;  ///< the completer per scan, in the dataset's order

@@ -8,6 +8,7 @@
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Parallel.hpp"
+#include "datasets/Scan.hpp"
 #include "datasets/Settings.hpp"
 #include "datasets/Text.hpp"
 
@@ -41,6 +42,30 @@ std::vector<fs::path> ListScans(const fs::path& folder) {
   return scans;
 }
 
+namespace {
+
+/// `grid` with its extent resolved when it is 0: the category's of the first scan whose scan.json reads (a scan that
+/// does not read fails on its own, recorded like any other).
+voxelize::GridSpec BuildGrid(const voxelize::GridSpec& grid, const std::vector<fs::path>& scans) {
+  if (grid.extent_m > 0 || scans.empty()) return grid;
+  std::string first_error;
+  for (const fs::path& scan : scans) {
+    const fs::path scan_json = scan / "scan.json";
+    ScanInfo info;
+    try {
+      info = ParseScanJson(ReadFileBytes(scan_json), scan_json);
+    } catch (const std::exception& error) {
+      if (first_error.empty()) first_error = error.what();
+      continue;
+    }
+    return voxelize::GridForCategory(grid, info.category, scan_json, info.grid_extent_m);
+  }
+  throw InputError(scans.front().parent_path(), std::nullopt,
+                   "no scan's scan.json reads, so the grid has no category (first: " + first_error + ")");
+}
+
+}  // namespace
+
 BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const BuildConfig& config,
                          const ProgressCallback& progress) {
   config.Validate();
@@ -52,11 +77,14 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
   }
   BuildResult result;
   result.scans = static_cast<int>(mine.size());
-  const std::string stamp = ScanStamp(config);
+  // Without --extent, the grid is the category's: the first scan's, which a scan of another category cannot join.
+  BuildConfig per_scan = config;
+  per_scan.voxelize.grid = BuildGrid(config.voxelize.grid, mine);
+  const voxelize::GridSpec& grid = per_scan.voxelize.grid;
+  const std::string stamp = ScanStamp(per_scan);
   fs::create_directories(out / "build");
   const int jobs = std::max(1, std::min(ThreadCount(config.jobs), static_cast<int>(mine.size())));
   // With several scans at once each stage runs single-threaded: scans are the coarser, better-balanced unit.
-  BuildConfig per_scan = config;
   const int threads = jobs > 1 ? 1 : 0;
   per_scan.reconstruct.tsdf.threads = threads;
   per_scan.reconstruct.meshing.threads = threads;
@@ -85,13 +113,12 @@ BuildResult BuildDataset(const fs::path& folder, const fs::path& out, const Buil
           const voxelize::ScanSamples samples = voxelize::VoxelizeScan(scan, per_scan.voxelize);
           {
             const std::lock_guard lock(index);
-            voxelize::AddToDataset(out, samples, config.voxelize.grid);
+            voxelize::AddToDataset(out, samples);
           }
           WriteFileAtomic(stamp_file, stamp);
           ++built;
         } catch (const std::exception& error) {
           const std::lock_guard lock(index);
-          const voxelize::GridSpec& grid = config.voxelize.grid;
           RecordFailure(out, name, error.what(), voxelize::DatasetGridOf(grid));
           ++failed;
         }

@@ -147,6 +147,7 @@ std::string MetricsHtml(const eval::EvalResult& eval) {
 
 void DemoConfig::Validate() const {
   KS_THROW_UNLESS(!out.empty(), "an output folder");
+  KS_THROW_UNLESS(category == "mug" || category == "shoe", "category: mug or shoe", category);
   KS_THROW_UNLESS(scenes >= 4 && scenes <= 10000, "scenes: 4 to 10000", scenes);
   KS_THROW_UNLESS(frames >= 8 && frames <= 1000, "frames: 8 to 1000", frames);
   KS_THROW_UNLESS(width >= 64 && height >= 48, "image of at least 64 x 48", width, height);
@@ -174,13 +175,13 @@ DatasetInfo SimulateAndBuild(const DemoConfig& config, Steps& steps) {
   const fs::path out = config.out;
   const std::string o = out.string();
   sim::SimulateConfig simulate;
-  simulate.category = "mug";
+  simulate.category = config.category;
   simulate.scenes = config.scenes, simulate.frames = config.frames, simulate.seed = config.seed;
   simulate.width = config.width, simulate.height = config.height;
   simulate.pose_noise = {.translation_mm = 5, .rotation_deg = 1};
   simulate.threads = config.threads;
   steps.Run("simulate",
-            "keyshape simulate --category mug --scenes " + std::to_string(config.scenes) + " --frames " +
+            "keyshape simulate --category " + config.category + " --scenes " + std::to_string(config.scenes) + " --frames " +
                 std::to_string(config.frames) + " --width " + std::to_string(config.width) + " --height " +
                 std::to_string(config.height) + " --pose-noise-mm 5 --pose-noise-deg 1 --seed " +
                 std::to_string(config.seed) + " --out " + o + "/scans",
@@ -255,7 +256,13 @@ std::vector<NovelInstance> InferNovel(const DemoConfig& config, const DatasetInf
   return novel;
 }
 
-/// One never-seen test instance's planned placement into the default holder, with its truth on the same path.
+/// The planning task of the demo's category.
+std::string DemoTask(const DemoConfig& config) {
+  return config.category == "shoe" ? "shoe_on_shelf" : "mug_in_container";
+}
+
+/// One never-seen test instance's planned placement into the task's default holder (the 80 mm container, the 130 mm
+/// slot), with its truth on the same path.
 struct PlannedInstance {
   std::string scan, outcome;
   bool truth_collides = false;
@@ -267,13 +274,14 @@ struct PlannedInstance {
 std::vector<PlannedInstance> PlanNovel(const DemoConfig& config, const std::vector<NovelInstance>& novel, Steps& steps) {
   const fs::path out = config.out;
   std::vector<PlannedInstance> planned;
-  steps.Run("plan", "keyshape plan --bundle " + out.string() + "/infer/SCAN --truth " + out.string() +
-                        "/scans/SCAN  (each never-seen test instance)",
+  steps.Run("plan", "keyshape plan --bundle " + out.string() + "/infer/SCAN --task " + DemoTask(config) +
+                        " --truth " + out.string() + "/scans/SCAN  (each never-seen test instance)",
             [&](const ProgressCallback& progress) {
               for (size_t i = 0; i < novel.size(); ++i) {
                 if (novel[i].split != "test") continue;
                 PlanCommandConfig plan;
                 plan.plan.bundle = out / "infer" / novel[i].scan;
+                plan.plan.task = DemoTask(config);
                 plan.truth_scan = out / "scans" / novel[i].scan;
                 const PlanCommandResult r = RunPlan(plan);
                 planned.push_back({novel[i].scan, r.plan.outcome, r.truth_contact.has_value(), r.plan.total_ms});
@@ -285,10 +293,11 @@ std::vector<PlannedInstance> PlanNovel(const DemoConfig& config, const std::vect
 }
 
 /// summary.png (a row per never-seen instance, scored against the truth) and training.png (the curves).
-void WritePictures(const fs::path& out, const DatasetInfo& info, const std::vector<NovelInstance>& novel,
+void WritePictures(const DemoConfig& config, const DatasetInfo& info, const std::vector<NovelInstance>& novel,
                    const train::TrainResult& trained) {
+  const fs::path& out = config.out;
   Sheet sheet;
-  sheet.title = "keyshape demo: never-seen mugs completed from one frame";
+  sheet.title = "keyshape demo: never-seen " + config.category + "s completed from one frame";
   sheet.columns = {"frame, label mask, keypoints", "completed (grey), observed (blue)", "the same, a quarter turn",
                    "simulator truth"};
   sheet.legend = info.keypoint_names;
@@ -296,8 +305,9 @@ void WritePictures(const fs::path& out, const DatasetInfo& info, const std::vect
     std::string caption = n.scan + "\n" + n.split + ", frame " + std::to_string(n.frame) + "\nF@5mm " + Fixed(n.fscore, 2) +
                           "\nChamfer " + Fixed(n.chamfer_mm, 1) + " mm";
     for (size_t k = 0; k < n.keypoint_mm.size(); ++k) {  // "bottom_center" -> "bottom"
-      const std::string& name = k < info.keypoint_names.size() ? info.keypoint_names[k] : std::to_string(k);
-      caption += "\n" + name.substr(0, name.find('_')) + " " + Fixed(n.keypoint_mm[k], 0) + " mm";
+      std::string name = k < info.keypoint_names.size() ? info.keypoint_names[k] : std::to_string(k);
+      if (name.ends_with("_center")) name.resize(name.size() - 7);
+      caption += "\n" + name + " " + Fixed(n.keypoint_mm[k], 0) + " mm";
     }
     sheet.rows.push_back({caption, {n.row_tiles[0], n.row_tiles[1], n.row_tiles[2], n.row_tiles[3]}});
   }
@@ -313,7 +323,7 @@ std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const 
           "sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;margin:1em 0}td,th{border:"
           "1px solid #ccc;padding:4px 8px;text-align:right}td:first-child,th:first-child{text-align:left}code{background:"
           "#f4f4f4;padding:1px 4px}img{max-width:100%}</style></head><body>\n<h1>keyshape demo</h1>\n<p>"
-       << config.scenes << " simulated mug instances, " << config.frames << " frames each; dataset "
+       << config.scenes << " simulated " << config.category << " instances, " << config.frames << " frames each; dataset "
        << info.SplitSamples("train") << " train / " << info.SplitSamples("val") << " val / " << info.SplitSamples("test")
        << " test samples (splits by instance); " << config.epochs << " epochs.</p>\n";
   if (!info.failed.empty()) {
@@ -329,20 +339,23 @@ std::string ReportHtml(const DemoConfig& config, const DatasetInfo& info, const 
   }
   html << "</table>\n<h2>Test split against the baselines</h2>\n<p>" << evaluated.samples
        << " frames of never-seen instances (<code>metrics.json</code>), scored against the simulator's truth and, "
-          "beside it, against the dataset's labels. False negatives and positives: the safety experiment (placing each "
-          "mug upright in cylindrical holders of 70-95 mm radius, what really collides decided by the true mesh; see "
-          "docs/evaluation.md).</p>\n"
+          "beside it, against the dataset's labels. False negatives and positives: the safety experiment ("
+       << (config.category == "shoe" ? "placing each shoe in a shelf's slot 90-140 mm wide"
+                                     : "placing each mug upright in cylindrical holders of 70-95 mm radius")
+       << ", what really collides decided by the true mesh; see docs/evaluation.md).</p>\n"
        << MetricsHtml(evaluated) << "<h2>Never-seen instances</h2>\n<p>One frame each, with the label stage's mask; "
        << "planner bundles in <code>infer/</code>. Scores against the simulator's true mesh and keypoints.</p>\n"
-       << "<img src=\"summary.png\" alt=\"completed mugs\">\n<h2>Planning</h2>\n<p>Each never-seen test mug's bundle "
-          "planned by <code>keyshape plan</code> into the 80 mm holder (docs/planning.md): the kPAM action, the grasp, the "
+       << "<img src=\"summary.png\" alt=\"completed instances\">\n<h2>Planning</h2>\n<p>Each never-seen test "
+       << config.category << "'s bundle planned by <code>keyshape plan --task " << DemoTask(config) << "</code> into "
+       << (config.category == "shoe" ? "the 130 mm slot" : "the 80 mm holder")
+       << " (docs/planning.md): the kPAM action, the grasp, the "
           "IIWA's path, FCL's checks; the true mesh rides the same path.</p>\n<table><tr><th>scan</th><th>outcome</th>"
           "<th>the true mesh on the path</th><th>ms</th></tr>\n";
   for (const auto& p : planned) {
     html << "<tr><td>" << Escape(p.scan) << "</td><td>" << p.outcome << "</td><td>"
          << (p.truth_collides ? "collides" : "free") << "</td><td>" << Fixed(p.ms, 0) << "</td></tr>\n";
   }
-  html << "</table>\n<img src=\"plan.png\" alt=\"the first test mug's plan\">\n<h2>Training</h2>\n<img "
+  html << "</table>\n<img src=\"plan.png\" alt=\"the first test instance's plan\">\n<h2>Training</h2>\n<img "
           "src=\"training.png\" alt=\"training curves\">\n</body></html>\n";
   return html.str();
 }
@@ -360,7 +373,7 @@ DemoResult RunDemo(const DemoConfig& config, const std::function<ProgressCallbac
   const eval::EvalResult evaluated = EvaluateTestSplit(config, steps);
   const std::vector<NovelInstance> novel = InferNovel(config, info, steps, 256);
   const std::vector<PlannedInstance> planned = PlanNovel(config, novel, steps);
-  WritePictures(out, info, novel, trained);
+  WritePictures(config, info, novel, trained);
   WriteFileAtomic(out / "index.html", ReportHtml(config, info, result, evaluated, planned));
   result.report = out / "index.html";
   return result;

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Category.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Image.hpp"
 #include "datasets/Pose.hpp"
@@ -177,6 +178,13 @@ std::string SceneName(const SimulateConfig& config, int index) {
   return (IsMesh(config.category) ? config.mesh.category : config.category) + suffix;
 }
 
+double MeshGridExtent(const std::vector<ObjectModel>& objects, double scale_jitter) {
+  double diagonal = 0;
+  for (const ObjectModel& object : objects) diagonal = std::max(diagonal, double(object.mesh.Bounds().diagonal().norm()));
+  // The largest object at its largest scale across the grid, with the front margin (15 %) before it; whole cm.
+  return std::ceil(100 * diagonal * (1 + scale_jitter) / 0.85) / 100;
+}
+
 ObjectModel MakeObject(const SimulateConfig& config, Rng& rng) {
   if (config.category == "mug") return BuildMug(SampleMugParams(rng));
   if (config.category == "shoe") return BuildShoe(SampleShoeParams(rng));
@@ -200,12 +208,41 @@ SimulateConfig DrawViewpoints(const SimulateConfig& config, int index) {
   return scene;
 }
 
+std::vector<fs::path> ExportMeshes(const SimulateConfig& config, const fs::path& out) {
+  config.Validate();
+  KS_THROW_UNLESS(!IsMesh(config.category), "--export-meshes makes meshes of mug or shoe", config.category);
+  fs::create_directories(out);
+  const Rng root(config.seed);
+  std::vector<fs::path> written;
+  for (int index = 0; index < config.scenes; ++index) {
+    Rng object_rng = root.Fork(static_cast<uint64_t>(index)).Fork(1);  // the draw of scene `index`'s object
+    const ObjectModel object = MakeObject(config, object_rng);
+    const std::string name = SceneName(config, index);
+    std::string yaml = "# " + name + ": keypoints in the mesh's frame and units (metres, z up)\nframe: object\nup: z\n"
+                       "keypoints:\n";
+    for (const Keypoint& k : object.keypoints) {
+      yaml += "  " + k.name + ": [" + FormatDouble(k.position.x()) + ", " + FormatDouble(k.position.y()) + ", " +
+              FormatDouble(k.position.z()) + "]\n";
+    }
+    WriteMesh(out / (name + ".ply"), object.mesh);
+    WriteFileAtomic(out / (name + ".keypoints.yaml"), yaml);
+    written.push_back(out / (name + ".ply"));
+  }
+  return written;
+}
+
 SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool overwrite,
                         const ProgressCallback& progress) {
   config.Validate();
-  // A mesh file is read once for all scenes, and before anything is written: a bad file leaves no output.
-  std::optional<ObjectModel> mesh_object;
-  if (IsMesh(config.category)) mesh_object = LoadMeshObject(MeshConfig(config));
+  // Mesh files are read once for all scenes, and before anything is written: a bad file leaves no output.
+  std::vector<MeshSource> sources;
+  std::vector<ObjectModel> mesh_objects;
+  double mesh_extent_m = 0;
+  if (IsMesh(config.category)) {
+    sources = ListMeshSources(MeshConfig(config));
+    for (const MeshSource& source : sources) mesh_objects.push_back(LoadMeshObject(MeshConfig(config), source));
+    mesh_extent_m = MeshGridExtent(mesh_objects, config.mesh.scale_jitter);
+  }
   fs::create_directories(out);
   SimulateResult result;
   std::vector<SimulateConfig> scenes;
@@ -228,7 +265,14 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     const int per_scene = scene_config.frames * (config.background_scan ? 2 : 1);
     const fs::path path = out / SceneName(config, index), background = path.string() + "_background";
     const std::string category = IsMesh(config.category) ? config.mesh.category : config.category;
-    const ScanInfo info = MakeScanInfo(scene_config, category, index, false);
+    ScanInfo info = MakeScanInfo(scene_config, category, index, false);
+    // A mesh with keypoints is the scan's model: label aligns it and carries its keypoints; splits follow the mesh.
+    const MeshSource* source = sources.empty() ? nullptr : &sources[index % sources.size()];
+    if (source && !source->keypoints.empty()) {
+      info.instance = source->Name();
+      info.object_model = fs::absolute(source->mesh).lexically_normal().string();
+      if (!BuiltinGridExtent(category)) info.grid_extent_m = mesh_extent_m;
+    }
     const ScanInfo background_info = MakeScanInfo(scene_config, category, index, true);
     const bool object_done = !overwrite && ScanIsUpToDate(path, info);
     for (const auto& [scan, scan_info] : {std::pair{path, info}, std::pair{background, background_info}}) {
@@ -248,7 +292,10 @@ SimulateResult Simulate(const SimulateConfig& config, const fs::path& out, bool 
     }
     Rng rng = root.Fork(static_cast<uint64_t>(index));
     Rng object_rng = rng.Fork(1), scene_rng = rng.Fork(2), path_rng = rng.Fork(3);
-    const Scene scene = MakeScene(mesh_object ? *mesh_object : MakeObject(config, object_rng), config.scene, scene_rng);
+    const Scene scene = MakeScene(
+        source ? JitterScale(mesh_objects[index % sources.size()], config.mesh.scale_jitter, object_rng)
+               : MakeObject(config, object_rng),
+        config.scene, scene_rng);
     const Eigen::Vector3d target = scene.object_world.Bounds().center().cast<double>();
     const auto truth = ScanTrajectory(target, scene_config.frames, scene_config.trajectory, path_rng);
     for (const bool with_object : {true, false}) {

@@ -130,6 +130,10 @@ struct SimulateConfig {
     v(Setting{.key = "mesh_scale", .flag = "--mesh-scale",
               .help = "mesh:PATH: multiplies positions (0.01 for centimetres)", .check = kPositive},
       c.mesh.scale);
+    v(Setting{.key = "mesh_scale_jitter", .flag = "--mesh-scale-jitter",
+              .help = "mesh:PATH: each scene scales its mesh by U[1-J, 1+J]", .check = kNonNegative,
+              .added_later = kLater},
+      c.mesh.scale_jitter);
     v(Setting{.key = "mesh_up", .flag = "--mesh-up", .help = "mesh:PATH: the mesh axis that points up",
               .choices = {"x", "y", "z", "-x", "-y", "-z"}},
       c.mesh.up_axis);
@@ -173,6 +177,15 @@ std::string SceneName(const SimulateConfig& config, int index);
 
 /// Draws one object of the category ("mug", "shoe"); for mesh:PATH loads the mesh (no randomness).
 ObjectModel MakeObject(const SimulateConfig& config, Rng& rng);
+
+/// The grid edge a category of meshes needs (scan.json's grid_extent_m for one without a built-in grid): the largest
+/// bounding-box diagonal at the largest jittered scale, over 0.85 (the grid's front margin), up to whole centimetres.
+double MeshGridExtent(const std::vector<ObjectModel>& objects, double scale_jitter);
+
+/// `simulate --export-meshes DIR`: instead of scanning, each scene's object (the instance its scan would hold, at its
+/// origin) as DIR/NAME.ply with DIR/NAME.keypoints.yaml (frame object, metres): a category folder for mesh:DIR.
+/// Returns the meshes written.
+std::vector<std::filesystem::path> ExportMeshes(const SimulateConfig& config, const std::filesystem::path& out);
 
 struct SimulateResult {
   std::vector<std::filesystem::path> scans;  ///< every scan folder of the run, in order

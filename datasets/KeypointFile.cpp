@@ -1,7 +1,8 @@
-#include "label/Keypoints.hpp"
+#include "datasets/KeypointFile.hpp"
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <iterator>
 #include <optional>
@@ -15,7 +16,7 @@
 #include "datasets/Error.hpp"
 #include "datasets/Yaml.hpp"
 
-namespace keyshape::label {
+namespace keyshape {
 namespace {
 
 /// A keypoint file's content before validation, whatever its syntax.
@@ -23,6 +24,8 @@ struct RawKeypoints {
   std::string frame;  ///< "" when missing
   std::vector<std::pair<std::string, std::vector<double>>> points;
   std::optional<std::vector<double>> T_world_object;  ///< row-major, flattened
+  std::optional<double> scale;
+  std::optional<std::string> up;
 };
 
 std::vector<double> JsonNumbers(const nlohmann::ordered_json& value, const std::string& what) {
@@ -47,6 +50,14 @@ RawKeypoints ParseJson(std::istream& in) {
   RawKeypoints raw;
   if (json.contains("frame") && json["frame"].is_string()) raw.frame = json["frame"].get<std::string>();
   if (json.contains("T_world_object")) raw.T_world_object = JsonNumbers(json["T_world_object"], "T_world_object");
+  if (json.contains("scale")) {
+    if (!json["scale"].is_number()) throw std::runtime_error("scale is not a number");
+    raw.scale = json["scale"].get<double>();
+  }
+  if (json.contains("up")) {
+    if (!json["up"].is_string()) throw std::runtime_error("up is not a string");
+    raw.up = json["up"].get<std::string>();
+  }
   if (!json.contains("keypoints")) throw std::runtime_error("no \"keypoints\"");
   const auto& keypoints = json["keypoints"];
   if (keypoints.is_object()) {
@@ -88,6 +99,14 @@ RawKeypoints ParseYaml(const std::filesystem::path& path) {
   RawKeypoints raw;
   if (storage["frame"].isString()) raw.frame = static_cast<std::string>(storage["frame"]);
   if (!storage["T_world_object"].empty()) raw.T_world_object = YamlNumbers(storage["T_world_object"], "T_world_object");
+  if (!storage["scale"].empty()) {
+    if (!storage["scale"].isReal() && !storage["scale"].isInt()) throw std::runtime_error("scale is not a number");
+    raw.scale = static_cast<double>(storage["scale"]);
+  }
+  if (!storage["up"].empty()) {
+    if (!storage["up"].isString()) throw std::runtime_error("up is not a string");
+    raw.up = static_cast<std::string>(storage["up"]);
+  }
   const cv::FileNode keypoints = storage["keypoints"];
   if (keypoints.empty()) throw std::runtime_error("no \"keypoints\"");
   if (keypoints.isMap()) {
@@ -122,13 +141,18 @@ Eigen::Isometry3d RigidTransform(const std::vector<double>& numbers) {
   return T;
 }
 
-std::vector<NamedPoint> Validate(const RawKeypoints& raw) {
+KeypointAnnotation Validate(const RawKeypoints& raw) {
   if (raw.frame.empty()) throw std::runtime_error("no \"frame\" (world or object)");
   if (raw.frame != "world" && raw.frame != "object") throw std::runtime_error("unknown frame \"" + raw.frame + "\" (world or object)");
-  if (raw.frame == "object" && !raw.T_world_object) throw std::runtime_error("frame object needs T_world_object");
-  const Eigen::Isometry3d T = raw.frame == "object" ? RigidTransform(*raw.T_world_object) : Eigen::Isometry3d::Identity();
+  KeypointAnnotation out;
+  out.frame = raw.frame;
+  if (raw.scale && !(std::isfinite(*raw.scale) && *raw.scale > 0)) throw std::runtime_error("scale must be positive");
+  static const std::set<std::string> kAxes = {"x", "y", "z", "-x", "-y", "-z"};
+  if (raw.up && kAxes.count(*raw.up) == 0) throw std::runtime_error("up must be x, y, z, -x, -y or -z");
+  if ((raw.scale || raw.up) && raw.frame != "object") throw std::runtime_error("scale and up belong to frame object");
+  out.scale = raw.scale, out.up_axis = raw.up;
+  if (raw.T_world_object) out.T_world_object = RigidTransform(*raw.T_world_object);
   if (raw.points.empty()) throw std::runtime_error("no keypoints");
-  std::vector<NamedPoint> points;
   std::set<std::string> names;
   for (const auto& [name, xyz] : raw.points) {
     if (name.empty()) throw std::runtime_error("a keypoint has an empty name");
@@ -136,14 +160,20 @@ std::vector<NamedPoint> Validate(const RawKeypoints& raw) {
     if (xyz.size() != 3) throw std::runtime_error("keypoint " + name + " has " + std::to_string(xyz.size()) + " coordinates, not 3");
     const Eigen::Vector3d p(xyz[0], xyz[1], xyz[2]);
     if (!p.allFinite()) throw std::runtime_error("keypoint " + name + " has a non-finite coordinate");
-    points.push_back({name, T * p});
+    out.points.emplace_back(name, p);
   }
-  return points;
+  return out;
 }
 
 }  // namespace
 
-std::vector<NamedPoint> ReadKeypointFile(const std::filesystem::path& path) {
+std::vector<std::string> KeypointAnnotation::Names() const {
+  std::vector<std::string> names;
+  for (const auto& [name, p] : points) names.push_back(name);
+  return names;
+}
+
+KeypointAnnotation ReadKeypointAnnotation(const std::filesystem::path& path) {
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
   std::ifstream in(path);
@@ -163,4 +193,4 @@ std::vector<NamedPoint> ReadKeypointFile(const std::filesystem::path& path) {
   throw InputError(path, "unknown keypoint file type " + extension + " (.json, .yaml or .yml)");
 }
 
-}  // namespace keyshape::label
+}  // namespace keyshape
