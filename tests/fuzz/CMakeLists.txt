@@ -25,10 +25,9 @@ keyshape_add_fuzzer(sample_file LIBS keyshape::datasets)
 keyshape_add_fuzzer(frame_labels LIBS keyshape::datasets)
 keyshape_add_fuzzer(robot_files LIBS keyshape::datasets)
 keyshape_add_fuzzer(tsdf LIBS keyshape::reconstruct)
-# The metadata and keypoint-file readers are built from their own sources: their libraries pull LibTorch and PCL.
+keyshape_add_fuzzer(keypoint_file LIBS keyshape::datasets)
+# The metadata reader is built from its own source: its library pulls LibTorch.
 keyshape_add_fuzzer(model_metadata ${PROJECT_SOURCE_DIR}/infer/ModelInfo.cpp
-  LIBS keyshape::datasets nlohmann_json::nlohmann_json)
-keyshape_add_fuzzer(keypoint_file ${PROJECT_SOURCE_DIR}/label/KeypointFile.cpp
   LIBS keyshape::datasets nlohmann_json::nlohmann_json)
 # The scene reader alone: the planning library pulls LibTorch through infer.
 find_package(sdformat12 REQUIRED)
