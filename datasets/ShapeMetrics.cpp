@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <random>
-#include <unordered_map>
 
 #include "datasets/MarchingCubes.hpp"
 
@@ -52,61 +51,97 @@ std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float
 
 namespace {
 
+/// An exact k-d tree over `points`, implicit in one index array: the range [lo, hi) splits at its middle element
+/// along the axis of the range's widest spread; ranges of kLeaf points or fewer are searched point by point.
+class KdTree {
+ public:
+  explicit KdTree(const std::vector<Eigen::Vector3f>& points)
+      : points_(points), order_(points.size()), axis_(points.size(), 0) {
+    for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
+    Build(0, static_cast<int>(order_.size()));
+  }
+
+  /// The nearest point's index and distance; among equally near points the lowest index.
+  std::pair<int, float> Nearest(const Eigen::Vector3f& query) const {
+    Search search{query};
+    Eigen::Vector3f offsets = Eigen::Vector3f::Zero();
+    Visit(0, static_cast<int>(order_.size()), search, 0.f, offsets);
+    return {search.index, std::sqrt(search.squared)};
+  }
+
+ private:
+  static constexpr int kLeaf = 8;
+  struct Search {
+    Eigen::Vector3f query;
+    float squared = std::numeric_limits<float>::infinity();
+    int index = -1;
+  };
+
+  void Build(int lo, int hi) {
+    if (hi - lo <= kLeaf) return;
+    Eigen::AlignedBox3f box;
+    for (int i = lo; i < hi; ++i) box.extend(points_[order_[i]]);
+    int axis = 0;
+    box.sizes().maxCoeff(&axis);
+    const int mid = (lo + hi) / 2;
+    std::nth_element(order_.begin() + lo, order_.begin() + mid, order_.begin() + hi,
+                     [&](int a, int b) { return points_[a][axis] < points_[b][axis]; });
+    axis_[mid] = static_cast<uint8_t>(axis);
+    Build(lo, mid);
+    Build(mid + 1, hi);
+  }
+
+  void Consider(int i, Search& s) const {
+    const float d = (points_[i] - s.query).squaredNorm();
+    if (d < s.squared || (d == s.squared && i < s.index)) s.squared = d, s.index = i;
+  }
+
+  /// `box_squared`: the squared distance from the query to the range's region, from `offsets`, its distance to the
+  /// region along each axis (the splits on the way down: Arya and Mount's incremental distance).
+  void Visit(int lo, int hi, Search& s, float box_squared, Eigen::Vector3f& offsets) const {
+    if (hi - lo <= kLeaf) {
+      for (int i = lo; i < hi; ++i) Consider(order_[i], s);
+      return;
+    }
+    const int mid = (lo + hi) / 2, axis = axis_[mid];
+    Consider(order_[mid], s);
+    const float offset = s.query[axis] - points_[order_[mid]][axis];
+    // The near side first; the far side only if its region is no farther than the best so far (as near: a tie
+    // there may have a lower index).
+    if (offset < 0) {
+      Visit(lo, mid, s, box_squared, offsets);
+    } else {
+      Visit(mid + 1, hi, s, box_squared, offsets);
+    }
+    const float previous = offsets[axis];
+    const float far_squared = box_squared - previous * previous + offset * offset;
+    if (far_squared <= s.squared) {
+      offsets[axis] = offset;
+      if (offset < 0) {
+        Visit(mid + 1, hi, s, far_squared, offsets);
+      } else {
+        Visit(lo, mid, s, far_squared, offsets);
+      }
+      offsets[axis] = previous;
+    }
+  }
+
+  const std::vector<Eigen::Vector3f>& points_;
+  std::vector<int> order_;
+  std::vector<uint8_t> axis_;  ///< per range middle: its split axis
+};
+
 /// The nearest of `points` to each query: distances, and indices when `indices` is given.
 std::vector<float> Nearest(const std::vector<Eigen::Vector3f>& queries, const std::vector<Eigen::Vector3f>& points,
                            std::vector<int>* indices) {
   std::vector<float> out(queries.size(), std::numeric_limits<float>::infinity());
   if (indices) indices->assign(queries.size(), -1);
   if (points.empty()) return out;
-  // A hash grid of cells holding a few points each; a query searches growing shells of cells until the nearest
-  // point found is nearer than any unsearched cell can be.
-  Eigen::AlignedBox3f bounds;
-  for (const auto& p : points) bounds.extend(p);
-  const float span = std::max(bounds.sizes().maxCoeff(), 1e-6f);
-  const float cell = std::max(span / std::cbrt(static_cast<float>(points.size()) / 4.f), 1e-6f);
-  const auto key = [](int x, int y, int z) {
-    return (static_cast<int64_t>(x) * 73856093) ^ (static_cast<int64_t>(y) * 19349663) ^ (static_cast<int64_t>(z) * 83492791);
-  };
-  const auto cell_of = [&](const Eigen::Vector3f& p) {
-    return Eigen::Vector3i(static_cast<int>(std::floor((p.x() - bounds.min().x()) / cell)),
-                           static_cast<int>(std::floor((p.y() - bounds.min().y()) / cell)),
-                           static_cast<int>(std::floor((p.z() - bounds.min().z()) / cell)));
-  };
-  std::unordered_multimap<int64_t, int> grid;
-  grid.reserve(points.size());
-  for (int i = 0; i < static_cast<int>(points.size()); ++i) {
-    const Eigen::Vector3i c = cell_of(points[i]);
-    grid.emplace(key(c.x(), c.y(), c.z()), i);
-  }
-  const int last_cell = static_cast<int>(std::floor(span / cell));  // points' cells lie in [0, last_cell]^3
+  const KdTree tree(points);
   for (size_t q = 0; q < queries.size(); ++q) {
-    const Eigen::Vector3i c = cell_of(queries[q]);
-    // Shells nearer than the points' cells are empty: start at the first that reaches them.
-    int first = 0;
-    for (int k = 0; k < 3; ++k) first = std::max({first, -c[k], c[k] - last_cell});
-    float best = std::numeric_limits<float>::infinity();
-    int best_index = -1;
-    if (first > 1) {  // outside the points' box: its shells would be mostly empty cells, so look at every point
-      for (int i = 0; i < static_cast<int>(points.size()); ++i) {
-        const float d = (points[i] - queries[q]).norm();
-        if (d < best) best = d, best_index = i;
-      }
-    }
-    for (int r = first; first <= 1 && r <= first + last_cell + 1; ++r) {
-      if (best < (static_cast<float>(r) - 1.f) * cell) break;
-      for (int dx = -r; dx <= r; ++dx)
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dz = -r; dz <= r; ++dz) {
-            if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;  // the shell only
-            const auto range = grid.equal_range(key(c.x() + dx, c.y() + dy, c.z() + dz));
-            for (auto it = range.first; it != range.second; ++it) {
-              const float d = (points[it->second] - queries[q]).norm();
-              if (d < best || (d == best && it->second < best_index)) best = d, best_index = it->second;
-            }
-          }
-    }
-    out[q] = best;
-    if (indices) (*indices)[q] = best_index;
+    const auto [index, distance] = tree.Nearest(queries[q]);
+    out[q] = distance;
+    if (indices) (*indices)[q] = index;
   }
   return out;
 }
@@ -126,13 +161,21 @@ std::vector<int> NearestIndices(const std::vector<Eigen::Vector3f>& queries, con
 
 SurfaceComparison CompareSurfaces(const std::vector<Eigen::Vector3f>& predicted,
                                   const std::vector<Eigen::Vector3f>& truth, double threshold_m) {
+  return CompareSurfaces(predicted, truth, truth, threshold_m);
+}
+
+SurfaceComparison CompareSurfaces(const std::vector<Eigen::Vector3f>& predicted,
+                                  const std::vector<Eigen::Vector3f>& truth,
+                                  const std::vector<Eigen::Vector3f>& truth_to_recover, double threshold_m) {
   SurfaceComparison out;
-  if (predicted.empty() || truth.empty()) {
-    out.chamfer_m = predicted.empty() && truth.empty() ? 0.0 : std::numeric_limits<double>::infinity();
-    out.precision = out.recall = out.fscore = predicted.empty() && truth.empty() ? 1.0 : 0.0;
+  if (predicted.empty() || truth.empty() || truth_to_recover.empty()) {
+    const bool both_empty = predicted.empty() && truth_to_recover.empty();
+    out.chamfer_m = both_empty ? 0.0 : std::numeric_limits<double>::infinity();
+    out.precision = out.recall = out.fscore = both_empty ? 1.0 : 0.0;
     return out;
   }
-  const auto to_truth = NearestDistances(predicted, truth), to_predicted = NearestDistances(truth, predicted);
+  const auto to_truth = NearestDistances(predicted, truth);
+  const auto to_predicted = NearestDistances(truth_to_recover, predicted);
   double sum_a = 0, sum_b = 0;
   int near_a = 0, near_b = 0;
   for (const float d : to_truth) sum_a += d, near_a += d <= threshold_m;

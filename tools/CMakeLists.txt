@@ -39,7 +39,7 @@ target_link_libraries(keyshape_pipeline PUBLIC keyshape::reconstruct keyshape::l
 # keyshape_eval: the completer against the baselines on a dataset, and the safety experiment. Not part of the
 # planner's library (keyshape_infer): the CLI, the demo and the tests link it.
 find_package(CGAL REQUIRED)
-add_library(keyshape_eval eval/Eval.cpp)
+add_library(keyshape_eval eval/Eval.cpp eval/Seen.cpp)
 add_library(keyshape::eval ALIAS keyshape_eval)
 keyshape_target_defaults(keyshape_eval)
 target_link_libraries(keyshape_eval PUBLIC keyshape::datasets keyshape::infer

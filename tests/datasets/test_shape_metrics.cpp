@@ -31,6 +31,15 @@ TEST(ShapeMetrics, NearestDistancesMatchBruteForce) {
     EXPECT_FLOAT_EQ((points[index[q]] - queries[q]).norm(), best) << q;
   }
   EXPECT_TRUE(std::isinf(NearestDistances(queries, {})[0]));
+  // Points on a plane (a box without thickness), as a surface's are, against the same queries.
+  auto flat = RandomPoints(4000, 0.1f, 3);
+  for (auto& p : flat) p.z() = 0.02f;
+  const auto on_plane = NearestDistances(queries, flat);
+  for (size_t q = 0; q < queries.size(); ++q) {
+    float best = 1e9f;
+    for (const auto& p : flat) best = std::min(best, (p - queries[q]).norm());
+    EXPECT_FLOAT_EQ(on_plane[q], best) << q;
+  }
 }
 
 TEST(ShapeMetrics, ComparesShiftedSurfaces) {

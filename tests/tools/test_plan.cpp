@@ -2,14 +2,20 @@
 // action with Ceres, the grasp, IK, the straight line and RRT-Connect.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/ShapeMetrics.hpp"
 #include "tests/common/Fixtures.hpp"
 #include "tools/eval/Eval.hpp"
+#include "tools/eval/Seen.hpp"
 #include "tools/plan/Plan.hpp"
+#include "tools/sim/Arm.hpp"
+#include "tools/sim/Mug.hpp"
 #include "tools/sim/Shoe.hpp"
 
 namespace keyshape::plan {
@@ -66,6 +72,49 @@ Scene BuiltinScene(const std::string& task, double radius = 0.08) {
   return ParseScene(TaskSceneSdf({.task = task, .container_radius_m = radius}), "built-in " + task + ".sdf");
 }
 
+TEST(Seen, ASoleOnTheTableAndTheRoofOfAShoesCavityAreHiddenAndAMugsInsideIsNot) {
+  // The default shoe (length 0.28 m, the insole 18 mm up at the ball, the cavity's roof 55-60 mm up), in front of
+  // the collar opening (0 < x < 90 mm, |y| < 20 mm): the sole, lying on the table, and the cavity's roof under the
+  // vamp, facing down, are hidden; the vamp's top is seen, and so is most of the insole, from behind over the heel
+  // through the collar opening. A mug's inside is seen through its open top.
+  const sim::ObjectModel shoe = sim::BuildShoe({});
+  const std::vector<Eigen::Vector3f> points = SampleSurface(shoe.mesh, 20000, 3);
+  const std::vector<bool> seen = eval::SeenFromAbove(shoe.mesh, points);
+  std::array<int, 4> count{}, counted_seen{};  // sole, roof, top, insole
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i];
+    if (p.x() < 0.0 || p.x() > 0.09 || std::abs(p.y()) > 0.02) continue;
+    const bool flat = p.x() < 0.05;  // before the toe spring
+    const int part = p.z() < 0.0005 && flat                  ? 0
+                     : p.z() > 0.054 && p.z() < 0.059         ? 1
+                     : p.z() > 0.074                          ? 2
+                     : p.z() > 0.015 && p.z() < 0.025 && flat ? 3
+                                                              : -1;
+    if (part >= 0) ++count[part], counted_seen[part] += seen[i];
+  }
+  std::printf("shoe, seen: sole %d of %d, cavity roof %d of %d, vamp top %d of %d, insole %d of %d\n", counted_seen[0],
+              count[0], counted_seen[1], count[1], counted_seen[2], count[2], counted_seen[3], count[3]);
+  for (const int c : count) ASSERT_GT(c, 30);
+  EXPECT_EQ(counted_seen[0], 0);
+  EXPECT_EQ(counted_seen[1], 0);
+  EXPECT_GT(counted_seen[2], 0.97 * count[2]);
+  EXPECT_GT(counted_seen[3], count[3] / 2);
+  EXPECT_EQ(eval::SeenPoints(shoe.mesh, points).size(),
+            static_cast<size_t>(std::count(seen.begin(), seen.end(), true)));
+
+  const sim::ObjectModel mug = sim::BuildMug({});
+  const std::vector<Eigen::Vector3f> mug_points = SampleSurface(mug.mesh, 5000, 3);
+  const std::vector<bool> mug_seen = eval::SeenFromAbove(mug.mesh, mug_points);
+  int above = 0, above_seen = 0, bottom = 0, bottom_seen = 0;
+  for (size_t i = 0; i < mug_points.size(); ++i) {
+    if (mug_points[i].z() > 0.0005) ++above, above_seen += mug_seen[i];
+    else ++bottom, bottom_seen += mug_seen[i];
+  }
+  std::printf("mug: seen %d of %d points off the table, %d of %d on it\n", above_seen, above, bottom_seen, bottom);
+  EXPECT_GT(above_seen, 0.99 * above);
+  EXPECT_LT(bottom_seen, 0.15 * bottom);  // only the rounded edge of the foot, at the lowest lines of sight
+}
+
 TEST(PlanScene, TheBuiltinScenesParseWithLibsdformatAndHoldTheirTaskFrames) {
   const fs::path dir = test::TempDir();
   for (const auto& [task, frame] : std::vector<std::pair<std::string, std::string>>{
@@ -92,6 +141,31 @@ TEST(PlanScene, TheBuiltinScenesParseWithLibsdformatAndHoldTheirTaskFrames) {
     EXPECT_GT(scene.SignedDistance<double>(place * Eigen::Vector3d(radius + 0.001, 0, 0.0615), true, 1.0), 0.0014);
   }
   EXPECT_THROW(TaskSceneSdf({.task = "mug_in_a_box"}), std::invalid_argument);
+}
+
+TEST(PlanScene, TheShelfStandsClearOfEveryShoeTheSimulatorLaysOnTheTable) {
+  // The longest and widest shoe of the simulator's ranges (0.32 m, 134 mm at the ball), its centre at the corners of
+  // the simulator's workspace, turned every 15 degrees: it never touches the shelf where it lies, so every contact
+  // eval counts is the placement's.
+  sim::ShoeParams params;
+  params.length_m = 0.32, params.width_ratio = 0.42;
+  const sim::ObjectModel shoe = sim::BuildShoe(params);
+  plan::Body body;
+  body.name = "shoe";
+  body.AddMesh("mesh", shoe.mesh);
+  const CollisionScene shelf(BuiltinScene("shoe_on_shelf"));
+  int contacts = 0;
+  for (const double x : {-sim::kArmWorkspaceHalfM, sim::kArmWorkspaceHalfM}) {
+    for (const double y : {-sim::kArmWorkspaceHalfM, sim::kArmWorkspaceHalfM}) {
+      for (int yaw = 0; yaw < 360; yaw += 15) {
+        Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+        T.translation() = Eigen::Vector3d(x, y, 0);
+        T.linear() = Eigen::AngleAxisd(yaw * std::numbers::pi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        contacts += shelf.Collide(body, T, {.skip_supports = true}).has_value();
+      }
+    }
+  }
+  EXPECT_EQ(contacts, 0);
 }
 
 TEST(PlanScene, BadFilesNameTheFileAndTheElement) {
@@ -315,6 +389,8 @@ TEST(PlanMotion, TheRackAndTheShelfTasksPlaceTheirKeypoints) {
   EXPECT_LT((placed("heel_bottom") - Eigen::Vector3d(0.01, 0, 0.005)).norm(), 0.01)
       << placed("heel_bottom").transpose();
   EXPECT_GT((placed("toe_bottom") - placed("heel_bottom")).normalized().x(), 0.98);
+  EXPECT_NEAR(placed("sole_center").z(), placed("heel_bottom").z(), 0.002);  // the sole flat on the board
+  EXPECT_NE(shelved.outcome, "object_collision");  // a 104 mm wide shoe in the 130 mm slot fits
   EXPECT_NE(shelved.outcome, "ik_failure") << PlanJson(shelved, arm).substr(0, 600);
   std::printf("shelf: %s (wall %.1f mm, from geometry %d), %zu path points, %.1f ms\n", shelved.outcome.c_str(),
               1e3 * shelved.grasp.wall_m, shelved.grasp.from_geometry, shelved.motion.path.size(), shelved.total_ms);

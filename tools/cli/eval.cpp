@@ -1,10 +1,13 @@
 // `keyshape eval --model model.pt --dataset DS [--scans DIR] [--split test] [--baselines] --out metrics.json`: flags -> EvalConfig ->
 // Evaluate; metrics.json and the table on stdout.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "datasets/AtomicFile.hpp"
+#include "datasets/Error.hpp"
 #include "tools/eval/Eval.hpp"
+#include "tools/plan/Scene.hpp"
 #include "tools/cli/Cli.hpp"
 
 namespace keyshape::cli {
@@ -17,6 +20,11 @@ struct EvalFlags {
 
 void RunEval(const EvalFlags& f) {
   ValidateFlags(f.config);
+  // Before the minutes of evaluating: a folder for metrics.json that cannot be made fails now.
+  const std::filesystem::path parent = std::filesystem::absolute(f.out).parent_path();
+  std::error_code error;
+  std::filesystem::create_directories(parent, error);
+  if (error) throw InputError(parent, "cannot create the folder for --out: " + error.message());
   eval::EvalResult result;
   {
     Progress progress("eval");
@@ -57,7 +65,7 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--slot-width", c.slot_widths_m,
                   "Safety, shoes: the shelf slot's widths, m (each sample is placed in each)")
-      ->check(CLI::Range(0.031, 0.349).description("in (0.03, 0.35)"))
+      ->check(CLI::Range(0.031, plan::kShelfMaxSlotWidthM).description("in (0.03, 0.16]"))
       ->delimiter(',')
       ->capture_default_str();
   sub->add_option("--collision-points", c.safety.min_points,

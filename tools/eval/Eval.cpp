@@ -20,6 +20,7 @@
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
 #include "infer/Perceive.hpp"
+#include "tools/eval/Seen.hpp"
 #include "tools/plan/Plan.hpp"
 #include "tools/sim/Truth.hpp"
 #include "voxelize/Grid.hpp"
@@ -264,7 +265,9 @@ void EvalConfig::Validate() const {
   KS_THROW_UNLESS(!container_radii_m.empty(), "no container");
   for (const double r : container_radii_m) KS_THROW_UNLESS(r > 0, "container radius", r);
   KS_THROW_UNLESS(!slot_widths_m.empty(), "no slot");
-  for (const double w : slot_widths_m) KS_THROW_UNLESS(w > 0.03 && w < 0.35, "slot width, 0.03 to 0.35 m", w);
+  for (const double w : slot_widths_m) {
+    KS_THROW_UNLESS(w > 0.03 && w <= plan::kShelfMaxSlotWidthM, "slot width, 0.03 to 0.16 m", w);
+  }
   KS_THROW_UNLESS(safety.min_points >= 1 && safety.wall_height_m > 0 && safety.tolerance_m >= 0 &&
                       safety.keypoint_radius_m >= 0 && safety.threshold >= 0 && safety.threshold < 1,
                   "bad container");
@@ -423,6 +426,9 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
 struct Reference {
   std::vector<uint8_t> occupancy;
   std::vector<Vec3> surface;
+  /// The surface a method is asked to recover (recall's side): the label's whole surface; of the true surface, the
+  /// part seen from outside (Seen.hpp), as no scan sees a shoe's cavity under its vamp. Precision reads `surface`.
+  std::vector<Vec3> recover;
   std::vector<Vec3> solid;  ///< the label's occupied voxel centres; points spread densely over the true surface
   std::vector<Vec3> keypoints;
   std::vector<bool> valid;
@@ -432,6 +438,7 @@ struct Reference {
 struct ScanTruth {
   sim::ObjectTruth truth;
   std::vector<Vec3> dense;     ///< kDensePoints over the true mesh, world frame
+  std::vector<bool> seen;      ///< for the first kGridSurfacePoints of `dense`: seen from outside (SeenFromAbove)
   std::vector<int> keypoint;   ///< for each of the dataset's keypoints, its index in the truth's (-1: absent)
   plan::Body body;             ///< the true mesh for FCL, world frame
 };
@@ -442,6 +449,8 @@ constexpr int kDensePoints = 20000;
 ScanTruth ReadScanTruth(const Setup& setup, const DatasetFile& file) {
   ScanTruth t{.truth = sim::ReadObjectTruth(setup.scans / file.scan)};
   t.dense = SampleSurface(t.truth.object_world, kDensePoints, 2);
+  t.seen = SeenFromAbove(t.truth.object_world,
+                         {t.dense.begin(), t.dense.begin() + std::min<size_t>(t.dense.size(), kGridSurfacePoints)});
   t.body.name = "truth";
   t.body.AddMesh("mesh", t.truth.object_world);
   for (const auto& name : setup.info.keypoint_names) {
@@ -484,6 +493,7 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   for (int64_t c = 0; c < cells; ++c) label.occupancy[c] = t.target[c] > 0.5f;
   const infer::SurfaceField field = infer::DecodeField(setup.model, t.target);
   label.surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
+  label.recover = label.surface;
   label.solid = Occupied(t.target, setup.R, setup.voxel);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = block.keypoints_grid.data() + (int64_t(s) * setup.K + q) * 3;
@@ -523,7 +533,10 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
     truth.solid.push_back(p);
     // The first kGridSurfacePoints of the dense sample are themselves spread by area; scored inside the grid, what
     // the completer can answer for.
-    if (i < static_cast<size_t>(kGridSurfacePoints) && InGrid(p, extent)) truth.surface.push_back(p);
+    if (i < static_cast<size_t>(kGridSurfacePoints) && InGrid(p, extent)) {
+      truth.surface.push_back(p);
+      if (scan_truth->seen[i]) truth.recover.push_back(p);
+    }
   }
   for (int q = 0; q < setup.K; ++q) {
     const int index = scan_truth->keypoint[q];
@@ -586,7 +599,7 @@ void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Ve
     std::vector<uint8_t> binary(setup.cells);
     for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > answer.threshold;
     sums.iou += OccupancyIoU(binary.data(), ref.occupancy.data(), setup.cells);
-    const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, kFscoreThresholdM);
+    const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, ref.recover, kFscoreThresholdM);
     sums.fscore += compared.fscore;
     if (std::isfinite(compared.chamfer_m)) sums.chamfer += compared.chamfer_m, ++sums.chamfer_count;
     ++sums.geometry;

@@ -130,10 +130,12 @@ Task BuiltinTask(const std::string& name, double clearance_m) {
     task.grasp_keypoint = "top_center", task.grasp_from_m = 0.01, task.grasp_to_m = 0.09;
     task.grasp_reference = {"bottom_center", "handle_center"}, task.grasp_turns_deg = {180, 150, -150, 120, -120};
   } else if (name == "shoe_on_shelf") {
-    // The heel at the slot's stop, the toe forward along the slot, the sole on the board.
+    // The heel at the slot's stop, the toe forward along the slot, the sole on the board. The sole's line is heel to
+    // sole centre, both on the ground: toe_bottom rides the toe spring (10-25 mm up), and levelling heel to toe
+    // would tip the shoe's ball into the board.
     task.category = "shoe", task.frame = "shelf::slot";
     task.points = {{"heel_bottom", Eigen::Vector3d(0.01, 0, clearance_m)}};
-    task.primary = {"heel_bottom", "toe_bottom", Eigen::Vector3d::UnitX(), 1};
+    task.primary = {"heel_bottom", "sole_center", Eigen::Vector3d::UnitX(), 1};
     task.secondary = {"heel_bottom", "heel_top", Eigen::Vector3d::UnitZ(), 1};
     task.approach = -Eigen::Vector3d::UnitZ(), task.approach_m = 0.12;
     task.grasp_keypoint = "heel_top", task.grasp_from_m = -0.03, task.grasp_to_m = 0.04;

@@ -285,7 +285,8 @@ void TaskSceneConfig::Validate() const {
     throw std::invalid_argument("unknown task \"" + task + "\" (known: " + known + ")");
   }
   KS_THROW_UNLESS(container_radius_m > 0.02 && container_radius_m < 0.3 && container_height_m > 0 &&
-                      container_height_m < 0.3 && shelf_slot_width_m > 0.03 && shelf_slot_width_m < 0.35,
+                      container_height_m < 0.3 && shelf_slot_width_m > 0.03 &&
+                      shelf_slot_width_m <= kShelfMaxSlotWidthM,
                   container_radius_m, container_height_m, shelf_slot_width_m);
   KS_THROW_UNLESS(container_xy.allFinite() && rack_xy.allFinite() && shelf_xy.allFinite(), "finite positions");
 }
@@ -391,7 +392,8 @@ std::string TaskSceneSdf(const TaskSceneConfig& c) {
   } else {
     // A board on two side panels; on it a slot between two walls with a stop at the back (+x); the toe points to the
     // open front (-x, towards the robot).
-    constexpr double kBoardHeight = 0.12, kBoard = 0.02, kLength = 0.40, kDepth = 0.32, kWallHeight = 0.05;
+    constexpr double kBoardHeight = 0.12, kBoard = 0.02, kLength = 0.40, kDepth = 0.18, kWallHeight = 0.05;
+    static_assert(kShelfMaxSlotWidthM + 0.02 <= kDepth);
     const double half = c.shelf_slot_width_m / 2;
     w.BeginModel("shelf", At(c.shelf_xy.x(), c.shelf_xy.y(), 0),
                  "a shoe shelf with a slot " + FormatDouble(c.shelf_slot_width_m) + " m wide");

@@ -60,10 +60,15 @@ struct TaskSceneConfig {
   double container_radius_m = 0.08, container_height_m = 0.06;
   Eigen::Vector2d container_xy{0.05, 0.32};
   Eigen::Vector2d rack_xy{0.05, -0.34};  ///< mug_on_rack: the rack's post
-  Eigen::Vector2d shelf_xy{0.12, 0.30};  ///< shoe_on_shelf: the slot's back
+  /// shoe_on_shelf: the slot's back. The shelf is 180 mm across (y 0.22-0.40 m, to the table's edge): clear of a shoe
+  /// lying anywhere the simulator puts it (its centre within 40 mm of the origin, its heel or toe 0.17 m away at most).
+  Eigen::Vector2d shelf_xy{0.12, 0.31};
   double shelf_slot_width_m = 0.13;      ///< between the slot's side walls
   void Validate() const;
 };
+
+/// The widest slot the shelf holds: its board is 180 mm across, the slot's walls 10 mm thick.
+inline constexpr double kShelfMaxSlotWidthM = 0.16;
 
 /// The names of the built-in tasks.
 std::vector<std::string> TaskNames();

@@ -19,6 +19,7 @@
 #include "infer/Bundle.hpp"
 #include "infer/Perceive.hpp"
 #include "tools/eval/Eval.hpp"
+#include "tools/eval/Seen.hpp"
 #include "tools/pipeline/Build.hpp"
 #include "tools/report/Figures.hpp"
 #include "tools/report/PlanFigure.hpp"
@@ -93,8 +94,10 @@ NovelInstance RunNovel(const infer::Perceiver& perceiver, const fs::path& scan_p
 
   const TriangleMesh& truth = object_truth.object_world;
   const std::vector<Eigen::Vector3d>& true_keypoints = object_truth.keypoints_world;
-  const SurfaceComparison compared =
-      CompareSurfaces(SampleSurface(p.mesh_world, kGridSurfacePoints, 1), SampleSurface(truth, kGridSurfacePoints, 2), kFscoreThresholdM);
+  // Recall against the true surface seen from outside, as eval scores it (tools/eval/Seen.hpp).
+  const std::vector<Eigen::Vector3f> truth_points = SampleSurface(truth, kGridSurfacePoints, 2);
+  const SurfaceComparison compared = CompareSurfaces(SampleSurface(p.mesh_world, kGridSurfacePoints, 1), truth_points,
+                                                     eval::SeenPoints(truth, truth_points), kFscoreThresholdM);
   n.fscore = compared.fscore, n.chamfer_mm = 1e3 * compared.chamfer_m;
   std::vector<Eigen::Vector3d> predicted;
   for (size_t k = 0; k < p.keypoints.size(); ++k) {
