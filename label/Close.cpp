@@ -122,31 +122,6 @@ int CarveFill(SurfaceMesh& mesh, const Fill& fill, const SeenFreeSpace& free_spa
   return carved;
 }
 
-/// A bottom cap's inner vertices (`cap`, on the table) lifted to the harmonic interpolation of their edge's heights
-/// above the table: where a stretch of edge stands off the table (a shoe's toe spring), the cap rises smoothly to it
-/// as the sole does, instead of filling the space under it down to the table. Edges on the table leave the cap flat.
-void LiftCap(SurfaceMesh& mesh, const std::vector<Vertex>& cap, const Plane& table) {
-  constexpr int kRounds = 400;  // Gauss-Seidel sweeps: a cap is a few hundred vertices across at most
-  std::unordered_map<uint32_t, double> height;
-  for (const Vertex v : cap) height[static_cast<uint32_t>(v)] = 0.0;
-  const auto height_of = [&](Vertex v) {
-    const auto found = height.find(static_cast<uint32_t>(v));
-    return found != height.end() ? found->second : std::max(0.0, table.SignedDistance(Position(mesh.point(v))));
-  };
-  for (int round = 0; round < kRounds; ++round) {
-    for (const Vertex v : cap) {
-      double sum = 0;
-      int count = 0;
-      for (const Vertex u : CGAL::vertices_around_target(mesh.halfedge(v), mesh)) sum += height_of(u), ++count;
-      if (count > 0) height[static_cast<uint32_t>(v)] = sum / count;
-    }
-  }
-  for (const Vertex v : cap) {
-    const Eigen::Vector3d p = table.Project(Position(mesh.point(v))) + height[static_cast<uint32_t>(v)] * table.normal;
-    mesh.point(v) = Point(p.x(), p.y(), p.z());
-  }
-}
-
 }  // namespace
 
 void CloseConfig::Validate() const {
@@ -228,7 +203,6 @@ ClosedObject CloseObject(const TriangleMesh& part_world, const Plane& table, con
       PMP::triangulate_and_refine_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added),
                                       CGAL::parameters::use_delaunay_triangulation(false));
       for (const auto& [v, p] : raised) mesh.point(v) = p;
-      if (!raised.empty()) LiftCap(mesh, added, table);
       ++result.bottom_caps;
     } else {
       PMP::triangulate_refine_and_fair_hole(mesh, border, std::back_inserter(patch), std::back_inserter(added),

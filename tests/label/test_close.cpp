@@ -5,8 +5,6 @@
 // onto the readings of the views that saw it.
 #include <gtest/gtest.h>
 
-#include <algorithm>
-#include <array>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -173,55 +171,6 @@ TEST(Close, AFillNeverLiesWhereACameraSawThrough) {
   const ClosedObject kept = CloseObject(Cup(true), table, {}, &low);
   EXPECT_EQ(kept.carved_vertices, 0);
   EXPECT_NEAR(ComputeMeshStats(kept.mesh).signed_volume_m3, lid_volume, 1e-9);
-}
-
-/// A puck as a scan leaves it, without its bottom: radius kOuter, top at kHeight, its wall's lower edge on the table
-/// for x <= kSpringStart and rising 0.4 m per m beyond (a shoe's toe spring: 20 mm at the front).
-constexpr double kSpringStart = 0.0, kSpringSlope = 0.4;
-double SoleHeight(double x) { return std::max(0.0, x - kSpringStart) * kSpringSlope; }
-TriangleMesh SprungPuck() {
-  TriangleMesh mesh;
-  const double apex = 0.002;
-  std::vector<std::array<double, 2>> rows;  // per row: wall share t (0 edge .. 1 top), radius
-  for (int i = 0; i <= 30; ++i) rows.push_back({i / 30.0, kOuter});
-  for (int i = 1; i <= 12; ++i) rows.push_back({1.0, kOuter + (apex - kOuter) * i / 12.0});
-  for (const auto& [t, r] : rows) {
-    for (int k = 0; k < kSegments; ++k) {
-      const double a = 2 * std::numbers::pi * k / kSegments, edge = SoleHeight(kOuter * std::cos(a));
-      mesh.vertices.emplace_back(float(r * std::cos(a)), float(r * std::sin(a)), float(edge + t * (kHeight - edge)));
-    }
-  }
-  for (int i = 0; i + 1 < static_cast<int>(rows.size()); ++i) {
-    for (int k = 0; k < kSegments; ++k) {
-      const int a = i * kSegments + k, b = i * kSegments + (k + 1) % kSegments;
-      mesh.triangles.emplace_back(a, b, b + kSegments);
-      mesh.triangles.emplace_back(a, b + kSegments, a + kSegments);
-    }
-  }
-  return mesh;
-}
-
-TEST(Close, ABottomCapRisesToAnEdgeThatStandsOffTheTable) {
-  // The edge stands off the table for x > 12 mm (the cap band): the cap follows it up, as a sole's toe spring does,
-  // instead of lying flat on the table under the raised front (before, all of it lay at 0); where the edge rests on
-  // the table, the cap comes down to it.
-  const ClosedObject closed = CloseObject(SprungPuck(), Plane{});
-  ASSERT_TRUE(closed.closed);
-  EXPECT_EQ(closed.bottom_caps, 1);
-  EXPECT_TRUE(ComputeMeshStats(closed.mesh).ClosedOutward());
-  double front = 0, back = 0;
-  int front_count = 0;
-  for (const auto& v : closed.mesh.vertices) {
-    if (std::hypot(v.x(), v.y()) > kOuter - 0.003 || v.z() > kHeight / 2) continue;  // the cap's inner vertices
-    if (v.x() < -0.01) back = std::max(back, double(v.z()));
-    if (v.x() > 0.03 && std::abs(v.y()) < 0.01) front += v.z(), ++front_count;
-  }
-  ASSERT_GT(front_count, 0);
-  std::printf("sprung puck: cap %.1f mm up at x > 30 mm (the sole: %.1f-%.1f mm), at most %.2f mm behind\n",
-              1e3 * front / front_count, 1e3 * SoleHeight(0.03), 1e3 * SoleHeight(kOuter), 1e3 * back);
-  EXPECT_GT(front / front_count, 0.5 * SoleHeight(0.03));
-  EXPECT_LT(front / front_count, SoleHeight(kOuter));
-  EXPECT_LT(back, 0.002);  // the interpolation's tail: 1.5 mm at x = -10 mm, 50 mm from the raised edge
 }
 
 TEST(DepthFit, MovesBothFacesOfAThinWallOntoTheirOwnReadings) {
