@@ -249,10 +249,13 @@ TEST(Demo, RunsEndToEndAndResumes) {
   // Again: everything is up to date, the same numbers come out.
   const DemoResult second = RunDemo(c);
   EXPECT_EQ(ReadFileBytes(c.out / "metrics.json"), metrics.dump(2) + "\n");
+  // simulate, dataset build and train find their work done; export, eval, infer and plan run again (eval and export
+  // compare 20,000-point surfaces, most of the second run).
   double first_total = 0, second_total = 0;
-  for (const auto& s : first.steps) first_total += s.seconds;
-  for (const auto& s : second.steps) second_total += s.seconds;
-  EXPECT_LT(second_total, first_total / 2);
+  for (size_t s = 0; s < 3; ++s) first_total += first.steps[s].seconds, second_total += second.steps[s].seconds;
+  std::printf("resumed: simulate, dataset build and train %.1f s, against %.1f s the first time\n", second_total,
+              first_total);
+  EXPECT_LT(second_total, first_total / 3);  // 33 s against 158 s on this 2-core machine, beside another build
   // Damaged truth: one line naming the file, and metrics.json as it was.
   std::string test_scan;
   for (const auto& f : info.files)
