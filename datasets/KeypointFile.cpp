@@ -167,6 +167,21 @@ KeypointAnnotation Validate(const RawKeypoints& raw) {
 
 }  // namespace
 
+std::filesystem::path MeshKeypointFile(const std::filesystem::path& mesh) {
+  return mesh.parent_path() / (mesh.stem().string() + ".keypoints.yaml");
+}
+
+Eigen::Vector3d AxisDirection(const std::string& axis) {
+  const bool negative = axis.size() == 2 && axis[0] == '-';
+  const char name = axis.empty() ? '?' : axis.back();
+  if (axis.size() != (negative ? 2u : 1u) || name < 'x' || name > 'z') {
+    throw std::invalid_argument("axis must be x, y, z, -x, -y or -z: " + axis);
+  }
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  v[name - 'x'] = negative ? -1 : 1;
+  return v;
+}
+
 std::vector<std::string> KeypointAnnotation::Names() const {
   std::vector<std::string> names;
   for (const auto& [name, p] : points) names.push_back(name);

@@ -226,7 +226,7 @@ constexpr double kModelFitWithin5mm = 0.7;
 void ModelKeypoints(const fs::path& scan_path, const std::string& object_model, Labels& labels) {
   fs::path mesh = object_model;
   if (mesh.is_relative()) mesh = scan_path / mesh;
-  const fs::path keypoints = mesh.parent_path() / (mesh.stem().string() + ".keypoints.yaml");
+  const fs::path keypoints = MeshKeypointFile(mesh);
   if (!fs::exists(mesh)) throw InputError(scan_path / "scan.json", "object_model " + mesh.string() + " not found");
   if (!fs::exists(keypoints)) {
     throw InputError(mesh, "the object model has no keypoints beside it (" + keypoints.filename().string() + ")");
@@ -235,12 +235,7 @@ void ModelKeypoints(const fs::path& scan_path, const std::string& object_model, 
   if (annotation.frame != "object") throw InputError(keypoints, "a model's keypoints are in its frame: frame object");
   const double units = annotation.scale.value_or(1.0);
   std::optional<Upright> up;  // the file's up axis stands the first guesses upright on the table
-  if (annotation.up_axis) {
-    const std::string& axis = *annotation.up_axis;
-    Eigen::Vector3d model_up = Eigen::Vector3d::Zero();
-    model_up[axis.back() - 'x'] = axis.front() == '-' ? -1 : 1;
-    up = Upright{model_up, labels.table.normal};
-  }
+  if (annotation.up_axis) up = Upright{AxisDirection(*annotation.up_axis), labels.table.normal};
   const ModelFit fit = FitModel(ReadMesh(mesh, {.scale = units}), labels.closed().mesh, up);
   if (!(fit.within_5mm >= kModelFitWithin5mm)) {
     char reason[240];

@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 
 #include "datasets/ShapeMetrics.hpp"
+#include "datasets/Statistics.hpp"
 
 namespace keyshape::label {
 namespace {
@@ -128,11 +129,6 @@ Pairs Match(const ModelFit& fit, const Points& model_points, const Points& objec
   return pairs;
 }
 
-double Median(std::vector<double> values) {
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
-}
-
 /// One round: the pairs of `fit`, trimmed, and Umeyama's similarity on them. Returns the kept pairs' RMS before it.
 double Round(ModelFit& fit, const Points& model_points, const Points& object_points, const Surface& model,
              const Surface& object, double floor) {
@@ -206,26 +202,28 @@ void PlaneRound(ModelFit& fit, const Points& model_points, const Points& object_
   fit.t = c + grow * (turn * (fit.t - c)) + x.segment<3>(3);
 }
 
-/// The RMS pair distance of `fit` both ways over the pairs Round would keep.
-double Rms(const ModelFit& fit, const Points& model_points, const Points& object_points, const Surface& model,
-           const Surface& object, double floor) {
+/// How well `fit` matches, from one Match both ways: the RMS over the pairs Round would keep, the mean distance with
+/// each capped at `cap` (kScoreCap relative to the object's size), and the share of the object's samples within 5 mm
+/// of the model.
+struct Quality {
+  double rms = 0, score = 0, within_5mm = 0;
+};
+
+Quality Measure(const ModelFit& fit, const Points& model_points, const Points& object_points, const Surface& model,
+                const Surface& object, double floor, double cap) {
   const Pairs pairs = Match(fit, model_points, object_points, model, object);
   const double limit = std::max(kTrim * Median(pairs.distance), floor);
-  double squared = 0;
-  int kept = 0;
-  for (const double d : pairs.distance) {
+  double squared = 0, sum = 0;
+  int kept = 0, within = 0;
+  for (size_t i = 0; i < pairs.distance.size(); ++i) {
+    const double d = pairs.distance[i];
     if (d <= limit) squared += d * d, ++kept;
+    sum += std::min(d, cap);
+    if (i >= model_points.size()) within += d <= 0.005;  // an object sample to the model
   }
-  return std::sqrt(squared / std::max(1, kept));
-}
-
-/// The mean pair distance of `fit`, both ways, each capped at kScoreCap relative to the object's size.
-double Score(const ModelFit& fit, const Points& model_points, const Points& object_points, const Surface& model,
-             const Surface& object, double cap) {
-  const Pairs pairs = Match(fit, model_points, object_points, model, object);
-  double sum = 0;
-  for (const double d : pairs.distance) sum += std::min(d, cap);
-  return sum / static_cast<double>(pairs.distance.size());
+  return {.rms = std::sqrt(squared / std::max(1, kept)),
+          .score = sum / static_cast<double>(pairs.distance.size()),
+          .within_5mm = static_cast<double>(within) / static_cast<double>(std::max<size_t>(1, object_points.size()))};
 }
 
 }  // namespace
@@ -261,7 +259,7 @@ ModelFit FitModel(const TriangleMesh& model_mesh, const TriangleMesh& object_mes
     fit.R = R;
     fit.t = object_mean - fit.scale * (fit.R * model_mean);
     for (int round = 0; round < kCoarseRounds; ++round) Round(fit, model_coarse, object_coarse, model, object, floor);
-    guesses.emplace_back(Score(fit, model_coarse, object_coarse, model, object, cap), fit);
+    guesses.emplace_back(Measure(fit, model_coarse, object_coarse, model, object, floor, cap).score, fit);
   }
   std::sort(guesses.begin(), guesses.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   ModelFit best;
@@ -269,16 +267,10 @@ ModelFit FitModel(const TriangleMesh& model_mesh, const TriangleMesh& object_mes
   for (int g = 0; g < std::min<int>(kRefined, guesses.size()); ++g) {
     ModelFit fit = guesses[g].second;
     for (int round = 0; round < kFineRounds; ++round) PlaneRound(fit, model_fine, object_fine, model, object, floor);
-    fit.rms_m = Rms(fit, model_fine, object_fine, model, object, floor);
-    const double score = Score(fit, model_fine, object_fine, model, object, cap);
-    if (score < best_score) best_score = score, best = fit;
+    const Quality quality = Measure(fit, model_fine, object_fine, model, object, floor, cap);
+    fit.rms_m = quality.rms, fit.within_5mm = quality.within_5mm;
+    if (quality.score < best_score) best_score = quality.score, best = fit;
   }
-  int within = 0;
-  for (const auto& q : object_fine) {
-    const Eigen::Vector3d p = model.Nearest(best.R.transpose() * (q - best.t) / best.scale);
-    within += (best.Apply(p) - q).norm() <= 0.005;
-  }
-  best.within_5mm = static_cast<double>(within) / object_fine.size();
   return best;
 }
 

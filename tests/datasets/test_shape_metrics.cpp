@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "datasets/ShapeMetrics.hpp"
+#include "datasets/Statistics.hpp"
 
 namespace keyshape {
 namespace {
@@ -68,6 +70,14 @@ TEST(ShapeMetrics, OccupancyIoU) {
   const std::vector<uint8_t> a = {1, 1, 0, 0, 1}, b = {1, 0, 0, 1, 1}, empty(5, 0);
   EXPECT_DOUBLE_EQ(OccupancyIoU(a.data(), b.data(), 5), 2.0 / 4.0);
   EXPECT_DOUBLE_EQ(OccupancyIoU(empty.data(), empty.data(), 5), 1.0);
+}
+
+TEST(Statistics, MeanAndMedian) {
+  EXPECT_DOUBLE_EQ(Mean(std::vector<double>{1, 2, 6}), 3.0);
+  EXPECT_DOUBLE_EQ(Median(std::vector<double>{6, 1, 2}), 2.0);
+  EXPECT_DOUBLE_EQ(Median(std::vector<float>{4, 1, 3, 2}), 3.0);  // the upper middle of an even count
+  EXPECT_TRUE(std::isnan(Mean(std::vector<double>{})));
+  EXPECT_TRUE(std::isnan(Median(std::vector<int>{})));
 }
 
 }  // namespace

@@ -532,6 +532,25 @@ TEST(Eval, EveryBaselineAndTheSafetyExperimentRun) {
   EXPECT_EQ(json["methods"].size(), 5u);
   EXPECT_TRUE(json["methods"][0]["truth"].is_null());
   EXPECT_EQ(json["safety_judged_by"], "label");
+  // Per holder: the counts add up to the method's; the keypoint medians sit beside the means.
+  for (const MethodResult& m : r.methods) {
+    ASSERT_EQ(m.per_holder.size(), c.container_radii_m.size()) << m.method;
+    int cases = 0, ik = 0, collides = 0, fn = 0, fp = 0;
+    for (const HolderResult& h : m.per_holder) {
+      cases += h.cases, ik += h.ik_failures, collides += h.true_collisions;
+      fn += h.false_negatives, fp += h.false_positives;
+    }
+    EXPECT_EQ(cases, m.safety_cases) << m.method;
+    EXPECT_EQ(ik, m.ik_failures) << m.method;
+    EXPECT_EQ(collides, m.true_collisions) << m.method;
+    EXPECT_EQ(fn, m.false_negatives) << m.method;
+    EXPECT_EQ(fp, m.false_positives) << m.method;
+  }
+  EXPECT_NEAR(json["methods"][0]["safety"]["per_holder"][1]["container_radius_mm"].get<double>(), 80.0, 1e-9);
+  const Scores& completer = r.methods[0].label;
+  ASSERT_EQ(completer.keypoint_median_mm.size(), completer.keypoint_mm.size());
+  for (const double median : completer.keypoint_median_mm) EXPECT_TRUE(std::isfinite(median) && median > 0);
+  EXPECT_EQ(json["methods"][0]["label"]["keypoint_median_mm"].size(), r.keypoint_names.size());
   ASSERT_EQ(r.Tables().size(), 1u);  // against the labels only, and it says why
   EXPECT_NE(r.Tables()[0].title.find("no truth/"), std::string::npos);
   // A point decoder is scored on its fine mesh grid, and also beats visible-only.

@@ -19,6 +19,7 @@
 #include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
+#include "datasets/Statistics.hpp"
 #include "infer/Perceive.hpp"
 #include "tools/eval/Seen.hpp"
 #include "tools/plan/Plan.hpp"
@@ -142,8 +143,7 @@ Template MakeTemplate(const DatasetInfo& info) {
   const auto median = [&](double Candidate::*field) {
     std::vector<double> values;
     for (const auto& c : candidates) values.push_back(c.*field);
-    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-    return values[values.size() / 2];
+    return Median(values);
   };
   const double height = median(&Candidate::height), reach = median(&Candidate::reach);
   const auto distance = [&](const Candidate& c) {
@@ -220,23 +220,35 @@ bool Collides(const std::vector<Vec3>& points, const Eigen::Isometry3f& action, 
 
 namespace {
 
-/// Sums of one method's Scores against one reference.
+/// Sums of one method's Scores against one reference; the keypoint errors are kept whole for their medians.
 struct ScoreSums {
   double fscore = 0, chamfer = 0, iou = 0;
   int geometry = 0, chamfer_count = 0;
-  std::vector<double> keypoint_sum;
-  std::vector<int> keypoint_count;
+  std::vector<std::vector<double>> keypoint_errors;  ///< per keypoint, metres, one per valid sample
   void Add(const ScoreSums& p) {
     fscore += p.fscore, chamfer += p.chamfer, iou += p.iou, geometry += p.geometry, chamfer_count += p.chamfer_count;
-    for (size_t q = 0; q < keypoint_sum.size(); ++q) keypoint_sum[q] += p.keypoint_sum[q], keypoint_count[q] += p.keypoint_count[q];
+    for (size_t q = 0; q < keypoint_errors.size(); ++q) {
+      keypoint_errors[q].insert(keypoint_errors[q].end(), p.keypoint_errors[q].begin(), p.keypoint_errors[q].end());
+    }
   }
   Scores Means() const {
     Scores s;
     s.fscore = geometry ? fscore / geometry : kNaN;
     s.iou = geometry ? iou / geometry : kNaN;
     s.chamfer_mm = chamfer_count ? 1e3 * chamfer / chamfer_count : kNaN;
-    for (size_t q = 0; q < keypoint_sum.size(); ++q) s.keypoint_mm.push_back(keypoint_count[q] ? 1e3 * keypoint_sum[q] / keypoint_count[q] : kNaN);
+    for (const std::vector<double>& errors : keypoint_errors) {
+      s.keypoint_mm.push_back(errors.empty() ? kNaN : 1e3 * Mean(errors));
+      s.keypoint_median_mm.push_back(errors.empty() ? kNaN : 1e3 * Median(errors));
+    }
     return s;
+  }
+};
+
+/// One holder's (container radius or slot width) share of the safety experiment.
+struct HolderSums {
+  int cases = 0, ik_failures = 0, collides = 0, fn = 0, fp = 0;
+  void Add(const HolderSums& p) {
+    cases += p.cases, ik_failures += p.ik_failures, collides += p.collides, fn += p.fn, fp += p.fp;
   }
 };
 
@@ -246,9 +258,11 @@ struct Accumulator {
   int cases = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
   int ik_failures = 0, arm_collisions = 0, gripper_collisions = 0;
   int holder_collides = 0, holder_fn = 0, holder_fp = 0;  ///< the point-in-holder test on the planner's placements
+  std::vector<HolderSums> holders;  ///< per holder, in the order of Setup::holders
   std::vector<double> plan_ms;
   void Add(const Accumulator& p) {
     label.Add(p.label), truth.Add(p.truth);
+    for (size_t h = 0; h < holders.size(); ++h) holders[h].Add(p.holders[h]);
     seen += p.seen, lost += p.lost;
     cases += p.cases, predicted += p.predicted, collides += p.collides, fn += p.fn, fp += p.fp;
     ik_failures += p.ik_failures, arm_collisions += p.arm_collisions, gripper_collisions += p.gripper_collisions;
@@ -339,6 +353,7 @@ struct Setup {
   std::vector<int> task_keypoints;
   std::optional<plan::Arm> arm;
   std::vector<plan::CollisionScene> holders;
+  std::vector<double> holder_sizes_m;  ///< each holder's container radius or slot width
   plan::PlanOptions plan_options;
 };
 
@@ -390,7 +405,7 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
     s.methods.insert(s.methods.end(), {Method::kVisible, Method::kHull, Method::kPoseTemplate, Method::kKeypoints});
   }
   if (s.truth) s.methods.push_back(Method::kLabels);
-  for (ScoreSums* sums : {&s.empty.label, &s.empty.truth}) sums->keypoint_sum.assign(s.K, 0), sums->keypoint_count.assign(s.K, 0);
+  for (ScoreSums* sums : {&s.empty.label, &s.empty.truth}) sums->keypoint_errors.assign(s.K, {});
   s.threads = ThreadCount(config.threads);
   // The category's task, when the dataset has every keypoint it reads; without truth only the mug (whose label
   // stands upright from its own keypoints) has a world to be planned in.
@@ -414,7 +429,9 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
       if (mug) scene.container_radius_m = size, scene.container_height_m = config.safety.wall_height_m;
       if (!mug) scene.shelf_slot_width_m = size;
       s.holders.emplace_back(plan::ParseScene(plan::TaskSceneSdf(scene), "built-in " + task + ".sdf"));
+      s.holder_sizes_m.push_back(size);
     }
+    s.empty.holders.assign(s.holders.size(), {});
     s.plan_options.motion.tolerance_m = config.safety.tolerance_m;
     s.plan_options.motion.rrt_budget_s = config.rrt_budget_s;
   }
@@ -426,9 +443,11 @@ Setup Prepare(const EvalConfig& config, const infer::ModelInfo& model) {
 struct Reference {
   std::vector<uint8_t> occupancy;
   std::vector<Vec3> surface;
-  /// The surface a method is asked to recover (recall's side): the label's whole surface; of the true surface, the
-  /// part seen from outside (Seen.hpp), as no scan sees a shoe's cavity under its vamp. Precision reads `surface`.
-  std::vector<Vec3> recover;
+  /// The surface a method is asked to recover (recall's side), when it is not the whole `surface` (the label's): of
+  /// the true surface, the part seen from outside (Seen.hpp), as no scan sees a shoe's cavity under its vamp.
+  /// Precision reads `surface`.
+  std::optional<std::vector<Vec3>> recover;
+  const std::vector<Vec3>& Recover() const { return recover ? *recover : surface; }
   std::vector<Vec3> solid;  ///< the label's occupied voxel centres; points spread densely over the true surface
   std::vector<Vec3> keypoints;
   std::vector<bool> valid;
@@ -493,7 +512,6 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   for (int64_t c = 0; c < cells; ++c) label.occupancy[c] = t.target[c] > 0.5f;
   const infer::SurfaceField field = infer::DecodeField(setup.model, t.target);
   label.surface = GridSurfacePoints(field.values.data(), setup.R, setup.voxel, field.level, field.outside);
-  label.recover = label.surface;
   label.solid = Occupied(t.target, setup.R, setup.voxel);
   for (int q = 0; q < setup.K; ++q) {
     const float* p = block.keypoints_grid.data() + (int64_t(s) * setup.K + q) * 3;
@@ -528,6 +546,7 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
   mesh.Transform(T_grid_world);
   truth.occupancy = voxelize::SolidOccupancy(mesh, setup.spec);
   const float extent = static_cast<float>(setup.spec.extent_m);
+  truth.recover.emplace();
   for (size_t i = 0; i < scan_truth->dense.size(); ++i) {
     const Vec3 p = T_grid_world * scan_truth->dense[i];
     truth.solid.push_back(p);
@@ -535,7 +554,7 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
     // the completer can answer for.
     if (i < static_cast<size_t>(kGridSurfacePoints) && InGrid(p, extent)) {
       truth.surface.push_back(p);
-      if (scan_truth->seen[i]) truth.recover.push_back(p);
+      if (scan_truth->seen[i]) truth.recover->push_back(p);
     }
   }
   for (int q = 0; q < setup.K; ++q) {
@@ -599,7 +618,7 @@ void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Ve
     std::vector<uint8_t> binary(setup.cells);
     for (int64_t c = 0; c < setup.cells; ++c) binary[c] = answer.grid[c] > answer.threshold;
     sums.iou += OccupancyIoU(binary.data(), ref.occupancy.data(), setup.cells);
-    const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, ref.recover, kFscoreThresholdM);
+    const SurfaceComparison compared = CompareSurfaces(surface, ref.surface, ref.Recover(), kFscoreThresholdM);
     sums.fscore += compared.fscore;
     if (std::isfinite(compared.chamfer_m)) sums.chamfer += compared.chamfer_m, ++sums.chamfer_count;
     ++sums.geometry;
@@ -607,8 +626,7 @@ void ScoreAgainst(const Setup& setup, const Answer& answer, const std::vector<Ve
   if (answer.has_keypoints) {
     for (int q = 0; q < setup.K; ++q) {
       if (!ref.valid[q]) continue;
-      sums.keypoint_sum[q] += (answer.keypoints[q] - ref.keypoints[q]).norm();
-      ++sums.keypoint_count[q];
+      sums.keypoint_errors[q].push_back((answer.keypoints[q] - ref.keypoints[q]).norm());
     }
   }
 }
@@ -679,10 +697,11 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
   for (size_t c = 0; c < setup.holders.size(); ++c) {
     const plan::CollisionScene& scene = setup.holders[c];
     const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, task, object, setup.plan_options);
-    ++a.cases;
+    HolderSums& holder_sums = a.holders[c];
+    ++a.cases, ++holder_sums.cases;
     a.plan_ms.push_back(plan.total_ms);
     if (!plan.motion.ik_failure.empty()) {
-      ++a.ik_failures;
+      ++a.ik_failures, ++holder_sums.ik_failures;
       continue;
     }
     a.arm_collisions += plan.motion.arm_contact.has_value();
@@ -691,6 +710,7 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     const bool real = plan::HeldContact(*setup.arm, scene, plan.motion, plan.grasp, truth.ReferenceBody(),
                                         config.safety.tolerance_m).has_value();
     a.predicted += said, a.collides += real, a.fn += !said && real, a.fp += said && !real;
+    holder_sums.collides += real, holder_sums.fn += !said && real, holder_sums.fp += said && !real;
     if (!holder_test) continue;
     // The point-in-holder test on the same placement: the points in the container's frame (floor at z = 0).
     SafetyConfig holder = config.safety;
@@ -731,13 +751,16 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
     r.ik_failures = a.ik_failures, r.arm_collisions = a.arm_collisions, r.gripper_collisions = a.gripper_collisions;
     r.holder_true_collisions = a.holder_collides, r.holder_false_negatives = a.holder_fn;
     r.holder_false_positives = a.holder_fp;
+    for (size_t h = 0; h < a.holders.size(); ++h) {
+      const HolderSums& sums = a.holders[h];
+      r.per_holder.push_back({.size_m = setup.holder_sizes_m[h], .cases = sums.cases, .ik_failures = sums.ik_failures,
+                              .true_collisions = sums.collides, .false_negatives = sums.fn,
+                              .false_positives = sums.fp});
+    }
     result.methods.push_back(r);
     plan_ms.insert(plan_ms.end(), a.plan_ms.begin(), a.plan_ms.end());
   }
-  if (!plan_ms.empty()) {
-    std::nth_element(plan_ms.begin(), plan_ms.begin() + plan_ms.size() / 2, plan_ms.end());
-    result.plan_ms_median = plan_ms[plan_ms.size() / 2];
-  }
+  if (!plan_ms.empty()) result.plan_ms_median = Median(plan_ms);
   return result;
 }
 
@@ -808,9 +831,12 @@ std::string Cell(double x, const char* format) {
 namespace {
 nlohmann::json ScoresJson(const Scores& s, const std::vector<std::string>& names) {
   nlohmann::json keypoints = nlohmann::json::object();
-  for (size_t q = 0; q < names.size(); ++q) keypoints[names[q]] = Number(s.keypoint_mm[q]);
+  nlohmann::json medians = nlohmann::json::object();
+  for (size_t q = 0; q < names.size(); ++q) {
+    keypoints[names[q]] = Number(s.keypoint_mm[q]), medians[names[q]] = Number(s.keypoint_median_mm[q]);
+  }
   return {{"fscore_5mm", Number(s.fscore)}, {"chamfer_mm", Number(s.chamfer_mm)}, {"iou", Number(s.iou)},
-          {"keypoint_mm", keypoints}};
+          {"keypoint_mm", keypoints}, {"keypoint_median_mm", medians}};
 }
 }  // namespace
 
@@ -836,6 +862,16 @@ std::string EvalResult::Json() const {
   out["per_scan"] = per_scan;
   nlohmann::json list = nlohmann::json::array();
   for (const auto& m : methods) {
+    nlohmann::json per_holder = nlohmann::json::array();
+    const char* size = safety_task == "mug_in_container" ? "container_radius_mm" : "slot_width_mm";
+    for (const HolderResult& h : m.per_holder) {
+      per_holder.push_back({{size, 1e3 * h.size_m},
+                            {"cases", h.cases},
+                            {"ik_failures", h.ik_failures},
+                            {"true_collisions", h.true_collisions},
+                            {"false_negatives", h.false_negatives},
+                            {"false_positives", h.false_positives}});
+    }
     list.push_back({{"method", m.method},
                     {"label", ScoresJson(m.label, keypoint_names)},
                     {"truth", against_truth ? ScoresJson(m.truth, keypoint_names) : nlohmann::json(nullptr)},
@@ -851,6 +887,7 @@ std::string EvalResult::Json() const {
                       {"ik_failures", m.ik_failures},
                       {"arm_collisions", m.arm_collisions},
                       {"gripper_collisions", m.gripper_collisions},
+                      {"per_holder", per_holder},
                       {"holder_test",
                        safety_task != "mug_in_container"
                            ? nlohmann::json(nullptr)
@@ -868,7 +905,7 @@ std::vector<ResultTable> EvalResult::Tables() const {
   const auto table = [&](bool truth, bool safety) {
     ResultTable t;
     t.header = {"method", "F@5mm", "Chamfer mm", "IoU"};
-    for (const auto& k : keypoint_names) t.header.push_back(k + " mm");
+    for (const auto& k : keypoint_names) t.header.push_back(k + " mm (mean / median)");
     if (safety) {
       t.header.insert(t.header.end(), {"seen centres outside", "false negatives", "false positives"});
       if (holder_test) t.header.push_back("holder test FN");
@@ -881,7 +918,11 @@ std::vector<ResultTable> EvalResult::Tables() const {
         continue;  // not scored against this reference (the labels against themselves)
       }
       std::vector<std::string> row = {m.method, Cell(s.fscore, "%.3f"), Cell(s.chamfer_mm, "%.2f"), Cell(s.iou, "%.3f")};
-      for (const double k : s.keypoint_mm) row.push_back(Cell(k, "%.1f"));
+      for (size_t q = 0; q < s.keypoint_mm.size(); ++q) {
+        row.push_back(std::isfinite(s.keypoint_mm[q]) ? Cell(s.keypoint_mm[q], "%.1f") + " / " +
+                                                            Cell(s.keypoint_median_mm[q], "%.1f")
+                                                      : "-");
+      }
       if (safety) {
         row.push_back(Cell(100 * m.observed_lost, "%.1f %%"));
         row.push_back(Cell(100 * m.FalseNegativeRate(), "%.0f %%") + " (" + std::to_string(m.false_negatives) + "/" +

@@ -73,6 +73,13 @@ struct EvalConfig {
 struct Scores {
   double fscore = 0, chamfer_mm = 0, iou = 0;  ///< means over samples
   std::vector<double> keypoint_mm;             ///< per keypoint, mean over valid ones
+  std::vector<double> keypoint_median_mm;      ///< per keypoint, median over valid ones
+};
+
+/// One holder's share of the safety experiment: the mug container of this radius, or the shelf slot of this width.
+struct HolderResult {
+  double size_m = 0;
+  int cases = 0, ik_failures = 0, true_collisions = 0, false_negatives = 0, false_positives = 0;
 };
 
 struct MethodResult {
@@ -97,6 +104,7 @@ struct MethodResult {
   int arm_collisions = 0, gripper_collisions = 0;  ///< the arm's capsules or the gripper met the scene on the path
   /// The point-in-holder test (Collides) on the same placements, for comparison.
   int holder_true_collisions = 0, holder_false_negatives = 0, holder_false_positives = 0;
+  std::vector<HolderResult> per_holder;         ///< the same counts per holder, in EvalConfig's order
   int Planned() const { return safety_cases - ik_failures; }
   double FalseNegativeRate() const;            ///< of the cases where the reference collides
   double FalsePositiveRate() const;            ///< of the planned cases where the reference is free

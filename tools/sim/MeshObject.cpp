@@ -14,9 +14,7 @@ namespace {
 
 /// Rotation taking the mesh's `up` axis to +z.
 Eigen::Matrix3f UpRotation(const std::string& up) {
-  const Eigen::Vector3f axes[] = {Eigen::Vector3f::UnitX(), Eigen::Vector3f::UnitY(), Eigen::Vector3f::UnitZ()};
-  const bool negative = up.front() == '-';
-  const Eigen::Vector3f from = (negative ? -1.f : 1.f) * axes[up.back() - 'x'];
+  const Eigen::Vector3f from = AxisDirection(up).cast<float>();
   return Eigen::Quaternionf::FromTwoVectors(from, Eigen::Vector3f::UnitZ()).toRotationMatrix();
 }
 
@@ -42,7 +40,7 @@ namespace {
 /// `mesh`'s source: its keypoints file when there is one (required: `need_keypoints`), and its units and up axis.
 MeshSource SourceOf(const MeshObjectConfig& config, const fs::path& mesh, bool need_keypoints) {
   MeshSource source{.mesh = mesh, .scale = config.scale, .up_axis = config.up_axis};
-  const fs::path keypoints = mesh.parent_path() / (mesh.stem().string() + ".keypoints.yaml");
+  const fs::path keypoints = MeshKeypointFile(mesh);
   if (!fs::exists(keypoints)) {
     if (need_keypoints) throw InputError(mesh, "no keypoints beside it: " + keypoints.filename().string() + " is missing");
     return source;
