@@ -721,10 +721,10 @@ std::vector<std::vector<float>> FineFields(torch::jit::Module& module, const c10
   return out;
 }
 
-/// Sweeps the level over +-half a voxel in eighths on `module`'s (exported: logits) val outputs, decoded as inference
-/// decodes them (a point decoder's field on its `mesh_resolution` grid), keeping the best mean F@5mm against the
-/// labels' distance target decoded at 0; the margin is the kMarginShare quantile of how far the labels' surface
-/// points lie outside the surface at that level (0 for points inside).
+/// Sweeps the level over +-half a voxel in eighths, then in 32nds about the best eighth, on `module`'s (exported:
+/// logits) val outputs, decoded as inference decodes them (a point decoder's field on its `mesh_resolution` grid),
+/// keeping the best mean F@5mm against the labels' distance target decoded at 0; the margin is the kMarginShare
+/// quantile of how far the labels' surface points lie outside the surface at that level (0 for points inside).
 Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m,
                         int mesh_resolution) {
   const std::vector<DatasetFile> files = info.Split("val");
@@ -732,9 +732,6 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
   const int64_t count = info.GridCount();
   const float voxel = static_cast<float>(info.Voxel());
   const double per_voxel = info.Voxel() / distance_per_logit_m;  // logits a voxel
-  std::vector<double> levels;
-  for (int e = -4; e <= 4; ++e) levels.push_back(e * per_voxel / 8);
-  std::vector<double> fscore(levels.size(), 0.0);
   std::vector<std::vector<Eigen::Vector3f>> references;
   std::vector<std::vector<float>> fields;
   SampleReader reader(info, files, 1);
@@ -766,19 +763,35 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
   Decoding d;
   d.samples = static_cast<int>(fields.size());
   if (d.samples == 0) return d;
-  std::vector<std::vector<double>> per(fields.size(), std::vector<double>(levels.size()));
-  ParallelForEach(static_cast<int>(fields.size()), ThreadCount(0), [&](int n) {
-    for (size_t l = 0; l < levels.size(); ++l) {
-      const auto surface = GridSurfacePoints(fields[n].data(), M, cell, static_cast<float>(levels[l]), -12.f);
-      per[n][l] = CompareSurfaces(surface, references[n], kFscoreThresholdM).fscore;
-    }
-  });
-  for (const auto& row : per)
-    for (size_t l = 0; l < levels.size(); ++l) fscore[l] += row[l] / d.samples;
+  // The mean F@5mm of each level over the samples.
+  const auto mean_fscore = [&](const std::vector<double>& levels) {
+    std::vector<std::vector<double>> per(fields.size(), std::vector<double>(levels.size()));
+    ParallelForEach(static_cast<int>(fields.size()), ThreadCount(0), [&](int n) {
+      for (size_t l = 0; l < levels.size(); ++l) {
+        const auto surface = GridSurfacePoints(fields[n].data(), M, cell, static_cast<float>(levels[l]), -12.f);
+        per[n][l] = CompareSurfaces(surface, references[n], kFscoreThresholdM).fscore;
+      }
+    });
+    std::vector<double> fscore(levels.size(), 0.0);
+    for (const auto& row : per)
+      for (size_t l = 0; l < levels.size(); ++l) fscore[l] += row[l] / d.samples;
+    return fscore;
+  };
+  // Eighths of a voxel, then 32nds about the best eighth: the score can peak between two eighths (the 100-shoe
+  // model's F@5mm against the labels on 80 test frames: 0.896 at 0, 0.866 an eighth inward, 0.914 a 24th inward).
+  std::vector<double> levels;
+  for (int e = -4; e <= 4; ++e) levels.push_back(e * per_voxel / 8);
+  std::vector<double> fscore = mean_fscore(levels);
+  d.fscore_at_zero = fscore[levels.size() / 2];
+  const double coarse = levels[std::max_element(fscore.begin(), fscore.end()) - fscore.begin()];
+  std::vector<double> fine;
+  for (const int e : {-3, -2, -1, 1, 2, 3}) fine.push_back(coarse + e * per_voxel / 32);
+  const std::vector<double> fine_fscore = mean_fscore(fine);
+  levels.insert(levels.end(), fine.begin(), fine.end());
+  fscore.insert(fscore.end(), fine_fscore.begin(), fine_fscore.end());
   const size_t best = std::max_element(fscore.begin(), fscore.end()) - fscore.begin();
   d.level_logit = levels[best];
   d.fscore_at_level = fscore[best];
-  d.fscore_at_zero = fscore[levels.size() / 2];
   std::vector<double> outside;
   for (size_t n = 0; n < fields.size(); ++n) {
     for (const Eigen::Vector3f& p : references[n]) {
@@ -852,7 +865,8 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
                 {"val_fscore_5mm_at_zero", chosen.fscore_at_zero},
                 {"chosen_on", "the val split (" + std::to_string(chosen.samples) +
                                   " samples) against the labels: the level of the best mean F@5mm over +-half a "
-                                  "voxel; the margin that puts " + std::to_string(int(100 * kMarginShare)) +
+                                  "voxel, in eighths and then 32nds; the margin that puts " +
+                                  std::to_string(int(100 * kMarginShare)) +
                                   " % of the labels' surface inside"}};
     }
   }
