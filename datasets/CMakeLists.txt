@@ -18,6 +18,7 @@ add_library(keyshape_datasets
   Image.cpp
   Import.cpp
   KeypointFile.cpp
+  LabelMesh.cpp
   MarchingCubes.cpp
   Mesh.cpp
   Npz.cpp

@@ -147,8 +147,7 @@ KeypointAnnotation Validate(const RawKeypoints& raw) {
   KeypointAnnotation out;
   out.frame = raw.frame;
   if (raw.scale && !(std::isfinite(*raw.scale) && *raw.scale > 0)) throw std::runtime_error("scale must be positive");
-  static const std::set<std::string> kAxes = {"x", "y", "z", "-x", "-y", "-z"};
-  if (raw.up && kAxes.count(*raw.up) == 0) throw std::runtime_error("up must be x, y, z, -x, -y or -z");
+  if (raw.up && !IsAxisName(*raw.up)) throw std::runtime_error("up must be x, y, z, -x, -y or -z");
   if ((raw.scale || raw.up) && raw.frame != "object") throw std::runtime_error("scale and up belong to frame object");
   out.scale = raw.scale, out.up_axis = raw.up;
   if (raw.T_world_object) out.T_world_object = RigidTransform(*raw.T_world_object);
@@ -171,14 +170,15 @@ std::filesystem::path MeshKeypointFile(const std::filesystem::path& mesh) {
   return mesh.parent_path() / (mesh.stem().string() + ".keypoints.yaml");
 }
 
-Eigen::Vector3d AxisDirection(const std::string& axis) {
+bool IsAxisName(const std::string& axis) {
   const bool negative = axis.size() == 2 && axis[0] == '-';
-  const char name = axis.empty() ? '?' : axis.back();
-  if (axis.size() != (negative ? 2u : 1u) || name < 'x' || name > 'z') {
-    throw std::invalid_argument("axis must be x, y, z, -x, -y or -z: " + axis);
-  }
+  return axis.size() == (negative ? 2u : 1u) && axis.back() >= 'x' && axis.back() <= 'z';
+}
+
+Eigen::Vector3d AxisDirection(const std::string& axis) {
+  if (!IsAxisName(axis)) throw std::invalid_argument("axis must be x, y, z, -x, -y or -z: " + axis);
   Eigen::Vector3d v = Eigen::Vector3d::Zero();
-  v[name - 'x'] = negative ? -1 : 1;
+  v[axis.back() - 'x'] = axis[0] == '-' ? -1 : 1;
   return v;
 }
 

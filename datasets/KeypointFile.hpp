@@ -30,8 +30,10 @@ struct KeypointAnnotation {
 /// The keypoint file of a category's mesh: NAME.keypoints.yaml beside MESH/NAME.EXT.
 std::filesystem::path MeshKeypointFile(const std::filesystem::path& mesh);
 
-/// The unit vector of an axis name (x, y, z, -x, -y, -z), as a keypoint file's "up" and simulate's --mesh-up give
-/// it. Throws std::invalid_argument for another name.
+/// Whether `axis` names an axis as a keypoint file's "up" and simulate's --mesh-up give it: x, y, z, -x, -y or -z.
+bool IsAxisName(const std::string& axis);
+
+/// The unit vector of an axis name (IsAxisName). Throws std::invalid_argument for another name.
 Eigen::Vector3d AxisDirection(const std::string& axis);
 
 /// Throws InputError naming the file and what is wrong (unreadable, missing or unknown frame, non-finite value, wrong

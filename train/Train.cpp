@@ -19,6 +19,7 @@
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
 #include "datasets/Json.hpp"
+#include "datasets/LabelMesh.hpp"
 #include "datasets/MarchingCubes.hpp"
 #include "datasets/Parallel.hpp"
 #include "datasets/ShapeMetrics.hpp"
@@ -688,13 +689,20 @@ float Trilinear(const float* values, int R, float voxel, const Eigen::Vector3f& 
 /// The decode level and the collision margin of a distance model, chosen on the val split (ExportModel).
 struct Decoding {
   double level_logit = 0;       ///< the surface: where the logits cross this
-  double collision_margin_m = 0;  ///< the surface moved out by this contains kMarginShare of the labels' surface
+  double collision_margin_m = 0;  ///< the surface moved out by this contains kMarginShare of the reference's points
+  std::vector<double> margins_m;  ///< the same at each of kReportedShares
   int samples = 0;
-  double fscore_at_level = 0, fscore_at_zero = 0;  ///< mean val F@5mm against the labels
+  double fscore_at_level = 0, fscore_at_zero = 0;  ///< mean val F@5mm against the reference
+  bool against_label_mesh = false;  ///< the reference: the label's mesh (true) or the distance target decoded at 0
 };
 
-/// The share of the label surface that the collision geometry must contain.
-constexpr double kMarginShare = 0.95;
+/// The share of the label's surface that the collision geometry must contain. 0.95 of the labels' distance target
+/// (which lies the band outside the label's faces) was as safe as 0.99 of the label's mesh: the 100-shoe model's
+/// margin at 0.95 of its label meshes, 1.5 mm, missed 12 of 564 true collisions on its test split, where 2.5 mm
+/// missed 2 of 598 (docs/training.md).
+constexpr double kMarginShare = 0.99;
+/// The shares whose margins the metadata records beside the chosen one.
+constexpr double kReportedShares[] = {0.9, 0.95, 0.98, 0.99, 0.995};
 
 /// A point decoder's field over `mesh_resolution`^3 cell centres of the grid, for each sample of `features`' batch,
 /// read exactly (`field`) in chunks: the field inference meshes (infer's PredictField reads the cells near its level
@@ -723,27 +731,31 @@ std::vector<std::vector<float>> FineFields(torch::jit::Module& module, const c10
 
 /// Sweeps the level over +-half a voxel in eighths, then in 32nds about the best eighth, on `module`'s (exported:
 /// logits) val outputs, decoded as inference decodes them (a point decoder's field on its `mesh_resolution` grid),
-/// keeping the best mean F@5mm against the labels' distance target decoded at 0; the margin is the kMarginShare
-/// quantile of how far the labels' surface points lie outside the surface at that level (0 for points inside).
+/// keeping the best mean F@5mm against the label's mesh (LabelMeshSurfaces; without the scans, the labels' distance
+/// target decoded at 0, which carries the band); the margin is the kMarginShare quantile of how far that reference's
+/// points lie outside the surface at that level (0 for points inside).
 Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m,
-                        int mesh_resolution) {
+                        int mesh_resolution, const fs::path& scans) {
   const std::vector<DatasetFile> files = info.Split("val");
   const int R = info.resolution;
   const int64_t count = info.GridCount();
   const float voxel = static_cast<float>(info.Voxel());
   const double per_voxel = info.Voxel() / distance_per_logit_m;  // logits a voxel
+  std::optional<std::vector<std::vector<Eigen::Vector3f>>> meshes = LabelMeshSurfaces(info, files, scans);
   std::vector<std::vector<Eigen::Vector3f>> references;
   std::vector<std::vector<float>> fields;
   SampleReader reader(info, files, 1);
-  const auto order = EpochOrder(files, 0, 0, 1, false);
+  const auto order = EpochOrder(files, 0, 0, 1, false);  // file order: the order of `meshes`
   torch::NoGradGuard no_grad;
   module.eval();
   for (size_t start = 0; start < order.size(); start += 8) {
     const std::vector<SampleRef> refs(order.begin() + start, order.begin() + std::min(order.size(), start + 8));
     const Batch batch = reader.Read(refs, {}, 0, 0, 0);
-    const torch::Tensor reference = (0.5 + 0.5 * batch.distance).contiguous();
-    for (size_t n = 0; n < refs.size(); ++n) {
-      references.push_back(GridSurfacePoints(reference.data_ptr<float>() + n * count, R, voxel));
+    if (!meshes) {
+      const torch::Tensor reference = (0.5 + 0.5 * batch.distance).contiguous();
+      for (size_t n = 0; n < refs.size(); ++n) {
+        references.push_back(GridSurfacePoints(reference.data_ptr<float>() + n * count, R, voxel));
+      }
     }
     if (mesh_resolution != R) {
       const c10::IValue features = module.run_method("features", batch.partial);
@@ -758,9 +770,12 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
       fields.emplace_back(logits.data_ptr<float>() + n * count, logits.data_ptr<float>() + (n + 1) * count);
     }
   }
+  if (meshes) references = std::move(*meshes);
+  KS_THROW_UNLESS(references.size() == fields.size(), references.size(), fields.size());
   const int M = mesh_resolution;
   const float cell = static_cast<float>(info.extent_m / M);
   Decoding d;
+  d.against_label_mesh = meshes.has_value();
   d.samples = static_cast<int>(fields.size());
   if (d.samples == 0) return d;
   // The mean F@5mm of each level over the samples.
@@ -799,9 +814,13 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
     }
   }
   if (!outside.empty()) {
-    const size_t at = std::min(outside.size() - 1, static_cast<size_t>(kMarginShare * outside.size()));
-    std::nth_element(outside.begin(), outside.begin() + at, outside.end());
-    d.collision_margin_m = outside[at];
+    const auto quantile = [&](double share) {
+      const size_t at = std::min(outside.size() - 1, static_cast<size_t>(share * outside.size()));
+      std::nth_element(outside.begin(), outside.begin() + at, outside.end());
+      return outside[at];
+    };
+    d.collision_margin_m = quantile(kMarginShare);
+    for (const double share : kReportedShares) d.margins_m.push_back(quantile(share));
   }
   return d;
 }
@@ -811,7 +830,7 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
 namespace {
 
 /// ExportModel, whose reading of run.json and best/epoch.json may throw nlohmann's exceptions.
-std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
+std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const fs::path& scans) {
   const fs::path run_json = run / "run.json";
   if (!fs::exists(run_json)) throw InputError(run, std::nullopt, "not a training run (no run.json)");
   const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
@@ -853,7 +872,14 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
   } else {
     const double distance_per_logit_m = grid.value("distance_truncation_m", 0.0) / kDistanceLogitScale;
     const Decoding chosen = ChooseDecoding(module, *info, distance_per_logit_m,
-                                           decoder == "points" ? kPointMeshScale * info->resolution : info->resolution);
+                                           decoder == "points" ? kPointMeshScale * info->resolution : info->resolution,
+                                           scans.empty() ? dataset.parent_path() / "scans" : scans);
+    nlohmann::json margins = nlohmann::json::object();  // share -> margin
+    for (size_t k = 0; k < chosen.margins_m.size(); ++k) {
+      char share[16];
+      std::snprintf(share, sizeof share, "%g", kReportedShares[k]);
+      margins[share] = chosen.margins_m[k];
+    }
     if (chosen.samples == 0) {
       decode["chosen_on"] = "not chosen: the dataset's val split is empty";
     } else {
@@ -861,13 +887,18 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
                 {"level_m", chosen.level_logit * distance_per_logit_m},
                 {"collision_margin_m", chosen.collision_margin_m},
                 {"margin_share", kMarginShare},
+                {"margins_m", margins},
                 {"val_fscore_5mm_at_level", chosen.fscore_at_level},
                 {"val_fscore_5mm_at_zero", chosen.fscore_at_zero},
-                {"chosen_on", "the val split (" + std::to_string(chosen.samples) +
-                                  " samples) against the labels: the level of the best mean F@5mm over +-half a "
-                                  "voxel, in eighths and then 32nds; the margin that puts " +
-                                  std::to_string(int(100 * kMarginShare)) +
-                                  " % of the labels' surface inside"}};
+                {"against", chosen.against_label_mesh ? "label mesh" : "label distance target"},
+                {"chosen_on", "the val split (" + std::to_string(chosen.samples) + " samples) against " +
+                                  (chosen.against_label_mesh
+                                       ? std::string("the label's mesh (label/object.ply of each scan)")
+                                       : std::string("the labels' distance target decoded at 0 (the scans' label "
+                                                     "meshes were not found), whose surface lies the band outside")) +
+                                  ": the level of the best mean F@5mm over +-half a voxel, in eighths and then "
+                                  "32nds; the margin that puts " +
+                                  std::to_string(std::lround(100 * kMarginShare)) + " % of that surface inside"}};
     }
   }
   nlohmann::json metrics = nlohmann::json::object();
@@ -918,9 +949,9 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last) {
 
 }  // namespace
 
-std::string ExportModel(const fs::path& run, const fs::path& out, bool last) {
+std::string ExportModel(const fs::path& run, const fs::path& out, bool last, const fs::path& scans) {
   try {
-    return ExportRun(run, out, last);
+    return ExportRun(run, out, last, scans);
   } catch (const nlohmann::json::exception& error) {
     throw InputError(run, std::nullopt, std::string("malformed run.json or best/epoch.json: ") + error.what());
   }

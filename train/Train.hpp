@@ -235,7 +235,10 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress = 
 /// Writes RUN's best (or last) model as a TorchScript archive with its metadata: a JSON string attribute
 /// `keyshape_metadata` and the same text as the archive's extra file `keyshape.json` (grid, input encoding,
 /// outputs, keypoint names, category, dataset checksum, keyshape version, the epoch and its metrics).
-/// Returns the metadata.
-std::string ExportModel(const std::filesystem::path& run, const std::filesystem::path& out, bool last = false);
+/// A distance model's decode level and collision margin are chosen on the val split against each scan's label mesh
+/// under `scans` (empty: the dataset's sibling folder `scans`), or, where those are absent, against the labels'
+/// distance target. Returns the metadata.
+std::string ExportModel(const std::filesystem::path& run, const std::filesystem::path& out, bool last = false,
+                        const std::filesystem::path& scans = {});
 
 }  // namespace keyshape::train

@@ -12,6 +12,7 @@
 #include "datasets/AtomicFile.hpp"
 #include "datasets/Dataset.hpp"
 #include "datasets/Error.hpp"
+#include "datasets/LabelMesh.hpp"
 #include "datasets/Mesh.hpp"
 #include "infer/Perceive.hpp"
 #include "tests/common/Fixtures.hpp"
@@ -231,6 +232,31 @@ TEST(Demo, RunsEndToEndAndResumes) {
   for (const auto& [name, mm] : labels["truth"]["keypoint_mm"].items()) EXPECT_LT(mm.get<double>(), 10.0) << name;
   EXPECT_GT(metrics["methods"][0]["safety"]["cases"].get<int>(), 0);
   EXPECT_NE(html.find("Against the simulator's truth"), std::string::npos);
+  // Export chose the decode level against the scans' label meshes. Moved into each val sample's grid, the label mesh
+  // lies on its distance target's ridge, where the target is the band (it falls off either side of a face): a wrong
+  // pose or frame would put it where the target is far from the band.
+  const DatasetInfo built = ReadDatasetInfo(c.out / "dataset");
+  const auto model_meta = nlohmann::json::parse(infer::Perceiver(c.out / "model.pt").info().metadata);
+  EXPECT_EQ(model_meta["decode"]["against"], "label mesh") << model_meta["decode"].dump();
+  const std::vector<DatasetFile> val = built.Split("val");
+  ASSERT_FALSE(val.empty());
+  const auto surfaces = LabelMeshSurfaces(built, val, c.out / "scans");
+  ASSERT_TRUE(surfaces.has_value());
+  const SampleBlock block = ReadSampleFile(built, val[0]);
+  ASSERT_GE(surfaces->size(), static_cast<size_t>(block.count));
+  const double voxel = built.Voxel();
+  std::vector<double> off;  // |target - band| at the nearest voxel centre, in voxels
+  for (const Eigen::Vector3f& p : surfaces->front()) {
+    int64_t index = 0;
+    for (int a = 0; a < 3; ++a) {
+      index = index * built.resolution + std::clamp(static_cast<int>(p[a] / voxel), 0, built.resolution - 1);
+    }
+    off.push_back(std::abs(block.distance[index] - built.distance_band_m) / voxel);
+  }
+  ASSERT_GT(off.size(), 1000u);
+  std::sort(off.begin(), off.end());
+  EXPECT_LT(off[off.size() / 2], 0.5);  // a voxel centre within half a diagonal of the face
+  EXPECT_LT(off[off.size() * 9 / 10], 1.0);
   // Every never-seen instance of the dataset has its bundle (at 320 x 240 and 8 frames some handles are not
   // reconstructed well enough to label: those scans are recorded as failed and left out).
   const DatasetInfo info = ReadDatasetInfo(c.out / "dataset");

@@ -402,6 +402,7 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   EXPECT_EQ(meta["decoder"]["kind"], decoder);
   EXPECT_EQ(meta["decoder"]["mesh_resolution"], decoder == "points" ? kPointMeshScale * 16 : 16);
   EXPECT_EQ(meta["dataset"]["path_from_run"], "../ds");  // nothing of this machine's absolute paths
+  EXPECT_EQ(meta["decode"]["against"], "label distance target");  // a synthetic dataset: no scans, no label meshes
   EXPECT_EQ(metadata.find(dir.string()), std::string::npos);
   // C++ outputs of the exported archive on two real samples.
   const DatasetInfo info = ReadDatasetInfo(dir / "ds");

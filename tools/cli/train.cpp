@@ -61,7 +61,7 @@ void AddTrainCommands(CLI::App& app) {
   sub->callback([config] { RunTrain(*config); });
 
   struct ExportFlags {
-    std::string run, out;
+    std::string run, out, scans;
     bool last = false;
   };
   auto flags = std::make_shared<ExportFlags>();
@@ -69,8 +69,11 @@ void AddTrainCommands(CLI::App& app) {
   ex->add_option("RUN", flags->run, "Run folder (keyshape train --out)")->required();
   ex->add_option("--out", flags->out, "model.pt to write")->required();
   ex->add_flag("--last", flags->last, "The last epoch's model instead of the best validation IoU's");
+  ex->add_option("--scans", flags->scans,
+                 "The dataset's scan folders, whose label meshes choose a distance model's decode level (default: "
+                 "the folder scans beside the dataset)");
   ex->callback([flags] {
-    train::ExportModel(flags->run, flags->out, flags->last);
+    train::ExportModel(flags->run, flags->out, flags->last, flags->scans);
     std::printf("wrote %s (python: torch.jit.load('%s'); metadata in .keyshape_metadata)\n", flags->out.c_str(),
                 flags->out.c_str());
   });

@@ -231,7 +231,8 @@ struct ScoreSums {
       keypoint_errors[q].insert(keypoint_errors[q].end(), p.keypoint_errors[q].begin(), p.keypoint_errors[q].end());
     }
   }
-  Scores Means() const {
+  /// The means, and the keypoint errors' medians beside their means.
+  Scores Summary() const {
     Scores s;
     s.fscore = geometry ? fscore / geometry : kNaN;
     s.iou = geometry ? iou / geometry : kNaN;
@@ -246,26 +247,25 @@ struct ScoreSums {
 
 /// One holder's (container radius or slot width) share of the safety experiment.
 struct HolderSums {
-  int cases = 0, ik_failures = 0, collides = 0, fn = 0, fp = 0;
+  int cases = 0, ik_failures = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
   void Add(const HolderSums& p) {
-    cases += p.cases, ik_failures += p.ik_failures, collides += p.collides, fn += p.fn, fp += p.fp;
+    cases += p.cases, ik_failures += p.ik_failures, predicted += p.predicted, collides += p.collides, fn += p.fn,
+        fp += p.fp;
   }
 };
 
 struct Accumulator {
   ScoreSums label, truth;
   int64_t seen = 0, lost = 0;  ///< voxels seen occupied, and of them decoded free
-  int cases = 0, predicted = 0, collides = 0, fn = 0, fp = 0;
-  int ik_failures = 0, arm_collisions = 0, gripper_collisions = 0;
+  int arm_collisions = 0, gripper_collisions = 0;
   int holder_collides = 0, holder_fn = 0, holder_fp = 0;  ///< the point-in-holder test on the planner's placements
-  std::vector<HolderSums> holders;  ///< per holder, in the order of Setup::holders
+  std::vector<HolderSums> holders;  ///< per holder, in the order of Setup::holders; their sum: the method's totals
   std::vector<double> plan_ms;
   void Add(const Accumulator& p) {
     label.Add(p.label), truth.Add(p.truth);
     for (size_t h = 0; h < holders.size(); ++h) holders[h].Add(p.holders[h]);
     seen += p.seen, lost += p.lost;
-    cases += p.cases, predicted += p.predicted, collides += p.collides, fn += p.fn, fp += p.fp;
-    ik_failures += p.ik_failures, arm_collisions += p.arm_collisions, gripper_collisions += p.gripper_collisions;
+    arm_collisions += p.arm_collisions, gripper_collisions += p.gripper_collisions;
     holder_collides += p.holder_collides, holder_fn += p.holder_fn, holder_fp += p.holder_fp;
     plan_ms.insert(plan_ms.end(), p.plan_ms.begin(), p.plan_ms.end());
   }
@@ -698,10 +698,10 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     const plan::CollisionScene& scene = setup.holders[c];
     const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, task, object, setup.plan_options);
     HolderSums& holder_sums = a.holders[c];
-    ++a.cases, ++holder_sums.cases;
+    ++holder_sums.cases;
     a.plan_ms.push_back(plan.total_ms);
     if (!plan.motion.ik_failure.empty()) {
-      ++a.ik_failures, ++holder_sums.ik_failures;
+      ++holder_sums.ik_failures;
       continue;
     }
     a.arm_collisions += plan.motion.arm_contact.has_value();
@@ -709,8 +709,8 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     const bool said = plan.motion.object_contact.has_value();
     const bool real = plan::HeldContact(*setup.arm, scene, plan.motion, plan.grasp, truth.ReferenceBody(),
                                         config.safety.tolerance_m).has_value();
-    a.predicted += said, a.collides += real, a.fn += !said && real, a.fp += said && !real;
-    holder_sums.collides += real, holder_sums.fn += !said && real, holder_sums.fp += said && !real;
+    holder_sums.predicted += said, holder_sums.collides += real;
+    holder_sums.fn += !said && real, holder_sums.fp += said && !real;
     if (!holder_test) continue;
     // The point-in-holder test on the same placement: the points in the container's frame (floor at z = 0).
     SafetyConfig holder = config.safety;
@@ -744,11 +744,13 @@ EvalResult Summarise(const Setup& setup, const EvalConfig& config, const std::ve
     MethodResult r;
     r.method = MethodName(setup.methods[m]);
     r.samples = done;
-    r.label = a.label.Means(), r.truth = a.truth.Means();
+    r.label = a.label.Summary(), r.truth = a.truth.Summary();
     r.observed_lost = a.seen ? static_cast<double>(a.lost) / a.seen : kNaN;
-    r.safety_cases = a.cases, r.predicted_collisions = a.predicted, r.true_collisions = a.collides;
-    r.false_negatives = a.fn, r.false_positives = a.fp;
-    r.ik_failures = a.ik_failures, r.arm_collisions = a.arm_collisions, r.gripper_collisions = a.gripper_collisions;
+    HolderSums total;
+    for (const HolderSums& sums : a.holders) total.Add(sums);
+    r.safety_cases = total.cases, r.predicted_collisions = total.predicted, r.true_collisions = total.collides;
+    r.false_negatives = total.fn, r.false_positives = total.fp;
+    r.ik_failures = total.ik_failures, r.arm_collisions = a.arm_collisions, r.gripper_collisions = a.gripper_collisions;
     r.holder_true_collisions = a.holder_collides, r.holder_false_negatives = a.holder_fn;
     r.holder_false_positives = a.holder_fp;
     for (size_t h = 0; h < a.holders.size(); ++h) {
@@ -813,7 +815,7 @@ EvalResult Evaluate(const EvalConfig& config, const ProgressCallback& progress) 
       done += count;
       if (progress) progress(done, setup.total);
     }
-    scans.push_back({file.scan, done - first, completer.label.Means(), completer.truth.Means()});
+    scans.push_back({file.scan, done - first, completer.label.Summary(), completer.truth.Summary()});
   }
   return Summarise(setup, config, acc, done, std::move(scans));
 }

@@ -24,9 +24,7 @@ void MeshObjectConfig::Validate() const {
   KS_THROW_UNLESS(!path.empty(), "mesh path is empty");
   KS_THROW_UNLESS(std::isfinite(scale) && scale > 0, scale);
   KS_THROW_UNLESS(scale_jitter >= 0 && scale_jitter < 0.5, "scale jitter: 0 to 0.5", scale_jitter);
-  static const char* kAxes[] = {"x", "y", "z", "-x", "-y", "-z"};
-  KS_THROW_UNLESS(std::find(std::begin(kAxes), std::end(kAxes), up_axis) != std::end(kAxes),
-                  "up axis must be x, y, z, -x, -y or -z", up_axis);
+  KS_THROW_UNLESS(IsAxisName(up_axis), "up axis must be x, y, z, -x, -y or -z", up_axis);
   KS_THROW_UNLESS(!category.empty(), "category is empty");
 }
 
