@@ -175,9 +175,10 @@ TEST(Plan, TheBundleOfKeyshapeInferIsPlannedThroughLibsdformatAndFcl) {
   EXPECT_EQ(object.mesh_world.triangles.size(), p.collision_mesh_world.triangles.size());
   report::PlanCommandConfig config;
   config.plan.bundle = dir / "bundle";
-  // The small model's collision mesh is its surface moved out by the margin export chose (12.4 mm): in a 90 mm holder
-  // the penalty pushes it off the walls and tilts the axis 17 degrees, in a 95 mm one it fits.
-  config.plan.builtin.container_radius_m = 0.095;
+  // The small model's collision mesh is its surface moved out by the margin export chose (20 mm, 99 % of its labels'
+  // surface inside; 13 mm at the earlier 95 %): in a 95 mm holder the penalty pushes it off the walls and tilts the
+  // axis 16 degrees; in a 105 mm one the axis holds.
+  config.plan.builtin.container_radius_m = 0.105;
   config.truth_scan = scan_path;
   config.picture_px = 160;
   const report::PlanCommandResult r = report::RunPlan(config);
