@@ -732,16 +732,21 @@ std::vector<std::vector<float>> FineFields(torch::jit::Module& module, const c10
 /// Sweeps the level over +-half a voxel in eighths, then in 32nds about the best eighth, on `module`'s (exported:
 /// logits) val outputs, decoded as inference decodes them (a point decoder's field on its `mesh_resolution` grid),
 /// keeping the best mean F@5mm against the label's mesh (LabelMeshSurfaces; without the scans, the labels' distance
-/// target decoded at 0, which carries the band); the margin is the kMarginShare quantile of how far that reference's
+/// target decoded at 0, which carries the band; an InputError when the scans were `required`); the margin is the kMarginShare quantile of how far that reference's
 /// points lie outside the surface at that level (0 for points inside).
 Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, double distance_per_logit_m,
-                        int mesh_resolution, const fs::path& scans) {
+                        int mesh_resolution, const fs::path& scans, bool required) {
   const std::vector<DatasetFile> files = info.Split("val");
   const int R = info.resolution;
   const int64_t count = info.GridCount();
   const float voxel = static_cast<float>(info.Voxel());
   const double per_voxel = info.Voxel() / distance_per_logit_m;  // logits a voxel
   std::optional<std::vector<std::vector<Eigen::Vector3f>>> meshes = LabelMeshSurfaces(info, files, scans);
+  if (!meshes && required) {
+    throw InputError(scans, std::nullopt,
+                     "holds no label mesh and refined poses (SCAN/label/object.ply, SCAN/recon/poses_refined.txt) "
+                     "for every val scan of the dataset: give --scans the folder the dataset was built from");
+  }
   std::vector<std::vector<Eigen::Vector3f>> references;
   std::vector<std::vector<float>> fields;
   SampleReader reader(info, files, 1);
@@ -873,7 +878,7 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const
     const double distance_per_logit_m = grid.value("distance_truncation_m", 0.0) / kDistanceLogitScale;
     const Decoding chosen = ChooseDecoding(module, *info, distance_per_logit_m,
                                            decoder == "points" ? kPointMeshScale * info->resolution : info->resolution,
-                                           scans.empty() ? dataset.parent_path() / "scans" : scans);
+                                           scans.empty() ? dataset.parent_path() / "scans" : scans, !scans.empty());
     nlohmann::json margins = nlohmann::json::object();  // share -> margin
     for (size_t k = 0; k < chosen.margins_m.size(); ++k) {
       char share[16];

@@ -237,7 +237,7 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress = 
 /// outputs, keypoint names, category, dataset checksum, keyshape version, the epoch and its metrics).
 /// A distance model's decode level and collision margin are chosen on the val split against each scan's label mesh
 /// under `scans` (empty: the dataset's sibling folder `scans`), or, where those are absent, against the labels'
-/// distance target. Returns the metadata.
+/// distance target; a `scans` given that lacks them is an InputError. Returns the metadata.
 std::string ExportModel(const std::filesystem::path& run, const std::filesystem::path& out, bool last = false,
                         const std::filesystem::path& scans = {});
 

@@ -403,6 +403,14 @@ TEST(Export, PythonRunsTheModelToTheCppOutputs) {
   EXPECT_EQ(meta["decoder"]["mesh_resolution"], decoder == "points" ? kPointMeshScale * 16 : 16);
   EXPECT_EQ(meta["dataset"]["path_from_run"], "../ds");  // nothing of this machine's absolute paths
   EXPECT_EQ(meta["decode"]["against"], "label distance target");  // a synthetic dataset: no scans, no label meshes
+  // Scans named that hold no label meshes: an error naming the folder, and the model written before kept.
+  try {
+    ExportModel(dir / "run", dir / "model.pt", false, dir / "no-scans");
+    ADD_FAILURE() << "export read label meshes that are not there";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find((dir / "no-scans").string()), std::string::npos) << error.what();
+  }
+  EXPECT_EQ(torch::jit::load((dir / "model.pt").string()).attr("keyshape_metadata").toStringRef(), metadata);
   EXPECT_EQ(metadata.find(dir.string()), std::string::npos);
   // C++ outputs of the exported archive on two real samples.
   const DatasetInfo info = ReadDatasetInfo(dir / "ds");
