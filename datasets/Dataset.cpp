@@ -197,7 +197,7 @@ SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
   }
   for (int64_t i = 0; i < n; ++i) {
     if (block.frames[i] < 0) throw InputError(path, std::nullopt, "a negative frame number (sample " + std::to_string(i) + ")");
-    const Eigen::Matrix4f T = Eigen::Map<const Eigen::Matrix<float, 4, 4, Eigen::RowMajor>>(&block.T_camera_grid[16 * i]);
+    const Eigen::Matrix4f T = block.CameraFromGrid(i);
     const Eigen::Matrix3f rotation = T.topLeftCorner<3, 3>();
     if (!T.allFinite() || (rotation * rotation.transpose() - Eigen::Matrix3f::Identity()).norm() > 1e-3f ||
         (T.row(3) - Eigen::RowVector4f(0, 0, 0, 1)).norm() > 1e-6f) {

@@ -21,6 +21,8 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Core>
+
 namespace keyshape {
 
 inline constexpr const char* kDatasetFormat = "keyshape-dataset";
@@ -116,6 +118,11 @@ struct SampleBlock {
   std::vector<float> keypoints_grid;     ///< [n, K, 3], metres in the grid frame
   std::vector<uint8_t> keypoints_valid;  ///< [n, K]: 1 where the keypoint lies inside the grid
   std::vector<int32_t> frames;           ///< [n]: the scan's frame of each sample
+
+  /// Sample `n`'s T_camera_grid.
+  Eigen::Matrix4f CameraFromGrid(int64_t n) const {
+    return Eigen::Map<const Eigen::Matrix<float, 4, 4, Eigen::RowMajor>>(T_camera_grid.data() + 16 * n);
+  }
 };
 
 /// Reads `file` of `info`. Throws InputError naming the file on a checksum that differs from dataset.json, a

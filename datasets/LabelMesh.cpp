@@ -15,11 +15,14 @@ std::optional<std::vector<std::vector<Eigen::Vector3f>>> LabelMeshSurfaces(const
   std::vector<std::vector<Eigen::Vector3f>> out;
   const float extent = static_cast<float>(info.extent_m);
   namespace fs = std::filesystem;
-  for (const DatasetFile& file : files) {
+  for (const DatasetFile& file : files) {  // every scan's label first, before reading any
     const fs::path scan = scans / file.scan;
     if (!fs::exists(scan / "label" / "object.ply") || !fs::exists(scan / "recon" / "poses_refined.txt")) {
       return std::nullopt;
     }
+  }
+  for (const DatasetFile& file : files) {
+    const fs::path scan = scans / file.scan;
     const std::vector<Eigen::Vector3f> world = SampleSurface(ReadMesh(scan / "label" / "object.ply"),
                                                              kGridSurfacePoints, 3);
     const std::vector<StampedPose> poses = ReadTumTrajectory(scan / "recon" / "poses_refined.txt");
@@ -29,11 +32,9 @@ std::optional<std::vector<std::vector<Eigen::Vector3f>>> LabelMeshSurfaces(const
       if (frame < 0 || frame >= static_cast<int>(poses.size())) {
         throw InputError(scan / "recon" / "poses_refined.txt", frame, "no refined pose for this sample's frame");
       }
-      Eigen::Matrix4f T_camera_grid;
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) T_camera_grid(r, c) = block.T_camera_grid[int64_t(n) * 16 + r * 4 + c];
-      const Eigen::Isometry3f T_grid_world =
-          (poses[frame].T_world_camera * Eigen::Isometry3d(T_camera_grid.cast<double>())).inverse().cast<float>();
+      const Eigen::Isometry3d T_world_grid =
+          poses[frame].T_world_camera * Eigen::Isometry3d(block.CameraFromGrid(n).cast<double>());
+      const Eigen::Isometry3f T_grid_world = T_world_grid.inverse().cast<float>();
       std::vector<Eigen::Vector3f>& points = out.emplace_back();
       for (const Eigen::Vector3f& w : world) {
         const Eigen::Vector3f p = T_grid_world * w;

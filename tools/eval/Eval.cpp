@@ -535,10 +535,8 @@ SampleTruth TruthOf(const Setup& setup, const SampleBlock& block, int s, const S
     }
     return t;
   }
-  Eigen::Matrix4f T_camera_grid;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) T_camera_grid(r, c) = block.T_camera_grid[int64_t(s) * 16 + r * 4 + c];
-  t.T_world_grid = scan_truth->truth.T_world_camera[block.frames[s]] * Eigen::Isometry3d(T_camera_grid.cast<double>());
+  t.T_world_grid =
+      scan_truth->truth.T_world_camera[block.frames[s]] * Eigen::Isometry3d(block.CameraFromGrid(s).cast<double>());
   t.truth_body = &scan_truth->body;
   const Eigen::Isometry3f T_grid_world = t.T_world_grid.inverse().cast<float>();
   Reference& truth = t.truth.emplace();
