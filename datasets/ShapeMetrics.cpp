@@ -51,14 +51,17 @@ std::vector<Eigen::Vector3f> GridSurfacePoints(const float* values, int R, float
 
 namespace {
 
-/// An exact k-d tree over `points`, implicit in one index array: the range [lo, hi) splits at its middle element
-/// along the axis of the range's widest spread; ranges of kLeaf points or fewer are searched point by point.
+/// An exact k-d tree over `points`, implicit in one array of them in tree order: the range [lo, hi) splits at its
+/// middle element along the axis of the range's widest spread; ranges of kLeaf points or fewer are searched point by
+/// point. The points are copied in that order, so a leaf is read from contiguous memory (one comparison of 20,000
+/// surface points a side: 17 ms, 20 ms through an index array, Open3D 31 ms; tools/bench/metrics_vs_open3d.py).
 class KdTree {
  public:
-  explicit KdTree(const std::vector<Eigen::Vector3f>& points)
-      : points_(points), order_(points.size()), axis_(points.size(), 0) {
+  explicit KdTree(const std::vector<Eigen::Vector3f>& points) : order_(points.size()), axis_(points.size(), 0) {
     for (size_t i = 0; i < order_.size(); ++i) order_[i] = static_cast<int>(i);
-    Build(0, static_cast<int>(order_.size()));
+    Build(points, 0, static_cast<int>(order_.size()));
+    sorted_.reserve(points.size());
+    for (const int i : order_) sorted_.push_back(points[i]);
   }
 
   /// The nearest point's index and distance; among equally near points the lowest index.
@@ -66,7 +69,7 @@ class KdTree {
     Search search{query};
     Eigen::Vector3f offsets = Eigen::Vector3f::Zero();
     Visit(0, static_cast<int>(order_.size()), search, 0.f, offsets);
-    return {search.index, std::sqrt(search.squared)};
+    return {search.at < 0 ? -1 : order_[search.at], std::sqrt(search.squared)};
   }
 
  private:
@@ -74,38 +77,38 @@ class KdTree {
   struct Search {
     Eigen::Vector3f query;
     float squared = std::numeric_limits<float>::infinity();
-    int index = -1;
+    int at = -1;  ///< the nearest so far: its place in tree order
   };
 
-  void Build(int lo, int hi) {
+  void Build(const std::vector<Eigen::Vector3f>& points, int lo, int hi) {
     if (hi - lo <= kLeaf) return;
     Eigen::AlignedBox3f box;
-    for (int i = lo; i < hi; ++i) box.extend(points_[order_[i]]);
+    for (int i = lo; i < hi; ++i) box.extend(points[order_[i]]);
     int axis = 0;
     box.sizes().maxCoeff(&axis);
     const int mid = (lo + hi) / 2;
     std::nth_element(order_.begin() + lo, order_.begin() + mid, order_.begin() + hi,
-                     [&](int a, int b) { return points_[a][axis] < points_[b][axis]; });
+                     [&](int a, int b) { return points[a][axis] < points[b][axis]; });
     axis_[mid] = static_cast<uint8_t>(axis);
-    Build(lo, mid);
-    Build(mid + 1, hi);
+    Build(points, lo, mid);
+    Build(points, mid + 1, hi);
   }
 
-  void Consider(int i, Search& s) const {
-    const float d = (points_[i] - s.query).squaredNorm();
-    if (d < s.squared || (d == s.squared && i < s.index)) s.squared = d, s.index = i;
+  void Consider(int at, Search& s) const {
+    const float d = (sorted_[at] - s.query).squaredNorm();
+    if (d < s.squared || (d == s.squared && s.at >= 0 && order_[at] < order_[s.at])) s.squared = d, s.at = at;
   }
 
   /// `box_squared`: the squared distance from the query to the range's region, from `offsets`, its distance to the
   /// region along each axis (the splits on the way down: Arya and Mount's incremental distance).
   void Visit(int lo, int hi, Search& s, float box_squared, Eigen::Vector3f& offsets) const {
     if (hi - lo <= kLeaf) {
-      for (int i = lo; i < hi; ++i) Consider(order_[i], s);
+      for (int i = lo; i < hi; ++i) Consider(i, s);
       return;
     }
     const int mid = (lo + hi) / 2, axis = axis_[mid];
-    Consider(order_[mid], s);
-    const float offset = s.query[axis] - points_[order_[mid]][axis];
+    Consider(mid, s);
+    const float offset = s.query[axis] - sorted_[mid][axis];
     // The near side first; the far side only if its region is no farther than the best so far (as near: a tie
     // there may have a lower index).
     if (offset < 0) {
@@ -126,9 +129,9 @@ class KdTree {
     }
   }
 
-  const std::vector<Eigen::Vector3f>& points_;
-  std::vector<int> order_;
-  std::vector<uint8_t> axis_;  ///< per range middle: its split axis
+  std::vector<int> order_;               ///< tree order -> the point's index
+  std::vector<uint8_t> axis_;            ///< per range middle: its split axis
+  std::vector<Eigen::Vector3f> sorted_;  ///< the points in tree order
 };
 
 /// The nearest of `points` to each query: distances, and indices when `indices` is given.

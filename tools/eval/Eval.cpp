@@ -692,9 +692,10 @@ void Score(const Setup& setup, const EvalConfig& config, const SampleTruth& trut
     points = answer.has_geometry ? Occupied(answer.grid, setup.R, setup.voxel, setup.collision_threshold)
                                  : std::vector<Vec3>(keypoints.begin(), keypoints.begin() + 3);
   }
+  const plan::PreparedObject prepared(std::move(object));  // one FCL tree for every holder
   for (size_t c = 0; c < setup.holders.size(); ++c) {
     const plan::CollisionScene& scene = setup.holders[c];
-    const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, task, object, setup.plan_options);
+    const plan::PlanResult plan = plan::PlanPlacement(*setup.arm, scene, task, prepared, setup.plan_options);
     HolderSums& holder_sums = a.holders[c];
     ++holder_sums.cases;
     a.plan_ms.push_back(plan.total_ms);

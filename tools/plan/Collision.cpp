@@ -14,8 +14,24 @@ fcl::Transform3d ToFcl(const Eigen::Isometry3d& T) {
   return out;
 }
 
+/// A mesh's bounding-volume tree whose local box is computed once: FCL's CollisionObject recomputes it, a pass over
+/// every vertex, each time one is made, and Collide makes one for every configuration it checks (a fifth of eval's
+/// time on the shoe demo). The vertices never change after MeshGeometry, so the first box stays right; the flag is
+/// set there, before the geometry is shared between threads.
+class MeshTree final : public fcl::BVHModel<fcl::OBBRSSd> {
+ public:
+  void computeLocalAABB() override {
+    if (boxed_) return;
+    fcl::BVHModel<fcl::OBBRSSd>::computeLocalAABB();
+    boxed_ = true;
+  }
+
+ private:
+  bool boxed_ = false;
+};
+
 std::shared_ptr<fcl::CollisionGeometryd> MeshGeometry(const TriangleMesh& mesh) {
-  auto model = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+  auto model = std::make_shared<MeshTree>();
   std::vector<fcl::Vector3d> vertices;
   vertices.reserve(mesh.vertices.size());
   for (const auto& v : mesh.vertices) vertices.push_back(v.cast<double>());

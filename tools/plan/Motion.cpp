@@ -48,7 +48,7 @@ CollisionScene ObstacleScene(const Body& body, const Eigen::Isometry3d& T_world_
 }  // namespace
 
 std::vector<Grasp> ChooseGrasps(const Task& task, const Keypoints& keypoints, const TriangleMesh& mesh_world,
-                                const CollisionScene& scene) {
+                                const Body& mesh_body, const CollisionScene& scene) {
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d* rim = FindKeypoint(keypoints, task.grasp_keypoint);
   const Eigen::Vector3d* from = FindKeypoint(keypoints, task.grasp_reference.first);
@@ -60,10 +60,7 @@ std::vector<Grasp> ChooseGrasps(const Task& task, const Keypoints& keypoints, co
   }
   Eigen::Vector3d reference = (*to - *from) - (*to - *from).dot(up) * up;
   reference = reference.norm() > 1e-6 ? reference.normalized() : Eigen::Vector3d::UnitX();
-  Body object;
-  object.name = "object";
-  object.AddMesh("mesh", mesh_world);
-  const CollisionScene around = ObstacleScene(object, Eigen::Isometry3d::Identity());
+  const CollisionScene around = ObstacleScene(mesh_body, Eigen::Isometry3d::Identity());
   std::vector<Grasp> good, rest;
   for (const double turn : task.grasp_turns_deg) {
     const Eigen::Vector3d u = Eigen::AngleAxisd(turn * std::numbers::pi / 180, up) * reference;

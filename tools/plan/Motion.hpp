@@ -28,9 +28,10 @@ struct Grasp {
 /// Top-down antipodal grasps of the wall or rim below `task.grasp_keypoint`: the pads close along the wall's normal
 /// (the mug's radius away from its handle, the shoe's length at the heel), 12 mm below the rim, opened by the wall's
 /// thickness plus 15 mm a side. One per turn of task.grasp_turns_deg about the up axis; first those where the
-/// geometry shows the wall and the open gripper clears the object and the scene, in the task's order.
+/// geometry shows the wall and the open gripper clears the object (`mesh_body`: `mesh_world` for FCL, identity pose)
+/// and the scene, in the task's order.
 std::vector<Grasp> ChooseGrasps(const Task& task, const std::vector<std::pair<std::string, Eigen::Vector3d>>& keypoints,
-                                const TriangleMesh& mesh_world, const CollisionScene& scene);
+                                const TriangleMesh& mesh_world, const Body& mesh_body, const CollisionScene& scene);
 
 struct MotionConfig {
   double pregrasp_m = 0.10;         ///< the gripper comes down onto the grasp over this distance

@@ -29,17 +29,23 @@ PenaltyPoints PlanObject::Penalty() const {
   return points;
 }
 
-PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task& task, const PlanObject& object,
+PreparedObject::PreparedObject(PlanObject plan_object)
+    : object(std::move(plan_object)), body(object.CollisionBody()), penalty(object.Penalty()) {}
+
+PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task& task, const PreparedObject& prepared,
                          const PlanOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  const PlanObject& object = prepared.object;
   PlanResult result;
   result.task = task;
-  result.action = SolveAction(task, object.keypoints, object.Penalty(), scene, options.action);
-  // The grasps in order until one the arm can carry to the place (IK at every waypoint and step).
-  const Body body = object.CollisionBody();
-  for (const Grasp& grasp : ChooseGrasps(task, object.keypoints, object.mesh_world, scene)) {
+  result.action = SolveAction(task, object.keypoints, prepared.penalty, scene, options.action);
+  // The grasps in order until one the arm can carry to the place (IK at every waypoint and step). The open gripper
+  // must clear the object's mesh (keypoint spheres do not count there).
+  const Body none;
+  const Body& mesh_body = object.mesh_world.triangles.empty() ? none : prepared.body;
+  for (const Grasp& grasp : ChooseGrasps(task, object.keypoints, object.mesh_world, mesh_body, scene)) {
     result.grasp = grasp;
-    result.motion = PlanMotion(arm, scene, task, body, grasp, result.action.action, options.motion);
+    result.motion = PlanMotion(arm, scene, task, prepared.body, grasp, result.action.action, options.motion);
     if (result.motion.ik_failure.empty()) break;
   }
   for (const auto& [name, p] : object.keypoints) result.placed_keypoints.emplace_back(name, result.action.action * p);

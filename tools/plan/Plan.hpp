@@ -28,6 +28,15 @@ struct PlanObject {
   PenaltyPoints Penalty() const;
 };
 
+/// A PlanObject with what planning it builds: its FCL body (a mesh's bounding-volume tree) and its penalty points.
+/// Prepared once, it is planned in several scenes without rebuilding them (eval's holders).
+struct PreparedObject {
+  explicit PreparedObject(PlanObject plan_object);
+  PlanObject object;
+  Body body;
+  PenaltyPoints penalty;
+};
+
 struct PlanOptions {
   ActionConfig action;
   MotionConfig motion;
@@ -47,8 +56,12 @@ struct PlanResult {
 
 /// Plans the placement of `object` for `task` in `scene` with `arm`. Throws std::invalid_argument when the object
 /// lacks a keypoint the task needs, InputError when the scene lacks the task's frame.
-PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task& task, const PlanObject& object,
+PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task& task, const PreparedObject& object,
                          const PlanOptions& options = {});
+inline PlanResult PlanPlacement(const Arm& arm, const CollisionScene& scene, const Task& task,
+                                const PlanObject& object, const PlanOptions& options = {}) {
+  return PlanPlacement(arm, scene, task, PreparedObject(object), options);
+}
 
 /// plan.json: the task, the action and its residuals, the grasp, the outcome, the first contact of each kind (body,
 /// shape, point, segment, path index), IK failures, the clearance, the joint path and the timings.
