@@ -13,6 +13,8 @@ namespace {
 
 int Channels(const NetworkConfig& c, int level) { return c.width << level; }
 int Groups(int channels) { return std::max(1, channels / 4); }
+/// The partial grid's two planes (free, occupied), and the category's one-hot planes of a network of several.
+int InputChannels(const NetworkConfig& c) { return 2 + (c.categories > 1 ? c.categories : 0); }
 
 /// The arguments `unit` takes for the convolution named `name`.
 std::string UnitArgs(const std::string& name, int channels) {
@@ -30,6 +32,7 @@ void NetworkConfig::Validate() const {
   KS_THROW_UNLESS(keypoints >= 0 && keypoints <= 64, keypoints);
   KS_THROW_UNLESS(std::isfinite(extent_m) && extent_m > 0, extent_m);
   KS_THROW_UNLESS(hidden >= 4 && hidden <= 1024, hidden);
+  KS_THROW_UNLESS(categories >= 1 && categories <= 16, categories);
 }
 
 std::string NetworkSource(const NetworkConfig& c) {
@@ -44,6 +47,10 @@ std::string NetworkSource(const NetworkConfig& c) {
        "        # libtorch 1.13 convolves a batch of one on a slow path: 130 ms against 8 ms a sample at 32^3, 2 cores\n"
        "        partial = torch.cat([partial, partial], 0)\n"
        "    x = torch.stack([torch.eq(partial, 1), torch.eq(partial, 2)], 1).float()\n";
+  if (c.categories > 1) {
+    s << "    x = torch.cat([x, self.category_code.expand(x.size(0), -1, " << c.resolution << ", " << c.resolution
+      << ", " << c.resolution << ")], 1)\n";
+  }
   for (int l = 0; l < c.levels; ++l) {
     const std::string in = l == 0 ? "x" : "torch.max_pool3d(e" + std::to_string(l - 1) + ", [2, 2, 2], [2, 2, 2])";
     const std::string n = "enc" + std::to_string(l);
@@ -150,7 +157,7 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
   };
   for (int l = 0; l < c.levels; ++l) {
     const std::string n = "enc" + std::to_string(l);
-    conv(n + "a", l == 0 ? 2 : Channels(c, l - 1), Channels(c, l), 3, true);
+    conv(n + "a", l == 0 ? InputChannels(c) : Channels(c, l - 1), Channels(c, l), 3, true);
     conv(n + "b", Channels(c, l), Channels(c, l), 3, true);
   }
   for (int l = c.levels - 2; l >= 0; --l) {
@@ -167,8 +174,8 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
     conv("dec" + std::to_string(l) + "b", Channels(c, l), Channels(c, l), 3, true);
   }
   if (c.points) {
-    // The point decoder's MLP on [every level's channels, the input's 2, the position's 3].
-    int in = 2 + 3;
+    // The point decoder's MLP on [every level's channels, the input's, the position's 3].
+    int in = InputChannels(c) + 3;
     for (int l = 0; l < c.levels; ++l) in += Channels(c, l);
     const auto linear = [&](const std::string& name, int from, int to) {
       add(name + "_w", uniform({to, from}, from));
@@ -188,9 +195,23 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
   const torch::Tensor axis = (torch::arange(R, torch::kFloat32) + 0.5f) * static_cast<float>(c.extent_m / R);
   const auto mesh = torch::meshgrid({axis, axis, axis}, "ij");
   module.register_buffer("centres", torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1));
+  if (c.categories > 1) {
+    torch::Tensor code = torch::zeros({1, c.categories, 1, 1, 1});
+    code[0][0] = 1;
+    module.register_buffer("category_code", code);
+  }
   module.register_attribute("training", c10::BoolType::get(), true);
   module.define(NetworkSource(c));
   return module;
+}
+
+void SetCategory(torch::jit::Module& module, int category) {
+  KS_THROW_UNLESS(module.hasattr("category_code"), "the network reads no category");
+  torch::Tensor code = module.attr("category_code").toTensor();
+  KS_THROW_UNLESS(category >= 0 && category < code.size(1), category, code.size(1));
+  torch::NoGradGuard no_grad;
+  code.zero_();
+  code[0][category] = 1;
 }
 
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module) {

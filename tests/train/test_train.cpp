@@ -162,6 +162,34 @@ TEST(Network, IsSmallAndGivesTheDocumentedShapes) {
   EXPECT_THROW(MakeNetwork({.resolution = 30}), std::invalid_argument);
 }
 
+// A network of several categories reads the category as input planes: the same partial grid gives another answer
+// for another category, and a network of one has no such planes (its source and parameters are as they were).
+TEST(Network, ANetworkOfSeveralCategoriesReadsTheCategory) {
+  for (const bool points : {false, true}) {
+    SCOPED_TRACE(points);
+    torch::jit::Module net = MakeNetwork({.resolution = 16, .points = points, .categories = 2});
+    torch::jit::Module one = MakeNetwork({.resolution = 16, .points = points});
+    EXPECT_EQ(NetworkSource({.resolution = 16, .points = points}).find("category"), std::string::npos);
+    EXPECT_THROW(SetCategory(one, 0), std::invalid_argument);
+    EXPECT_THROW(SetCategory(net, 2), std::invalid_argument);
+    // The first convolution reads 2 more planes (and a point decoder's MLP 2 more channels).
+    EXPECT_EQ(net.attr("enc0a_w").toTensor().size(1), 4);
+    EXPECT_EQ(ParameterCount(net) - ParameterCount(one), (points ? 8 * 27 * 2 + 32 * 2 : 8 * 27 * 2));
+    torch::NoGradGuard no_grad;
+    torch::Tensor partial = torch::ones({2, 16, 16, 16}, torch::kUInt8);
+    partial.narrow(1, 4, 8).fill_(2);
+    const NetworkOutput first = RunNetwork(net, partial);
+    SetCategory(net, 1);
+    const NetworkOutput second = RunNetwork(net, partial);
+    EXPECT_GT((first.occupancy_logits - second.occupancy_logits).abs().max().item<float>(), 1e-4f);
+    SetCategory(net, 0);
+    const NetworkOutput again = RunNetwork(net, partial);
+    EXPECT_EQ((first.occupancy_logits - again.occupancy_logits).abs().max().item<float>(), 0.f);
+    // A batch of one (run as two, Network.cpp) reads it too.
+    EXPECT_EQ(RunNetwork(net, partial.narrow(0, 0, 1)).occupancy_logits.size(0), 1);
+  }
+}
+
 TEST(Network, TheHeatmapLossVanishesOnItsTargetAndPullsTheMeanToTheKeypoint) {
   torch::jit::Module net = MakeNetwork({.resolution = 16, .extent_m = 0.16, .keypoints = 2, .width = 4, .levels = 3});
   const torch::Tensor centres = net.attr("centres").toTensor();  // [4096, 3], 1 cm voxels

@@ -42,6 +42,9 @@ struct NetworkConfig {
   bool transposed = true;
   bool points = false;     ///< the shape head: the point decoder, or (false) the grid decoder
   int hidden = 32;         ///< the point decoder's MLP width
+  /// Categories the network is told apart by (issue 24's one network for several): above 1, C one-hot input planes
+  /// from the buffer `category_code` [1, C, 1, 1, 1] (SetCategory) join the partial grid's two.
+  int categories = 1;
 
   void Validate() const;
 };
@@ -51,6 +54,9 @@ torch::jit::Module MakeNetwork(const NetworkConfig& config);
 
 /// The TorchScript source of the network's methods (what `MakeNetwork` defines).
 std::string NetworkSource(const NetworkConfig& config);
+
+/// Sets the category a network of several (NetworkConfig::categories) reads for every sample of what follows.
+void SetCategory(torch::jit::Module& module, int category);
 
 /// The trainable tensors of `module`, in registration order.
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module);
