@@ -16,6 +16,13 @@ int Groups(int channels) { return std::max(1, channels / 4); }
 /// The partial grid's two planes (free, occupied), and the category's one-hot planes of a network of several.
 int InputChannels(const NetworkConfig& c) { return 2 + (c.categories > 1 ? c.categories : 0); }
 
+/// Voxel centres in the grid frame, [R^3, 3] in the arrays' C order ([i, j, k] along x, y, z).
+torch::Tensor VoxelCentres(int R, double extent_m) {
+  const torch::Tensor axis = (torch::arange(R, torch::kFloat32) + 0.5f) * static_cast<float>(extent_m / R);
+  const auto mesh = torch::meshgrid({axis, axis, axis}, "ij");
+  return torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1);
+}
+
 /// The arguments `unit` takes for the convolution named `name`.
 std::string UnitArgs(const std::string& name, int channels) {
   return "self." + name + "_w, self." + name + "_b, self." + name + "_gw, self." + name + "_gb, " +
@@ -83,11 +90,17 @@ std::string NetworkSource(const NetworkConfig& c) {
   s << "def heads(self, features: List[Tensor]) -> Tuple[Tensor, Tensor]:\n"
        "    keypoints = torch.matmul(torch.softmax(self.heat(features), 2), self.centres)\n"
        "    pooled = torch.mean(features[-1], [2, 3, 4])\n"
-       "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n"
-       "    return (keypoints, valid)\n\n";
+       "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n";
+  if (c.categories > 1) {  // the category's share of the union of the categories' keypoints (SetCategory)
+    s << "    keypoints = keypoints.narrow(1, self.kp_first, self.kp_count)\n"
+         "    valid = valid.narrow(1, self.kp_first, self.kp_count)\n";
+  }
+  s << "    return (keypoints, valid)\n\n";
   if (c.points) {
-    char extent[32];
-    std::snprintf(extent, sizeof extent, "%.17g", c.extent_m);
+    // The grid's edge: a number in the source, or for a network of several categories its attribute (SetCategory).
+    char literal[32];
+    std::snprintf(literal, sizeof literal, "%.17g", c.extent_m);
+    const std::string extent = c.categories > 1 ? "self.extent" : literal;
     s << "def mlp(self, h: Tensor) -> Tensor:\n"
          "    h = torch.relu(torch.matmul(self.mlp0_w, h) + self.mlp0_b.unsqueeze(1))\n"
          "    h = torch.relu(torch.matmul(self.mlp1_w, h) + self.mlp1_b.unsqueeze(1))\n"
@@ -190,28 +203,37 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
   conv("kp", c.width, c.keypoints, 1, false);
   add("valid_w", uniform({c.keypoints, Channels(c, c.levels - 1)}, Channels(c, c.levels - 1)));
   add("valid_b", uniform({c.keypoints}, Channels(c, c.levels - 1)));
-  // Voxel centres in the grid frame, [R^3, 3] in the arrays' C order ([i, j, k] along x, y, z).
-  const int R = c.resolution;
-  const torch::Tensor axis = (torch::arange(R, torch::kFloat32) + 0.5f) * static_cast<float>(c.extent_m / R);
-  const auto mesh = torch::meshgrid({axis, axis, axis}, "ij");
-  module.register_buffer("centres", torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1));
+  module.register_buffer("centres", VoxelCentres(c.resolution, c.extent_m));
   if (c.categories > 1) {
     torch::Tensor code = torch::zeros({1, c.categories, 1, 1, 1});
     code[0][0] = 1;
     module.register_buffer("category_code", code);
+    module.register_attribute("extent", c10::FloatType::get(), c.extent_m);
+    module.register_attribute("kp_first", c10::IntType::get(), int64_t{0});
+    module.register_attribute("kp_count", c10::IntType::get(), int64_t{c.keypoints});
   }
   module.register_attribute("training", c10::BoolType::get(), true);
   module.define(NetworkSource(c));
   return module;
 }
 
-void SetCategory(torch::jit::Module& module, int category) {
+void SetCategory(torch::jit::Module& module, const CategoryView& view) {
   KS_THROW_UNLESS(module.hasattr("category_code"), "the network reads no category");
   torch::Tensor code = module.attr("category_code").toTensor();
-  KS_THROW_UNLESS(category >= 0 && category < code.size(1), category, code.size(1));
+  KS_THROW_UNLESS(view.category >= 0 && view.category < code.size(1), view.category, code.size(1));
+  KS_THROW_UNLESS(std::isfinite(view.extent_m) && view.extent_m > 0, view.extent_m);
+  const int64_t K = module.attr("kp_w").toTensor().size(0);
+  const int64_t count = view.keypoints > 0 ? view.keypoints : K;
+  KS_THROW_UNLESS(view.first_keypoint >= 0 && view.first_keypoint + count <= K, view.first_keypoint, count, K);
   torch::NoGradGuard no_grad;
   code.zero_();
-  code[0][category] = 1;
+  code[0][view.category] = 1;
+  torch::Tensor centres = module.attr("centres").toTensor();
+  const int R = static_cast<int>(std::lround(std::cbrt(static_cast<double>(centres.size(0)))));
+  centres.copy_(VoxelCentres(R, view.extent_m));
+  module.setattr("extent", view.extent_m);
+  module.setattr("kp_first", int64_t{view.first_keypoint});
+  module.setattr("kp_count", count);
 }
 
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module) {

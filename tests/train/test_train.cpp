@@ -170,8 +170,9 @@ TEST(Network, ANetworkOfSeveralCategoriesReadsTheCategory) {
     torch::jit::Module net = MakeNetwork({.resolution = 16, .points = points, .categories = 2});
     torch::jit::Module one = MakeNetwork({.resolution = 16, .points = points});
     EXPECT_EQ(NetworkSource({.resolution = 16, .points = points}).find("category"), std::string::npos);
-    EXPECT_THROW(SetCategory(one, 0), std::invalid_argument);
-    EXPECT_THROW(SetCategory(net, 2), std::invalid_argument);
+    EXPECT_THROW(SetCategory(one, {}), std::invalid_argument);
+    EXPECT_THROW(SetCategory(net, {.category = 2}), std::invalid_argument);
+    EXPECT_THROW(SetCategory(net, {.first_keypoint = 2, .keypoints = 2}), std::invalid_argument);  // of 3
     // The first convolution reads 2 more planes (and a point decoder's MLP 2 more channels).
     EXPECT_EQ(net.attr("enc0a_w").toTensor().size(1), 4);
     EXPECT_EQ(ParameterCount(net) - ParameterCount(one), (points ? 8 * 27 * 2 + 32 * 2 : 8 * 27 * 2));
@@ -179,14 +180,28 @@ TEST(Network, ANetworkOfSeveralCategoriesReadsTheCategory) {
     torch::Tensor partial = torch::ones({2, 16, 16, 16}, torch::kUInt8);
     partial.narrow(1, 4, 8).fill_(2);
     const NetworkOutput first = RunNetwork(net, partial);
-    SetCategory(net, 1);
+    // The second category: a 0.40 m grid, and the last two of the union's three keypoints.
+    SetCategory(net, {.category = 1, .extent_m = 0.40, .first_keypoint = 1, .keypoints = 2});
     const NetworkOutput second = RunNetwork(net, partial);
     EXPECT_GT((first.occupancy_logits - second.occupancy_logits).abs().max().item<float>(), 1e-4f);
-    SetCategory(net, 0);
+    EXPECT_EQ(second.keypoints.sizes(), (std::vector<int64_t>{2, 2, 3}));
+    EXPECT_EQ(second.valid_logits.sizes(), (std::vector<int64_t>{2, 2}));
+    EXPECT_LE(second.keypoints.max().item<float>(), 0.40f);
+    EXPECT_NEAR(net.attr("centres").toTensor().max().item<float>(), 0.40f * 15.5f / 16, 1e-6f);  // its voxel centres
+    SetCategory(net, {});
     const NetworkOutput again = RunNetwork(net, partial);
     EXPECT_EQ((first.occupancy_logits - again.occupancy_logits).abs().max().item<float>(), 0.f);
+    EXPECT_EQ((first.keypoints - again.keypoints).abs().max().item<float>(), 0.f);
     // A batch of one (run as two, Network.cpp) reads it too.
     EXPECT_EQ(RunNetwork(net, partial.narrow(0, 0, 1)).occupancy_logits.size(0), 1);
+    // The view is saved with the module: an archive of one category's view answers as that view did.
+    SetCategory(net, {.category = 1, .extent_m = 0.40, .first_keypoint = 1, .keypoints = 2});
+    const fs::path archive = test::TempDir() / "view.pt";
+    net.save(archive.string());
+    torch::jit::Module loaded = torch::jit::load(archive.string());
+    const NetworkOutput reloaded = RunNetwork(loaded, partial);
+    EXPECT_EQ((reloaded.keypoints - second.keypoints).abs().max().item<float>(), 0.f);
+    EXPECT_EQ((reloaded.occupancy_logits - second.occupancy_logits).abs().max().item<float>(), 0.f);
   }
 }
 

@@ -55,8 +55,17 @@ torch::jit::Module MakeNetwork(const NetworkConfig& config);
 /// The TorchScript source of the network's methods (what `MakeNetwork` defines).
 std::string NetworkSource(const NetworkConfig& config);
 
-/// Sets the category a network of several (NetworkConfig::categories) reads for every sample of what follows.
-void SetCategory(torch::jit::Module& module, int category);
+/// What a network of several categories (NetworkConfig::categories) reads and answers for every sample of what
+/// follows: the category's input planes; its grid's edge, where the keypoints' voxel centres and a point decoder's
+/// coordinates lie; and which of the union of the categories' keypoints the heads give (all of them in training, a
+/// category's own in a model exported for it).
+struct CategoryView {
+  int category = 0;
+  double extent_m = 0.24;
+  int first_keypoint = 0;
+  int keypoints = 0;  ///< 0: all of them
+};
+void SetCategory(torch::jit::Module& module, const CategoryView& view);
 
 /// The trainable tensors of `module`, in registration order.
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module);
