@@ -13,6 +13,15 @@ namespace {
 
 int Channels(const NetworkConfig& c, int level) { return c.width << level; }
 int Groups(int channels) { return std::max(1, channels / 4); }
+/// The partial grid's two planes (free, occupied), and the category's one-hot planes of a network of several.
+int InputChannels(const NetworkConfig& c) { return 2 + (c.categories > 1 ? c.categories : 0); }
+
+/// Voxel centres in the grid frame, [R^3, 3] in the arrays' C order ([i, j, k] along x, y, z).
+torch::Tensor VoxelCentres(int R, double extent_m) {
+  const torch::Tensor axis = (torch::arange(R, torch::kFloat32) + 0.5f) * static_cast<float>(extent_m / R);
+  const auto mesh = torch::meshgrid({axis, axis, axis}, "ij");
+  return torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1);
+}
 
 /// The arguments `unit` takes for the convolution named `name`.
 std::string UnitArgs(const std::string& name, int channels) {
@@ -30,6 +39,7 @@ void NetworkConfig::Validate() const {
   KS_THROW_UNLESS(keypoints >= 0 && keypoints <= 64, keypoints);
   KS_THROW_UNLESS(std::isfinite(extent_m) && extent_m > 0, extent_m);
   KS_THROW_UNLESS(hidden >= 4 && hidden <= 1024, hidden);
+  KS_THROW_UNLESS(categories >= 1 && categories <= 16, categories);
 }
 
 std::string NetworkSource(const NetworkConfig& c) {
@@ -44,6 +54,10 @@ std::string NetworkSource(const NetworkConfig& c) {
        "        # libtorch 1.13 convolves a batch of one on a slow path: 130 ms against 8 ms a sample at 32^3, 2 cores\n"
        "        partial = torch.cat([partial, partial], 0)\n"
        "    x = torch.stack([torch.eq(partial, 1), torch.eq(partial, 2)], 1).float()\n";
+  if (c.categories > 1) {
+    s << "    x = torch.cat([x, self.category_code.expand(x.size(0), -1, " << c.resolution << ", " << c.resolution
+      << ", " << c.resolution << ")], 1)\n";
+  }
   for (int l = 0; l < c.levels; ++l) {
     const std::string in = l == 0 ? "x" : "torch.max_pool3d(e" + std::to_string(l - 1) + ", [2, 2, 2], [2, 2, 2])";
     const std::string n = "enc" + std::to_string(l);
@@ -76,11 +90,17 @@ std::string NetworkSource(const NetworkConfig& c) {
   s << "def heads(self, features: List[Tensor]) -> Tuple[Tensor, Tensor]:\n"
        "    keypoints = torch.matmul(torch.softmax(self.heat(features), 2), self.centres)\n"
        "    pooled = torch.mean(features[-1], [2, 3, 4])\n"
-       "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n"
-       "    return (keypoints, valid)\n\n";
+       "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n";
+  if (c.categories > 1) {  // the category's share of the union of the categories' keypoints (SetCategory)
+    s << "    keypoints = keypoints.narrow(1, self.kp_first, self.kp_count)\n"
+         "    valid = valid.narrow(1, self.kp_first, self.kp_count)\n";
+  }
+  s << "    return (keypoints, valid)\n\n";
   if (c.points) {
-    char extent[32];
-    std::snprintf(extent, sizeof extent, "%.17g", c.extent_m);
+    // The grid's edge: a number in the source, or for a network of several categories its attribute (SetCategory).
+    char literal[32];
+    std::snprintf(literal, sizeof literal, "%.17g", c.extent_m);
+    const std::string extent = c.categories > 1 ? "self.extent" : literal;
     s << "def mlp(self, h: Tensor) -> Tensor:\n"
          "    h = torch.relu(torch.matmul(self.mlp0_w, h) + self.mlp0_b.unsqueeze(1))\n"
          "    h = torch.relu(torch.matmul(self.mlp1_w, h) + self.mlp1_b.unsqueeze(1))\n"
@@ -150,7 +170,7 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
   };
   for (int l = 0; l < c.levels; ++l) {
     const std::string n = "enc" + std::to_string(l);
-    conv(n + "a", l == 0 ? 2 : Channels(c, l - 1), Channels(c, l), 3, true);
+    conv(n + "a", l == 0 ? InputChannels(c) : Channels(c, l - 1), Channels(c, l), 3, true);
     conv(n + "b", Channels(c, l), Channels(c, l), 3, true);
   }
   for (int l = c.levels - 2; l >= 0; --l) {
@@ -167,8 +187,8 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
     conv("dec" + std::to_string(l) + "b", Channels(c, l), Channels(c, l), 3, true);
   }
   if (c.points) {
-    // The point decoder's MLP on [every level's channels, the input's 2, the position's 3].
-    int in = 2 + 3;
+    // The point decoder's MLP on [every level's channels, the input's, the position's 3].
+    int in = InputChannels(c) + 3;
     for (int l = 0; l < c.levels; ++l) in += Channels(c, l);
     const auto linear = [&](const std::string& name, int from, int to) {
       add(name + "_w", uniform({to, from}, from));
@@ -183,14 +203,37 @@ torch::jit::Module MakeNetwork(const NetworkConfig& c) {
   conv("kp", c.width, c.keypoints, 1, false);
   add("valid_w", uniform({c.keypoints, Channels(c, c.levels - 1)}, Channels(c, c.levels - 1)));
   add("valid_b", uniform({c.keypoints}, Channels(c, c.levels - 1)));
-  // Voxel centres in the grid frame, [R^3, 3] in the arrays' C order ([i, j, k] along x, y, z).
-  const int R = c.resolution;
-  const torch::Tensor axis = (torch::arange(R, torch::kFloat32) + 0.5f) * static_cast<float>(c.extent_m / R);
-  const auto mesh = torch::meshgrid({axis, axis, axis}, "ij");
-  module.register_buffer("centres", torch::stack({mesh[0].flatten(), mesh[1].flatten(), mesh[2].flatten()}, 1));
+  module.register_buffer("centres", VoxelCentres(c.resolution, c.extent_m));
+  if (c.categories > 1) {
+    torch::Tensor code = torch::zeros({1, c.categories, 1, 1, 1});
+    code[0][0] = 1;
+    module.register_buffer("category_code", code);
+    module.register_attribute("extent", c10::FloatType::get(), c.extent_m);
+    module.register_attribute("kp_first", c10::IntType::get(), int64_t{0});
+    module.register_attribute("kp_count", c10::IntType::get(), int64_t{c.keypoints});
+  }
   module.register_attribute("training", c10::BoolType::get(), true);
   module.define(NetworkSource(c));
   return module;
+}
+
+void SetCategory(torch::jit::Module& module, const CategoryView& view) {
+  KS_THROW_UNLESS(module.hasattr("category_code"), "the network reads no category");
+  torch::Tensor code = module.attr("category_code").toTensor();
+  KS_THROW_UNLESS(view.category >= 0 && view.category < code.size(1), view.category, code.size(1));
+  KS_THROW_UNLESS(std::isfinite(view.extent_m) && view.extent_m > 0, view.extent_m);
+  const int64_t K = module.attr("kp_w").toTensor().size(0);
+  const int64_t count = view.keypoints > 0 ? view.keypoints : K;
+  KS_THROW_UNLESS(view.first_keypoint >= 0 && view.first_keypoint + count <= K, view.first_keypoint, count, K);
+  torch::NoGradGuard no_grad;
+  code.zero_();
+  code[0][view.category] = 1;
+  torch::Tensor centres = module.attr("centres").toTensor();
+  const int R = static_cast<int>(std::lround(std::cbrt(static_cast<double>(centres.size(0)))));
+  centres.copy_(VoxelCentres(R, view.extent_m));
+  module.setattr("extent", view.extent_m);
+  module.setattr("kp_first", int64_t{view.first_keypoint});
+  module.setattr("kp_count", count);
 }
 
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module) {

@@ -42,6 +42,9 @@ struct NetworkConfig {
   bool transposed = true;
   bool points = false;     ///< the shape head: the point decoder, or (false) the grid decoder
   int hidden = 32;         ///< the point decoder's MLP width
+  /// Categories the network is told apart by (issue 24's one network for several): above 1, C one-hot input planes
+  /// from the buffer `category_code` [1, C, 1, 1, 1] (SetCategory) join the partial grid's two.
+  int categories = 1;
 
   void Validate() const;
 };
@@ -51,6 +54,18 @@ torch::jit::Module MakeNetwork(const NetworkConfig& config);
 
 /// The TorchScript source of the network's methods (what `MakeNetwork` defines).
 std::string NetworkSource(const NetworkConfig& config);
+
+/// What a network of several categories (NetworkConfig::categories) reads and answers for every sample of what
+/// follows: the category's input planes; its grid's edge, where the keypoints' voxel centres and a point decoder's
+/// coordinates lie; and which of the union of the categories' keypoints the heads give (all of them in training, a
+/// category's own in a model exported for it).
+struct CategoryView {
+  int category = 0;
+  double extent_m = 0.24;
+  int first_keypoint = 0;
+  int keypoints = 0;  ///< 0: all of them
+};
+void SetCategory(torch::jit::Module& module, const CategoryView& view);
 
 /// The trainable tensors of `module`, in registration order.
 std::vector<torch::Tensor> Parameters(const torch::jit::Module& module);
