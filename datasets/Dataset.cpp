@@ -177,8 +177,10 @@ SampleBlock ReadSampleFile(const DatasetInfo& info, const DatasetFile& file) {
     }
   }
   block.points = TakeFloat16(path, arrays, "points", {n, P, 3});
+  // A point on the grid's far face may round up by float16's half step (0.32 m: 0.3201).
+  const float edge = static_cast<float>(info.extent_m) * (1.f + 1.f / 1024);
   for (const float x : block.points) {
-    if (!(x >= 0 && x <= static_cast<float>(info.extent_m))) {
+    if (!(x >= 0 && x <= edge)) {
       throw InputError(path, std::nullopt, "points holds a coordinate outside the grid");
     }
   }

@@ -85,17 +85,15 @@ std::string NetworkSource(const NetworkConfig& c) {
        "    return levels\n\n";
   // The keypoint heads: a heatmap per keypoint on the full-resolution features, its softmax weighting the voxel
   // centres; validity from the pooled bottleneck.
+  // A network of several categories answers with its category's share of the union of their keypoints (SetCategory).
+  const std::string share = c.categories > 1 ? ".narrow(1, self.kp_first, self.kp_count)" : "";
   s << "def heat(self, features: List[Tensor]) -> Tensor:\n"
-       "    return torch.conv3d(features[1], self.kp_w, self.kp_b).flatten(2)\n\n";
+       "    return torch.conv3d(features[1], self.kp_w, self.kp_b).flatten(2)" << share << "\n\n";
   s << "def heads(self, features: List[Tensor]) -> Tuple[Tensor, Tensor]:\n"
        "    keypoints = torch.matmul(torch.softmax(self.heat(features), 2), self.centres)\n"
        "    pooled = torch.mean(features[-1], [2, 3, 4])\n"
-       "    valid = torch.matmul(pooled, self.valid_w.t()) + self.valid_b\n";
-  if (c.categories > 1) {  // the category's share of the union of the categories' keypoints (SetCategory)
-    s << "    keypoints = keypoints.narrow(1, self.kp_first, self.kp_count)\n"
-         "    valid = valid.narrow(1, self.kp_first, self.kp_count)\n";
-  }
-  s << "    return (keypoints, valid)\n\n";
+       "    valid = (torch.matmul(pooled, self.valid_w.t()) + self.valid_b)" << share << "\n"
+       "    return (keypoints, valid)\n\n";
   if (c.points) {
     // The grid's edge: a number in the source, or for a network of several categories its attribute (SetCategory).
     char literal[32];

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <sstream>
 #include <unistd.h>
 
@@ -428,11 +429,18 @@ namespace {
 
 /// One rank's run, from its start to its end: all ranks check the inputs and build the same network; rank 0 alone
 /// (the writer) writes the run folder.
+/// One dataset of a run: its category, grid and keypoints, its splits, and where its keypoints lie among the
+/// network's (a network of several categories answers for the one SetCategory names).
+struct Part {
+  DatasetInfo info;
+  std::vector<DatasetFile> train_files, val_files;
+  CategoryView view;
+};
+
 struct RankRun {
   Communicator& comm;
   const TrainConfig& config;
-  DatasetInfo info;
-  std::vector<DatasetFile> train_files, val_files;
+  std::vector<Part> parts;  ///< `dataset`'s, then `joint`'s
   int threads = 1;
   torch::Device device = torch::Device(torch::kCPU);
   bool writer = false;
@@ -444,14 +452,38 @@ struct RankRun {
   std::vector<torch::Tensor> parameters;
 };
 
-/// The dataset checked, the threads and the device chosen.
+/// The datasets checked (a run of several: one grid resolution, a category each), the threads and the device chosen.
 RankRun OpenRun(Communicator& comm, const TrainConfig& config) {
-  RankRun r{.comm = comm, .config = config, .info = ReadDatasetInfo(config.dataset)};
-  r.train_files = r.info.Split("train"), r.val_files = r.info.Split("val");
-  if (r.info.SplitSamples("train") < config.batch_size) {
-    throw InputError(config.dataset / "dataset.json", std::nullopt,
-                     "the train split holds " + std::to_string(r.info.SplitSamples("train")) +
-                         " samples, fewer than one batch of " + std::to_string(config.batch_size));
+  RankRun r{.comm = comm, .config = config};
+  std::vector<fs::path> datasets{config.dataset};
+  datasets.insert(datasets.end(), config.joint.begin(), config.joint.end());
+  int first_keypoint = 0;
+  for (const fs::path& dataset : datasets) {
+    Part part{.info = ReadDatasetInfo(dataset)};
+    const DatasetInfo& info = part.info;
+    part.train_files = info.Split("train"), part.val_files = info.Split("val");
+    if (info.SplitSamples("train") < config.batch_size) {
+      throw InputError(dataset / "dataset.json", std::nullopt,
+                       "the train split holds " + std::to_string(info.SplitSamples("train")) +
+                           " samples, fewer than one batch of " + std::to_string(config.batch_size));
+    }
+    for (const Part& other : r.parts) {
+      if (info.resolution != other.info.resolution) {
+        throw InputError(dataset / "dataset.json", std::nullopt,
+                         "its grid has " + std::to_string(info.resolution) + " voxels a side, the run's first dataset " +
+                             std::to_string(other.info.resolution) + ": one network reads one resolution");
+      }
+      if (info.category == other.info.category) {
+        throw InputError(dataset / "dataset.json", std::nullopt,
+                         "its category, " + info.category + ", is another dataset's of the run: merge datasets of one "
+                         "category with `keyshape dataset merge`");
+      }
+    }
+    const int keypoints = static_cast<int>(info.keypoint_names.size());
+    part.view = {.category = static_cast<int>(r.parts.size()), .extent_m = info.extent_m,
+                 .first_keypoint = first_keypoint, .keypoints = keypoints};
+    first_keypoint += keypoints;
+    r.parts.push_back(std::move(part));
   }
   // The cores of this machine are shared among its ranks.
   r.threads = config.threads > 0 ? config.threads : std::max(1, ThreadCount(0) / config.distributed.local_world_size);
@@ -489,14 +521,17 @@ bool StartOrResume(RankRun& r, const nlohmann::json& settings) {
   if (fs::exists(r.run_json) && !r.config.resume) {
     throw InputError(r.run, std::nullopt, "holds a run already: pass --resume to continue it, or train into a new folder");
   }
-  r.module = MakeNetwork({.resolution = r.info.resolution,
-                          .extent_m = r.info.extent_m,
-                          .keypoints = static_cast<int>(r.info.keypoint_names.size()),
+  const DatasetInfo& first = r.parts.front().info;
+  const CategoryView& last = r.parts.back().view;
+  r.module = MakeNetwork({.resolution = first.resolution,
+                          .extent_m = first.extent_m,
+                          .keypoints = last.first_keypoint + last.keypoints,
                           .width = r.config.width,
                           .levels = r.config.levels,
                           .seed = r.config.seed,
                           .transposed = r.config.upsample == "transposed",
-                          .points = r.config.decoder == "points"});
+                          .points = r.config.decoder == "points",
+                          .categories = static_cast<int>(r.parts.size())});
   if (r.config.target == "distance") {
     // Most voxels lie a truncation or more outside the object: the head starts there, as a prior.
     torch::NoGradGuard no_grad;
@@ -506,49 +541,92 @@ bool StartOrResume(RankRun& r, const nlohmann::json& settings) {
   return false;
 }
 
-/// run.json: the format, the dataset, its grid and keypoints, and the settings a resumed run must share.
-void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
-  fs::create_directories(r.run);
-  WriteFileAtomic(r.run_json, nlohmann::json{{"format", "keyshape-run"},
-                                             {"version", 1},
-                                             {"keyshape_version", KEYSHAPE_VERSION},
-                                             {"dataset", fs::absolute(r.config.dataset).string()},
-                                             {"category", r.info.category},
-                                             {"keypoint_names", r.info.keypoint_names},
-                                             {"keypoint_mirror", r.info.keypoint_mirror},
-                                             {"grid",
-                                              {{"resolution", r.info.resolution},
-                                               {"extent_m", r.info.extent_m},
-                                               {"front_margin", r.info.front_margin},
-                                               {"distance_band_m", r.info.distance_band_m},
-                                               {"distance_truncation_m", r.info.distance_truncation_m}}},
-                                             {"settings", settings}}
-                                      .dump(2) + "\n");
+/// A dataset's entry of run.json: its path, category, keypoints and grid.
+nlohmann::json PartJson(const fs::path& dataset, const DatasetInfo& info) {
+  return {{"dataset", fs::absolute(dataset).string()},
+          {"category", info.category},
+          {"keypoint_names", info.keypoint_names},
+          {"keypoint_mirror", info.keypoint_mirror},
+          {"grid",
+           {{"resolution", info.resolution},
+            {"extent_m", info.extent_m},
+            {"front_margin", info.front_margin},
+            {"distance_band_m", info.distance_band_m},
+            {"distance_truncation_m", info.distance_truncation_m}}}};
 }
 
-/// Batch `b` of `batches` in `epoch`: this rank's share of the global batch forward and backward, the gradients and
-/// loss terms summed over the ranks, one Adam step, and the epoch's sums.
-void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& reader, const std::vector<SampleRef>& order,
+/// run.json: the format, the dataset, its grid and keypoints, and the settings a resumed run must share; a run of
+/// several categories also lists each dataset's (`categories`, with where its keypoints lie among the network's).
+void WriteRunJson(const RankRun& r, const nlohmann::json& settings) {
+  fs::create_directories(r.run);
+  nlohmann::json json = {{"format", "keyshape-run"}, {"version", 1}, {"keyshape_version", KEYSHAPE_VERSION}};
+  json.update(PartJson(r.config.dataset, r.parts.front().info));
+  if (r.parts.size() > 1) {
+    json["categories"] = nlohmann::json::array();
+    for (size_t p = 0; p < r.parts.size(); ++p) {
+      nlohmann::json entry = PartJson(p == 0 ? r.config.dataset : r.config.joint[p - 1], r.parts[p].info);
+      entry["dataset_checksum"] = r.parts[p].info.Checksum();
+      entry["first_keypoint"] = r.parts[p].view.first_keypoint;
+      json["categories"].push_back(std::move(entry));
+    }
+  }
+  json["settings"] = settings;
+  WriteFileAtomic(r.run_json, json.dump(2) + "\n");
+}
+
+/// An epoch's batches: each part's sample order (EpochOrder), and the batches as (part, batch of that part's order).
+/// A run of several parts interleaves their batches in a shuffle drawn from (seed, epoch); a run of one takes its
+/// batches in order. The incomplete last batch of each part is dropped; --max-batches keeps the first batches.
+struct EpochPlan {
+  std::vector<std::vector<SampleRef>> orders;
+  std::vector<std::pair<int, int>> batches;
+};
+
+EpochPlan PlanEpoch(const RankRun& r, int epoch) {
+  EpochPlan plan;
+  for (size_t p = 0; p < r.parts.size(); ++p) {
+    plan.orders.push_back(EpochOrder(r.parts[p].train_files, r.config.seed, epoch, r.config.shuffle_files, true));
+    const int batches = r.parts[p].info.SplitSamples("train") / r.config.batch_size;
+    for (int b = 0; b < batches; ++b) plan.batches.emplace_back(static_cast<int>(p), b);
+  }
+  if (r.parts.size() > 1) {
+    std::mt19937_64 rng(r.config.seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(epoch) + 1);
+    std::shuffle(plan.batches.begin(), plan.batches.end(), rng);
+  }
+  if (r.config.max_batches > 0 && static_cast<int>(plan.batches.size()) > r.config.max_batches) {
+    plan.batches.resize(r.config.max_batches);
+  }
+  return plan;
+}
+
+/// Batch `b` of `batches` in `epoch` (batch `pb` of part `p`'s order): this rank's share of the global batch forward
+/// and backward, the gradients and loss terms summed over the ranks, one Adam step, and the epoch's sums.
+void TrainBatch(RankRun& r, torch::optim::Adam& optimizer, std::vector<SampleReader>& readers, const EpochPlan& plan,
                 int epoch, int b, int batches) {
   const TrainConfig& config = r.config;
+  const auto [p, pb] = plan.batches[b];
+  const Part& part = r.parts[p];
   const std::string where = "epoch " + std::to_string(epoch + 1) + ", batch " + std::to_string(b + 1);
   // This rank's share of the global batch; augmentation draws from the samples' global positions.
-  const int64_t first = int64_t(b) * config.batch_size + int64_t(r.comm.rank()) * r.local_batch;
+  const int64_t first = int64_t(pb) * config.batch_size + int64_t(r.comm.rank()) * r.local_batch;
+  const std::vector<SampleRef>& order = plan.orders[p];
   const std::vector<SampleRef> refs(order.begin() + first, order.begin() + first + r.local_batch);
-  const Batch batch = ToDevice(reader.Read(refs, Augment{config.flip, config.shift}, config.seed, epoch, first), r.device);
+  const Batch batch =
+      ToDevice(readers[p].Read(refs, Augment{config.flip, config.shift}, config.seed, epoch, first), r.device);
+  if (r.parts.size() > 1) SetCategory(r.module, part.view);
   SetLearningRate(optimizer, LearningRate(config, epoch, b, batches));
   const Normalisers normalisers = GlobalNormalisers(batch, r.comm, where);
   const Losses losses =
       ComputeLosses(Forward(r.module, batch.partial, config.mixed_precision,
                             config.decoder == "points" ? batch.points : torch::Tensor()),
-                    batch, config, normalisers, {r.module.attr("centres").toTensor(), r.info.Voxel()});
+                    batch, config, normalisers, {r.module.attr("centres").toTensor(), part.info.Voxel()});
   optimizer.zero_grad();
   losses.total.backward();
   // The gradients and the loss terms of the global batch: the sums of the ranks', in one collective.
   std::vector<torch::Tensor> sums;
-  for (auto& p : r.parameters) {
-    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
-    sums.push_back(p.grad());
+  for (auto& parameter : r.parameters) {
+    if (!parameter.grad().defined()) parameter.mutable_grad() = torch::zeros_like(parameter);
+    sums.push_back(parameter.grad());
   }
   const torch::Tensor terms =
       torch::stack({losses.total.detach(), losses.occupancy.detach(), losses.keypoint_m.detach()}).to(torch::kFloat64);
@@ -578,10 +656,37 @@ void CheckpointWithinEpoch(RankRun& r, const torch::optim::Adam& optimizer, int 
   if (r.writer) SaveCheckpoint(r.run, r.module, optimizer, r.state);
 }
 
+/// The validation metrics of every part; for several, each metric's mean over the parts that have it (the parts'
+/// val IoU among them: what picks the best epoch).
+void ValidateParts(RankRun& r, std::vector<SampleReader>& readers, EpochMetrics& m) {
+  if (r.parts.size() == 1) {
+    Validate(r.module, readers[0], r.parts[0].info, r.config, r.threads, r.device, r.comm, m);
+    return;
+  }
+  std::vector<EpochMetrics> per(r.parts.size(), m);
+  for (size_t p = 0; p < r.parts.size(); ++p) {
+    SetCategory(r.module, r.parts[p].view);
+    Validate(r.module, readers[p], r.parts[p].info, r.config, r.threads, r.device, r.comm, per[p]);
+  }
+  const auto mean = [&](double EpochMetrics::*field) {
+    double sum = 0;
+    int n = 0;
+    for (const EpochMetrics& e : per) {
+      if (std::isfinite(e.*field)) sum += e.*field, ++n;
+    }
+    m.*field = n ? sum / n : std::nan("");
+  };
+  for (double EpochMetrics::*field : {&EpochMetrics::val_loss, &EpochMetrics::val_iou, &EpochMetrics::val_visible_iou,
+                                      &EpochMetrics::val_fscore, &EpochMetrics::val_chamfer_mm,
+                                      &EpochMetrics::val_keypoint_mm}) {
+    mean(field);
+  }
+}
+
 /// The end of `epoch`: its metrics (validation included), best/ when it is the best so far, the checkpoint and
 /// metrics.csv.
-EpochMetrics EndEpoch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& val_reader, int epoch, int batches,
-                      Clock::time_point started) {
+EpochMetrics EndEpoch(RankRun& r, torch::optim::Adam& optimizer, std::vector<SampleReader>& val_readers, int epoch,
+                      int batches, Clock::time_point started) {
   Checkpoint& state = r.state;
   EpochMetrics m;
   m.epoch = epoch + 1;
@@ -589,7 +694,7 @@ EpochMetrics EndEpoch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& v
   m.train_loss = state.loss_sum / std::max(1, state.samples);
   m.train_occupancy_loss = state.occupancy_sum / std::max(1, state.samples);
   m.train_keypoint_m = state.keypoint_sum / std::max(1, state.samples);
-  Validate(r.module, val_reader, r.info, r.config, r.threads, r.device, r.comm, m);
+  ValidateParts(r, val_readers, m);
   m.seconds = state.seconds + Since(started);
   r.result.epochs.push_back(m);
   state = Checkpoint{.epoch = epoch + 1, .best_iou = state.best_iou, .rows = r.result.epochs};
@@ -613,7 +718,14 @@ EpochMetrics EndEpoch(RankRun& r, torch::optim::Adam& optimizer, SampleReader& v
 TrainResult TrainOn(Communicator& comm, const TrainConfig& config, const ProgressCallback& progress,
                     const std::function<void(const EpochMetrics&)>& on_epoch) {
   RankRun r = OpenRun(comm, config);
-  const nlohmann::json settings = RunSettings(config, r.info.Checksum());
+  nlohmann::json settings = RunSettings(config, r.parts.front().info.Checksum());
+  if (r.parts.size() > 1) {  // the joint datasets, by category and checksum (their paths may move, as `dataset`'s)
+    settings["joint"] = nlohmann::json::array();
+    for (size_t p = 1; p < r.parts.size(); ++p) {
+      settings["joint"].push_back({{"category", r.parts[p].info.category},
+                                   {"dataset_checksum", r.parts[p].info.Checksum()}});
+    }
+  }
   const bool resumed = StartOrResume(r, settings);
   // Every rank has checked the run folder before rank 0 writes to it.
   comm.Barrier("the start of training");
@@ -628,20 +740,24 @@ TrainResult TrainOn(Communicator& comm, const TrainConfig& config, const Progres
     std::istringstream bytes(ReadFileBytes(r.run / "checkpoint" / ("optimizer-" + step + ".pt")));
     torch::load(optimizer, bytes, r.device);
   }
-  SampleReader train_reader(r.info, r.train_files, config.shuffle_files + 1), val_reader(r.info, r.val_files, 2);
-  int batches = r.info.SplitSamples("train") / config.batch_size;  // the incomplete last batch is dropped
-  if (config.max_batches > 0) batches = std::min(batches, config.max_batches);
+  std::vector<SampleReader> train_readers, val_readers;
+  train_readers.reserve(r.parts.size()), val_readers.reserve(r.parts.size());
+  for (const Part& part : r.parts) {
+    train_readers.emplace_back(part.info, part.train_files, config.shuffle_files + 1);
+    val_readers.emplace_back(part.info, part.val_files, 2);
+  }
+  const int batches = static_cast<int>(PlanEpoch(r, 0).batches.size());
   const int total = batches * config.epochs;
   r.result.epochs = r.state.rows;
   for (int epoch = r.state.epoch; epoch < config.epochs; ++epoch) {
-    const auto order = EpochOrder(r.train_files, config.seed, epoch, config.shuffle_files, true);
+    const EpochPlan plan = PlanEpoch(r, epoch);
     Clock::time_point started = Clock::now();
     for (int b = epoch == r.state.epoch ? r.state.batch : 0; b < batches; ++b) {
-      TrainBatch(r, optimizer, train_reader, order, epoch, b, batches);
+      TrainBatch(r, optimizer, train_readers, plan, epoch, b, batches);
       if (progress) progress(epoch * batches + b + 1, total);
       CheckpointWithinEpoch(r, optimizer, epoch, b, batches, started);
     }
-    const EpochMetrics m = EndEpoch(r, optimizer, val_reader, epoch, batches, started);
+    const EpochMetrics m = EndEpoch(r, optimizer, val_readers, epoch, batches, started);
     if (on_epoch) on_epoch(m);
   }
   // No rank leaves (rank 0's store with it) while another still needs the group.
@@ -835,12 +951,40 @@ Decoding ChooseDecoding(torch::jit::Module& module, const DatasetInfo& info, dou
 namespace {
 
 /// ExportModel, whose reading of run.json and best/epoch.json may throw nlohmann's exceptions.
-std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const fs::path& scans) {
+std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const fs::path& scans,
+                      const std::string& category) {
   const fs::path run_json = run / "run.json";
   if (!fs::exists(run_json)) throw InputError(run, std::nullopt, "not a training run (no run.json)");
-  const nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
+  nlohmann::json saved = nlohmann::json::parse(ReadFileBytes(run_json), nullptr, false);
   if (!saved.is_object() || saved.value("format", nlohmann::json()) != "keyshape-run") {
     throw InputError(run_json, std::nullopt, "not a keyshape run.json");
+  }
+  // A run of several categories: the one asked for stands in for the run's own dataset, grid and keypoints.
+  std::optional<CategoryView> view;
+  if (saved.contains("categories")) {
+    std::string names;
+    const nlohmann::json categories = saved["categories"];
+    for (size_t c = 0; c < categories.size(); ++c) {
+      const nlohmann::json& entry = categories.at(c);
+      names += (names.empty() ? "" : ", ") + entry.value("category", std::string());
+      if (entry.value("category", std::string()) != category) continue;
+      view = CategoryView{.category = static_cast<int>(c),
+                          .extent_m = entry.at("grid").at("extent_m").get<double>(),
+                          .first_keypoint = JsonInt(entry.at("first_keypoint")),
+                          .keypoints = static_cast<int>(entry.at("keypoint_names").size())};
+      for (const char* key : {"dataset", "category", "keypoint_names", "keypoint_mirror", "grid"}) {
+        saved[key] = entry.at(key);
+      }
+      saved["settings"]["dataset_checksum"] = entry.at("dataset_checksum");
+    }
+    if (!view) {
+      throw InputError(run, std::nullopt,
+                       "is a run of several categories (" + names + "): export one with --category NAME" +
+                           (category.empty() ? "" : ", not " + category));
+    }
+  } else if (!category.empty() && category != saved.value("category", std::string())) {
+    throw InputError(run, std::nullopt, "is a run of category " + saved.value("category", std::string()) + ", not " +
+                                            category);
   }
   fs::path model_path = run / "best" / "model.pt";
   nlohmann::json epoch = nlohmann::json::object();
@@ -854,6 +998,7 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const
   if (!fs::exists(model_path)) throw InputError(run, std::nullopt, "holds no trained model yet");
   torch::jit::Module module = torch::jit::load(model_path.string(), torch::Device(torch::kCPU));
   module.eval();
+  if (view) SetCategory(module, *view);
   const nlohmann::json settings = saved.value("settings", nlohmann::json::object());
   // The target as the run's settings name it (runs before the distance target: occupancy).
   const std::string target = settings.value("target", "occupancy");
@@ -954,9 +1099,10 @@ std::string ExportRun(const fs::path& run, const fs::path& out, bool last, const
 
 }  // namespace
 
-std::string ExportModel(const fs::path& run, const fs::path& out, bool last, const fs::path& scans) {
+std::string ExportModel(const fs::path& run, const fs::path& out, bool last, const fs::path& scans,
+                        const std::string& category) {
   try {
-    return ExportRun(run, out, last, scans);
+    return ExportRun(run, out, last, scans, category);
   } catch (const nlohmann::json::exception& error) {
     throw InputError(run, std::nullopt, std::string("malformed run.json or best/epoch.json: ") + error.what());
   }

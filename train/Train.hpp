@@ -47,6 +47,11 @@ DistributedConfig DistributedFromEnvironment();
 
 struct TrainConfig {
   std::filesystem::path dataset;
+  /// One network for several categories: these datasets, each of a category of its own, are trained beside
+  /// `dataset` (`keyshape train --joint DS`). The category is an input of the network (one-hot planes); every batch
+  /// is of one category; the best epoch is the one of the best mean val IoU over the categories; `keyshape export
+  /// --category NAME` writes one category's model. Their checksums join the run's settings.
+  std::vector<std::filesystem::path> joint;
   std::filesystem::path out;      ///< the run folder
   int epochs = 20;
   int batch_size = 8;             ///< the global batch: divided among the ranks of a data-parallel run
@@ -237,8 +242,10 @@ TrainResult Train(const TrainConfig& config, const ProgressCallback& progress = 
 /// outputs, keypoint names, category, dataset checksum, keyshape version, the epoch and its metrics).
 /// A distance model's decode level and collision margin are chosen on the val split against each scan's label mesh
 /// under `scans` (empty: the dataset's sibling folder `scans`), or, where those are absent, against the labels'
-/// distance target; a `scans` given that lacks them is an InputError. Returns the metadata.
+/// distance target; a `scans` given that lacks them is an InputError. A run of several categories (TrainConfig::joint)
+/// exports one of them, `category`, as a model of that category alone: its grid, keypoints and val split (an
+/// InputError naming the run's categories without one). Returns the metadata.
 std::string ExportModel(const std::filesystem::path& run, const std::filesystem::path& out, bool last = false,
-                        const std::filesystem::path& scans = {});
+                        const std::filesystem::path& scans = {}, const std::string& category = {});
 
 }  // namespace keyshape::train

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 #include <torch/script.h>
@@ -382,6 +383,55 @@ TEST(Train, ThePointDecoderLearnsTheShape) {
   EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);
   c.target = "occupancy";
   EXPECT_THROW(c.Validate(), std::invalid_argument);
+}
+
+// One network for two categories (train --joint): batches of one category each, the category an input. It learns
+// both; export --category writes either as a model of that category alone, with its keypoints and grid.
+TEST(Train, ANetworkOfTwoCategoriesLearnsBothAndExportsEach) {
+  const fs::path dir = test::TempDir();
+  const unsigned seed = static_cast<unsigned>(test::TestSeed(0));
+  testing::WriteSyntheticDataset(dir / "cylinders", {.files = 10, .samples_per_file = 12, .seed = seed});
+  testing::WriteSyntheticDataset(dir / "mugs",
+                                 {.extent_m = 0.32, .files = 10, .samples_per_file = 12, .seed = seed + 1, .handles = true});
+  TrainConfig c = Tiny(dir / "cylinders", dir / "run");
+  c.joint = {dir / "mugs"};
+  c.epochs = 5;
+  c.decoder = "grid";  // the quicker head (the point decoder's grid edge per category: Network.ANetworkOfSeveral...)
+  c.seed = seed;
+  const TrainResult result = Train(c);
+  const EpochMetrics &first = result.epochs.front(), &last = result.epochs.back();
+  std::printf("two categories: train loss %.3f -> %.3f; mean val IoU %.3f (visible only %.3f), keypoints %.1f mm\n",
+              first.train_loss, last.train_loss, last.val_iou, last.val_visible_iou, last.val_keypoint_mm);
+  EXPECT_LT(last.train_loss, 0.8 * first.train_loss);
+  EXPECT_GT(last.val_iou, last.val_visible_iou + 0.1);
+  const nlohmann::json run = nlohmann::json::parse(ReadFileBytes(dir / "run" / "run.json"));
+  ASSERT_EQ(run["categories"].size(), 2u);
+  EXPECT_EQ(run["categories"][1]["first_keypoint"], 2);
+  EXPECT_EQ(run["settings"]["joint"][0]["category"], "mug");
+  EXPECT_THROW(ExportModel(dir / "run", dir / "none.pt"), InputError);  // which category?
+  EXPECT_THROW(ExportModel(dir / "run", dir / "shoe.pt", false, {}, "shoe"), InputError);
+  EXPECT_FALSE(fs::exists(dir / "none.pt"));
+  torch::NoGradGuard no_grad;
+  for (const auto& [category, keypoints, extent] :
+       {std::tuple{std::string("cylinder"), 2, 0.24}, std::tuple{std::string("mug"), 3, 0.32}}) {
+    SCOPED_TRACE(category);
+    const fs::path model = dir / (category + ".pt");
+    const nlohmann::json meta = nlohmann::json::parse(ExportModel(dir / "run", model, false, {}, category));
+    EXPECT_EQ(meta["category"], category);
+    EXPECT_EQ(meta["keypoint_names"].size(), static_cast<size_t>(keypoints));
+    EXPECT_DOUBLE_EQ(meta["grid"]["extent_m"].get<double>(), extent);
+    torch::jit::Module loaded = torch::jit::load(model.string());
+    const auto out = loaded.forward({torch::ones({2, 16, 16, 16}, torch::kUInt8)}).toTuple();
+    EXPECT_EQ(out->elements()[1].toTensor().sizes(), (std::vector<int64_t>{2, keypoints, 3}));
+    EXPECT_LE(out->elements()[1].toTensor().max().item<float>(), extent);  // keypoints in its grid
+  }
+  // One category twice, or another resolution, is refused.
+  TrainConfig twice = Tiny(dir / "cylinders", dir / "twice");
+  twice.joint = {dir / "cylinders"};
+  EXPECT_THROW(Train(twice), InputError);
+  testing::WriteSyntheticDataset(dir / "fine", {.resolution = 32, .files = 4, .samples_per_file = 4, .handles = true});
+  twice.joint = {dir / "fine"};
+  EXPECT_THROW(Train(twice), InputError);
 }
 
 TEST(Train, RunsKilledAtRandomMomentsResumeToTheUninterruptedWeights) {

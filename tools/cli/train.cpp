@@ -23,8 +23,9 @@ void RunTrain(train::TrainConfig config) {
     train::Train(config);
     return;
   }
-  std::printf("training on %s into %s (%d epochs, batch %d", config.dataset.c_str(), config.out.c_str(), config.epochs,
-              config.batch_size);
+  std::printf("training on %s", config.dataset.c_str());
+  for (const auto& joint : config.joint) std::printf(" and %s", joint.c_str());
+  std::printf(" into %s (%d epochs, batch %d", config.out.c_str(), config.epochs, config.batch_size);
   if (d.Distributed()) std::printf(" over %d ranks, %d each", d.world_size, config.batch_size / d.world_size);
   std::printf(", %s)\n", config.device.c_str());
   std::fflush(stdout);
@@ -58,10 +59,13 @@ void AddTrainCommands(CLI::App& app) {
       "RANK, WORLD_SIZE, LOCAL_RANK, LOCAL_WORLD_SIZE, MASTER_ADDR, MASTER_PORT (docs/training.md, \"Training on several "
       "processes\")");
   AddSettings(sub, c);
+  sub->add_option("--joint", c.joint,
+                  "Also train on these datasets, each of another category: one network for several categories, the "
+                  "category an input (export --category writes one; docs/training.md)");
   sub->callback([config] { RunTrain(*config); });
 
   struct ExportFlags {
-    std::string run, out, scans;
+    std::string run, out, scans, category;
     bool last = false;
   };
   auto flags = std::make_shared<ExportFlags>();
@@ -72,8 +76,10 @@ void AddTrainCommands(CLI::App& app) {
   ex->add_option("--scans", flags->scans,
                  "The dataset's scan folders, whose label meshes choose a distance model's decode level (default: "
                  "the folder scans beside the dataset)");
+  ex->add_option("--category", flags->category,
+                 "A run of several categories (train --joint): the category whose model to write");
   ex->callback([flags] {
-    train::ExportModel(flags->run, flags->out, flags->last, flags->scans);
+    train::ExportModel(flags->run, flags->out, flags->last, flags->scans, flags->category);
     std::printf("wrote %s (python: torch.jit.load('%s'); metadata in .keyshape_metadata)\n", flags->out.c_str(),
                 flags->out.c_str());
   });
