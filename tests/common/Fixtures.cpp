@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <set>
 #include <sstream>
@@ -107,7 +108,11 @@ fs::path TempDir() {
   for (char& c : name) {
     if (c == '/') c = '_';
   }
-  const fs::path dir = fs::temp_directory_path() / "keyshape-tests" / name;
+  // One folder per build (its keyshape binary's path): two builds' suites run at once (a developer's and
+  // fresh-check's) do not clear each other's folders.
+  char build[32];
+  std::snprintf(build, sizeof build, "%016zx", std::hash<std::string>{}(KEYSHAPE_BINARY));
+  const fs::path dir = fs::temp_directory_path() / "keyshape-tests" / build / name;
   static std::set<std::string> cleaned;  // each test starts from an empty folder, once
   if (cleaned.insert(name).second) fs::remove_all(dir);
   fs::create_directories(dir);

@@ -53,7 +53,8 @@ unsigned KillSeed();
 /// bounds are 1.5 times the worst of seeds 1-5 (docs/development.md): rerun it with another seed to check them.
 uint64_t TestSeed(uint64_t fallback);
 
-/// The running test's own folder: emptied on the first call in a test, kept for later calls in the same test.
+/// The running test's own folder, TMPDIR/keyshape-tests/BUILD/SUITE.TEST (BUILD: a hash of the keyshape binary's
+/// path): emptied on the first call in a test, kept for later calls in the same test.
 std::filesystem::path TempDir();
 
 /// ../shared/data/real/<name>; empty path when the real material is absent (a user's fresh clone).
