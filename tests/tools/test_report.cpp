@@ -142,6 +142,13 @@ TEST(Inspect, RenderWritesSheetsAPersonCanRead) {
   EXPECT_TRUE(run.problems.empty()) << Joined(run.problems);
   EXPECT_NE(run.summary.find("2 epochs"), std::string::npos) << run.summary;
   ExpectPicture(dir / "png" / "training.png", 5);
+  // A run of several categories (train --joint) names each, and says its val figures are their means.
+  WriteFileAtomic(dir / "run" / "run.json",
+                  "{\"category\": \"mug\", \"dataset\": \"ds\", \"categories\": [{\"category\": \"mug\", "
+                  "\"dataset\": \"ds\"}, {\"category\": \"shoe\", \"dataset\": \"shoes\"}]}\n");
+  const std::string joint = Inspect(dir / "run", {}).summary;
+  EXPECT_NE(joint.find("one network for 2 categories (val figures: their means)"), std::string::npos) << joint;
+  EXPECT_NE(joint.find("shoe, dataset shoes"), std::string::npos) << joint;
   WriteFileAtomic(dir / "run" / "metrics.csv", train::EpochMetrics::CsvHeader() + "\n1,2,3\n");
   EXPECT_TRUE(Mentions(Inspect(dir / "run", {}).problems, "metrics.csv", "line 2"));
 }

@@ -392,7 +392,17 @@ InspectResult InspectRun(const fs::path& path, const InspectConfig& config) {
     const nlohmann::json v = run.value(key, nlohmann::json("?"));
     return v.is_string() ? v.get<std::string>() : v.dump();
   };
-  s << "run " << path.string() << ": " << text("category") << ", dataset " << text("dataset") << "\n";
+  if (run.contains("categories") && run["categories"].is_array()) {  // train --joint: one network, several categories
+    s << "run " << path.string() << ": one network for " << run["categories"].size()
+      << " categories (val figures: their means)\n";
+    for (const nlohmann::json& entry : run["categories"]) {
+      if (!entry.is_object()) continue;
+      s << "  " << entry.value("category", std::string("?")) << ", dataset " << entry.value("dataset", std::string("?"))
+        << "\n";
+    }
+  } else {
+    s << "run " << path.string() << ": " << text("category") << ", dataset " << text("dataset") << "\n";
+  }
   std::vector<train::EpochMetrics> epochs;
   const fs::path csv = path / "metrics.csv";
   if (fs::exists(csv)) {
