@@ -656,16 +656,12 @@ void CheckpointWithinEpoch(RankRun& r, const torch::optim::Adam& optimizer, int 
   if (r.writer) SaveCheckpoint(r.run, r.module, optimizer, r.state);
 }
 
-/// The validation metrics of every part; for several, each metric's mean over the parts that have it (the parts'
-/// val IoU among them: what picks the best epoch).
+/// The validation metrics of every part, each metric the mean over the parts that have it (the parts' val IoU among
+/// them: what picks the best epoch; one part: its own).
 void ValidateParts(RankRun& r, std::vector<SampleReader>& readers, EpochMetrics& m) {
-  if (r.parts.size() == 1) {
-    Validate(r.module, readers[0], r.parts[0].info, r.config, r.threads, r.device, r.comm, m);
-    return;
-  }
   std::vector<EpochMetrics> per(r.parts.size(), m);
   for (size_t p = 0; p < r.parts.size(); ++p) {
-    SetCategory(r.module, r.parts[p].view);
+    if (r.parts.size() > 1) SetCategory(r.module, r.parts[p].view);
     Validate(r.module, readers[p], r.parts[p].info, r.config, r.threads, r.device, r.comm, per[p]);
   }
   const auto mean = [&](double EpochMetrics::*field) {
